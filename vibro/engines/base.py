@@ -1,0 +1,70 @@
+"""The stepping interface shared by the engines.
+
+Time is counted in quarter periods of the excitation, q, so t = q T / 4 with
+T = 2 pi / omega: the stroboscopic section t_k = (pi/2 + 2 pi k) / omega is q = 1 + 4k,
+and every engine can land on it exactly. States are (x1, x1', x2, x2') in m and m/s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Segment:
+    """States of n simulations sampled evenly over an advance.
+
+    t: (n, s) sample times, s.
+    state: (n, s, 4) states (x1, x1', x2, x2') at t; NaN after a failure.
+    force: (n, s) obstacle force on m2 at t, N, >= 0 (it pushes m2 back towards x2 < B).
+    failed: (n,) True where the run diverged or the engine reported an error.
+    reason: (n,) why it failed, '' where it did not.
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    force: np.ndarray
+    failed: np.ndarray
+    reason: np.ndarray
+
+    @property
+    def last(self) -> np.ndarray:
+        """(n, 4) final states."""
+        return self.state[:, -1]
+
+
+class Engine(Protocol):
+    """n simulations of one system, one excitation frequency each."""
+
+    name: str
+    omega: np.ndarray  # (n,) rad/s
+
+    def advance(
+        self, state: np.ndarray, q0: np.ndarray, nq: int, *, samples: int = 1
+    ) -> Segment:
+        """Advance each state from t = q0 T / 4 by nq quarter periods.
+
+        Args:
+          state: (n, 4) initial states.
+          q0: (n,) integer start times in quarter periods.
+          nq: quarter periods to advance, the same for all simulations.
+          samples: evenly spaced samples to return over (t0, t1], t1 included.
+        """
+        ...
+
+
+def period(omega: np.ndarray) -> np.ndarray:
+    """(n,) excitation periods 2 pi / omega, s."""
+    return 2.0 * np.pi / np.asarray(omega, dtype=float)
+
+
+def failure_mask(state: np.ndarray, *, position_limit: float, velocity_limit: float) -> np.ndarray:
+    """(n,) True where any sample of (n, s, 4) states is NaN or past the runaway limits."""
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isfinite(state).all(axis=-1)
+        bad |= (np.abs(state[..., 0::2]) > position_limit).any(axis=-1)
+        bad |= (np.abs(state[..., 1::2]) > velocity_limit).any(axis=-1)
+    return bad.reshape(state.shape[0], -1).any(axis=1)
