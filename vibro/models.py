@@ -54,9 +54,7 @@ class ModelOptions:
         if self.obstacle not in OBSTACLES:
             raise VibroError(f"obstacle: unknown {self.obstacle!r}; accepted: {', '.join(OBSTACLES)}")
         if self.integrator not in INTEGRATORS:
-            raise VibroError(
-                f"integrator: unknown {self.integrator!r}; accepted: {', '.join(INTEGRATORS)}"
-            )
+            raise VibroError(f"integrator: unknown {self.integrator!r}; accepted: {', '.join(INTEGRATORS)}")
         if not (math.isfinite(self.timestep) and self.timestep > 0):
             raise VibroError(f"dt: must be a finite number > 0 s, got {self.timestep}")
         if not (math.isfinite(self.contact_damping) and self.contact_damping >= 0):
@@ -84,13 +82,13 @@ def load_spec(path: Path | str | None = None) -> mujoco.MjSpec:
 
 def build_model(
     params: VibroImpactParams,
-    options: ModelOptions = ModelOptions(),
+    options: ModelOptions | None = None,
     *,
     path: Path | str | None = None,
 ) -> mujoco.MjModel:
     """Compile the vibro-impact model with ``params`` and ``options`` written into it."""
     spec = load_spec(path)
-    apply_params(spec, params, options)
+    apply_params(spec, params, options or ModelOptions())
     try:
         return spec.compile()
     except Exception as exc:

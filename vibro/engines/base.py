@@ -43,16 +43,20 @@ class Engine(Protocol):
     omega: np.ndarray  # (n,) rad/s
 
     def advance(
-        self, state: np.ndarray, q0: np.ndarray, nq: int, *, samples: int = 1
+        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, *, samples: int = 1
     ) -> Segment:
         """Advance each state from t = q0 T / 4 by nq quarter periods.
 
         Args:
           state: (n, 4) initial states.
           q0: (n,) integer start times in quarter periods.
-          nq: quarter periods to advance, the same for all simulations.
+          nq: quarter periods to advance, an int or one per simulation (n,).
           samples: evenly spaced samples to return over (t0, t1], t1 included.
         """
+        ...
+
+    def with_omega(self, omega: np.ndarray) -> Engine:
+        """The same engine and settings for other frequencies (n',)."""
         ...
 
 

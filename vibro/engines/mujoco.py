@@ -48,13 +48,20 @@ class MujocoEngine:
         params: VibroImpactParams,
         omega: np.ndarray,
         *,
-        options: ModelOptions = ModelOptions(),
+        options: ModelOptions | None = None,
         samples_per_period: int = 4,
         model_path: Path | str | None = None,
         nthread: int = 0,
     ) -> None:
+        options = options or ModelOptions()
         self.params = params
         self.options = options
+        self._settings = dict(
+            options=options,
+            samples_per_period=samples_per_period,
+            model_path=model_path,
+            nthread=nthread,
+        )
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
         self.model = build_model(params, options, path=model_path)
         grain = math.lcm(4, samples_per_period)
@@ -69,8 +76,12 @@ class MujocoEngine:
     def nthread(self) -> int:
         return self.batch.nthread
 
+    def with_omega(self, omega: np.ndarray) -> MujocoEngine:
+        """The same engine and settings for other frequencies (n',)."""
+        return MujocoEngine(self.params, omega, **self._settings)
+
     def advance(
-        self, state: np.ndarray, q0: np.ndarray, nq: int, *, samples: int = 1
+        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, *, samples: int = 1
     ) -> Segment:
         """Advance from t = q0 T/4 by nq quarter periods; see ``Engine.advance``.
 
@@ -81,11 +92,9 @@ class MujocoEngine:
         state = np.asarray(state, dtype=float).reshape(n, 4)
         q0 = np.broadcast_to(np.asarray(q0, dtype=np.int64), (n,))
         quarter_steps = self.steps_per_period // 4
-        steps = nq * quarter_steps
+        steps = np.asarray(nq, dtype=np.int64) * quarter_steps
         if np.any(steps % samples):
-            raise VibroError(
-                f"samples={samples}: must divide the {int(steps.min())} steps of the advance"
-            )
+            raise VibroError(f"samples={samples}: must divide the {int(steps.min())} steps of the advance")
         stride = steps // samples
         step0 = q0 * quarter_steps  # integer step count at the start
 
@@ -133,9 +142,7 @@ class MujocoEngine:
             done[act] += nstep
 
             warned = batch.warning[act, :, 1].any(axis=1)
-            runaway = failure_mask(
-                traj, position_limit=POSITION_LIMIT, velocity_limit=VELOCITY_LIMIT
-            )
+            runaway = failure_mask(traj, position_limit=POSITION_LIMIT, velocity_limit=VELOCITY_LIMIT)
             for i in act[warned | runaway]:
                 failed[i] = True
                 reason[i] = self._warning_text(i) or "diverged: non-finite or runaway state"

@@ -71,7 +71,14 @@ class ReferenceEngine:
                 "the exact solution is not diagonalisable (add damping or change omega)"
             )
         self.eigvec_inv = np.linalg.inv(self.eigvec)
+        self.resolution = resolution
         self.step = resolution / np.abs(self.eigval).max(axis=-1)  # (n, 2) s
+
+    def with_omega(self, omega: np.ndarray) -> ReferenceEngine:
+        """The same engine and settings for other frequencies (n',)."""
+        return ReferenceEngine(
+            self.params, omega, obstacle_force=self.obstacle_force, resolution=self.resolution
+        )
 
     # -- model ---------------------------------------------------------------------------
     def _generator(self, omega: float, region: int) -> np.ndarray:
@@ -96,14 +103,14 @@ class ReferenceEngine:
 
     # -- stepping interface --------------------------------------------------------------
     def advance(
-        self, state: np.ndarray, q0: np.ndarray, nq: int, *, samples: int = 1
+        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, *, samples: int = 1
     ) -> Segment:
         """Advance from t = q0 T/4 by nq quarter periods; see ``Engine.advance``."""
         segment, _ = self._run(state, q0, nq, samples, tangent=None)
         return segment
 
     def advance_tangent(
-        self, state: np.ndarray, q0: np.ndarray, nq: int, tangent: np.ndarray
+        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, tangent: np.ndarray
     ) -> tuple[Segment, np.ndarray]:
         """As ``advance`` with one sample, also carrying tangent vectors (n, 4) along."""
         return self._run(state, q0, nq, 1, tangent=tangent)
@@ -113,9 +120,10 @@ class ReferenceEngine:
         n = len(self.omega)
         state = np.asarray(state, dtype=float).reshape(n, 4)
         q0 = np.broadcast_to(np.asarray(q0), (n,))
+        nq = np.broadcast_to(np.asarray(nq), (n,))
         quarter = period(self.omega) / 4.0
         t0 = q0 * quarter
-        targets = t0[:, None] + quarter[:, None] * nq * np.arange(1, samples + 1) / samples
+        targets = t0[:, None] + (quarter * nq)[:, None] * np.arange(1, samples + 1) / samples
         ncol = 1 if tangent is None else 2
         z = np.zeros((n, 7, ncol))
         z[:, :4, 0] = state

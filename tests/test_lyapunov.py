@@ -1,0 +1,73 @@
+"""LLE: the linear case against the analytic exponent, Benettin against tangent + saltation."""
+
+import numpy as np
+import pytest
+from conftest import free_generator
+
+from vibro import lyapunov
+from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.params import VibroImpactParams
+from vibro.poincare import stroboscopic
+
+
+def linear_lle(p: VibroImpactParams) -> float:
+    """-zeta w_n of the slowest mode: the largest real part of the eigenvalues, 1/s."""
+    return float(np.linalg.eigvals(free_generator(p)).real.max())
+
+
+@pytest.mark.parametrize("engine_cls", [ReferenceEngine, MujocoEngine])
+def test_lle_of_damped_linear_system(engine_cls):
+    p = VibroImpactParams(B=1.0)  # no impact: a damped linear 2-DOF oscillator
+    expected = linear_lle(p)  # -0.396 1/s; its mode is underdamped
+    engine = engine_cls(p, [2.0])
+    state = np.array([[0.001, 0.0, 0.002, 0.0]])
+    result = lyapunov.benettin(engine, state, np.zeros(1, dtype=int), 60)
+    # over 188 s, the O(1) offset of log|projection on the slowest mode| and the
+    # oscillation of an underdamped mode's norm bias the mean by <~ 1/188 s
+    assert abs(result.lle[0] - expected) < 0.01
+
+
+def test_tangent_lle_of_damped_linear_system():
+    p = VibroImpactParams(B=1.0)
+    engine = ReferenceEngine(p, [2.0])
+    result = lyapunov.tangent(engine, np.zeros((1, 4)), np.zeros(1, dtype=int), 60)
+    assert abs(result.lle[0] - linear_lle(p)) < 0.01
+
+
+@pytest.mark.parametrize("obstacle_force", ["offset", "literal"])
+def test_benettin_agrees_with_tangent_and_saltation(obstacle_force):
+    # omega = 4.64 is chaotic in the accurate solution. The twin starts 1e-9 away and is
+    # renormalised every quarter period, so it follows the tangent vector closely: the
+    # two estimates agree far better than their statistical spread (~0.05 1/s).
+    p = VibroImpactParams()
+    engine = ReferenceEngine(p, [4.64, 1.3], obstacle_force=obstacle_force)
+    sec = stroboscopic(engine, np.zeros(4), transient=100, periods=1)
+    start = sec.points[:, -1]
+    q = sec.q0 + 4
+    a = lyapunov.benettin(engine, start, q, 40)
+    b = lyapunov.tangent(engine, start, q, 40)
+    np.testing.assert_allclose(a.lle, b.lle, atol=0.02)
+    if obstacle_force == "offset":
+        assert a.lle[0] > 0.1  # chaotic
+        assert a.lle[1] < -0.1  # the period-1 orbit at 1.3
+
+
+def test_saltation_matters_for_the_literal_force():
+    # the literal force jumps by c3 B at the switch: without the saltation matrix
+    # the tangent flow would miss the stretching that the twin trajectory sees
+    p = VibroImpactParams()
+    engine = ReferenceEngine(p, [1.3], obstacle_force="literal")
+    z = np.zeros(7)
+    z[2], z[3], z[6] = p.B, 0.5, 1.0
+    s = engine._saltation(0, 0, z)
+    assert s[3, 2] == pytest.approx(-p.c3 * p.B / p.m2 / 0.5)
+    offset = ReferenceEngine(p, [1.3])._saltation(0, 0, z)
+    np.testing.assert_allclose(offset, np.eye(4), atol=1e-9)
+
+
+def test_mujoco_lle_positive_at_a_chaotic_frequency():
+    p = VibroImpactParams()
+    engine = MujocoEngine(p, [4.64])
+    sec = stroboscopic(engine, np.zeros(4), transient=150, periods=1)
+    result = lyapunov.benettin(engine, sec.points[:, -1], sec.q0 + 4, 100)
+    assert result.lle[0] > 0.05

@@ -1,0 +1,3 @@
+from vibro.cli import main
+
+raise SystemExit(main())

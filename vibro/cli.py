@@ -1,0 +1,205 @@
+"""The ``vibro`` command line: ``vibro simulate ...``.
+
+Every bad input ends in one line on stderr, ``vibro: error: <field>: <what is
+accepted>``, and exit code 2; never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from vibro.engines import ENGINES
+from vibro.errors import VibroError
+from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
+from vibro.params import OBSTACLE_FORCES, make_params, parse_overrides
+from vibro.poincare import detect_period
+from vibro.simulate import LYAPUNOV_METHODS, SYSTEMS, RunConfig, save_run, simulate
+
+DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE with --lyapunov
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise VibroError(message)
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def _integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def _state(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected x1,x1',x2,x2', got {text!r}") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="vibro", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sim = sub.add_parser("simulate", help="one run at one excitation frequency")
+    sim.add_argument("--system", default="vibro-impact", choices=SYSTEMS)
+    sim.add_argument("--engine", default="mujoco", choices=ENGINES, help="default: mujoco")
+    sim.add_argument(
+        "--obstacle", default="contact", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)"
+    )
+    sim.add_argument(
+        "--obstacle-force",
+        default="offset",
+        choices=OBSTACLE_FORCES,
+        help="reference obstacle force: c3 (x2 - B) or c3 x2 (default: offset)",
+    )
+    sim.add_argument("--omega", type=_number, required=True, help="excitation frequency, rad/s")
+    sim.add_argument(
+        "--transient",
+        type=_number,
+        default=150.0,
+        help="seconds discarded before the kept part (default: 150)",
+    )
+    sim.add_argument(
+        "--periods",
+        type=_integer,
+        default=20,
+        help="forcing periods kept, one section point each (default: 20)",
+    )
+    sim.add_argument(
+        "--dt",
+        type=_number,
+        default=1e-4,
+        help="MuJoCo target timestep, s; the largest T/N below it is used (default: 1e-4)",
+    )
+    sim.add_argument(
+        "--integrator", default="Euler", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)"
+    )
+    sim.add_argument(
+        "--sample-dt",
+        type=_number,
+        default=1e-3,
+        help="spacing of saved trajectory samples, s (default: 1e-3)",
+    )
+    sim.add_argument("--lyapunov", action="store_true", help="compute the largest Lyapunov exponent")
+    sim.add_argument(
+        "--lyapunov-time",
+        type=_number,
+        default=DEFAULT_LYAPUNOV_TIME,
+        help=f"LLE averaging time, s (default: {DEFAULT_LYAPUNOV_TIME:g})",
+    )
+    sim.add_argument(
+        "--lyapunov-method",
+        default="",
+        choices=["", *LYAPUNOV_METHODS],
+        help="default: tangent for the reference, benettin for MuJoCo",
+    )
+    sim.add_argument(
+        "--initial-state",
+        type=_state,
+        default=(0.0, 0.0, 0.0, 0.0),
+        metavar="X1,V1,X2,V2",
+        help="state at t = 0 (default: at rest)",
+    )
+    sim.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a physical parameter (m1 m2 c1 c2 b1 b2 a1 a2 B stiffness_factor), repeatable",
+    )
+    sim.add_argument("--model", type=Path, help="an MJCF file to use instead of the bundled one")
+    sim.add_argument("--out", type=Path, help="save trajectory, section points and config (.npz)")
+    sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    return parser
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    if args.out is not None:
+        _check_writable(args.out, "out")
+    config = RunConfig(
+        system=args.system,
+        engine=args.engine,
+        omega=args.omega,
+        params=make_params(parse_overrides(args.param)),
+        model=ModelOptions(obstacle=args.obstacle, timestep=args.dt, integrator=args.integrator),
+        obstacle_force=args.obstacle_force,
+        transient=args.transient,
+        periods=args.periods,
+        sample_dt=args.sample_dt,
+        lyapunov_time=args.lyapunov_time if args.lyapunov else 0.0,
+        lyapunov_method=args.lyapunov_method,
+        initial_state=args.initial_state,
+        model_path=str(args.model) if args.model else None,
+    )
+    if args.model is not None:  # fail on a bad file before the run
+        from vibro.models import load_spec
+
+        load_spec(args.model)
+    result = simulate(config)
+    if args.out is not None:
+        save_run(result, args.out)
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_summary(result, summary)
+    return 1 if result.failed else 0
+
+
+def _print_summary(result, summary: dict) -> None:
+    c = result.config
+    dt = "exact" if math.isnan(result.dt) else f"dt={result.dt:.4g} s, {c.model.integrator}"
+    obstacle = c.model.obstacle if c.engine == "mujoco" else f"penalty ({c.obstacle_force})"
+    print(f"{c.system}  engine={c.engine}  obstacle={obstacle}  omega={c.omega:g} rad/s  {dt}")
+    if result.failed:
+        print(f"status: diverged: {result.reason}")
+        return
+    k = detect_period(result.poincare)
+    kind = f"period-{k}" if k else "no period found (chaotic or quasi-periodic?)"
+    print(f"section points: {len(result.poincare)} kept after {c.transient:g} s; {kind}")
+    for p in result.poincare[-min(5, len(result.poincare)) :]:
+        print("  x1={:+.8f} x1'={:+.8f} x2={:+.8f} x2'={:+.8f}".format(*p))
+    if result.lle is not None:
+        print(f"LLE: {result.lle:+.4f} 1/s ({summary['lle_method']}, {c.lyapunov_time:g} s)")
+    print(f"wall time: {result.wall_time:.2f} s")
+
+
+def _check_writable(path: Path, field: str) -> None:
+    parent = path.expanduser().resolve().parent
+    if not parent.is_dir():
+        raise VibroError(f"{field}: cannot write {str(path)!r}: directory {str(parent)!r} does not exist")
+    if path.is_dir():
+        raise VibroError(f"{field}: cannot write {str(path)!r}: it is a directory")
+
+
+COMMANDS = {"simulate": run_simulate}
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except VibroError as exc:
+        print(f"vibro: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("vibro: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

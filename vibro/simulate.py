@@ -1,0 +1,244 @@
+"""One run at one excitation frequency: the kept trajectory, its section points, its LLE.
+
+``RunConfig`` holds everything that determines a run, so that a saved run
+(``save_run``) can be reproduced from its file (``load_run`` + ``simulate``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vibro import __version__, lyapunov
+from vibro.engines import ENGINES, MujocoEngine, ReferenceEngine
+from vibro.engines.base import Engine, period
+from vibro.errors import VibroError
+from vibro.models import ModelOptions
+from vibro.params import OBSTACLE_FORCES, VibroImpactParams
+from vibro.poincare import stroboscopic
+
+SYSTEMS = ("vibro-impact",)
+LYAPUNOV_METHODS = ("benettin", "tangent")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunConfig:
+    """Everything that determines one run. Times in s, omega in rad/s.
+
+    transient: seconds discarded before the first kept section point.
+    periods: kept section points (forcing periods).
+    sample_dt: spacing of the kept trajectory samples, s (rounded to T / 4m).
+    lyapunov_time: seconds over which the LLE is averaged, 0 for no LLE.
+    """
+
+    system: str = "vibro-impact"
+    engine: str = "mujoco"
+    omega: float = 1.3
+    params: VibroImpactParams = field(default_factory=VibroImpactParams)
+    model: ModelOptions = field(default_factory=ModelOptions)
+    obstacle_force: str = "offset"
+    transient: float = 150.0
+    periods: int = 20
+    sample_dt: float = 1e-3
+    lyapunov_time: float = 0.0
+    lyapunov_method: str = ""  # "" = tangent for the reference, benettin for MuJoCo
+    initial_state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    model_path: str | None = None
+
+    def __post_init__(self) -> None:
+        _choice("system", self.system, SYSTEMS)
+        _choice("engine", self.engine, ENGINES)
+        _choice("obstacle-force", self.obstacle_force, OBSTACLE_FORCES)
+        if self.lyapunov_method:
+            _choice("lyapunov-method", self.lyapunov_method, LYAPUNOV_METHODS)
+        _positive("omega", self.omega, "rad/s")
+        _positive("sample-dt", self.sample_dt, "s")
+        _nonnegative("transient", self.transient, "s")
+        _nonnegative("lyapunov-time", self.lyapunov_time, "s")
+        if isinstance(self.periods, bool) or not isinstance(self.periods, int) or self.periods < 1:
+            raise VibroError(f"periods: must be an integer >= 1, got {self.periods!r}")
+        if len(self.initial_state) != 4 or not all(map(math.isfinite, self.initial_state)):
+            raise VibroError(
+                f"initial-state: expected 4 finite numbers x1,x1',x2,x2', got {self.initial_state}"
+            )
+        if self.engine == "mujoco" and self.obstacle_force != "offset":
+            raise VibroError(
+                "obstacle-force: MuJoCo's obstacle is c3 (x2 - B); 'literal' needs --engine reference"
+            )
+        if self.engine == "mujoco" and self.lyapunov_method == "tangent":
+            raise VibroError("lyapunov-method: 'tangent' needs --engine reference; use benettin")
+
+    @property
+    def method(self) -> str:
+        """The LLE method used."""
+        if self.lyapunov_method:
+            return self.lyapunov_method
+        return "tangent" if self.engine == "reference" else "benettin"
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["initial_state"] = list(self.initial_state)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RunConfig:
+        d = dict(d)
+        d["params"] = VibroImpactParams(**d["params"])
+        d["model"] = ModelOptions(**d["model"])
+        d["initial_state"] = tuple(d["initial_state"])
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """A finished run.
+
+    t: (S,) kept trajectory times, s; trajectory: (S, 4); force: (S,) obstacle force, N.
+    section_t: (P,) section times, s; poincare: (P, 4) section points (x1, x1', x2, x2').
+    lle: 1/s or None; lle_running: (m,) running estimate, or empty.
+    dt: timestep the engine used, s (the reference is exact: NaN).
+    """
+
+    config: RunConfig
+    t: np.ndarray
+    trajectory: np.ndarray
+    force: np.ndarray
+    section_t: np.ndarray
+    poincare: np.ndarray
+    lle: float | None
+    lle_running: np.ndarray
+    dt: float
+    failed: bool
+    reason: str
+    wall_time: float
+
+    def summary(self) -> dict:
+        """JSON-ready summary: parameters, section points, LLE, status."""
+        return {
+            "system": self.config.system,
+            "engine": self.config.engine,
+            "obstacle": self.config.model.obstacle if self.config.engine == "mujoco" else None,
+            "obstacle_force": self.config.obstacle_force,
+            "omega": self.config.omega,
+            "dt": None if math.isnan(self.dt) else self.dt,
+            "integrator": self.config.model.integrator if self.config.engine == "mujoco" else None,
+            "status": "diverged" if self.failed else "ok",
+            "reason": self.reason,
+            "poincare": [] if self.failed else self.poincare.tolist(),
+            "lle": self.lle,
+            "lle_method": self.config.method if self.config.lyapunov_time > 0 else None,
+            "wall_time": round(self.wall_time, 3),
+            "config": self.config.to_dict(),
+            "version": __version__,
+        }
+
+
+def make_engine(config: RunConfig, omega: np.ndarray, *, samples_per_period: int = 4) -> Engine:
+    """The engine ``config`` names, for frequencies omega (n,)."""
+    if config.engine == "reference":
+        return ReferenceEngine(config.params, omega, obstacle_force=config.obstacle_force)
+    return MujocoEngine(
+        config.params,
+        omega,
+        options=config.model,
+        samples_per_period=samples_per_period,
+        model_path=config.model_path,
+    )
+
+
+def simulate(config: RunConfig) -> RunResult:
+    """Run ``config``: transient, kept periods sampled every ~sample_dt, optional LLE."""
+    start = time.perf_counter()
+    omega = np.array([config.omega])
+    T = float(period(omega)[0])
+    # samples every `stride` MuJoCo steps, so that the sampling leaves dt almost as asked
+    dt = config.model.timestep
+    stride = max(1, round(config.sample_dt / dt))
+    spp = 4 * math.ceil(T / (4 * stride * dt))
+    engine = make_engine(config, omega, samples_per_period=spp)
+    state0 = np.array(config.initial_state, dtype=float)
+    sec = stroboscopic(
+        engine, state0, transient=config.transient, periods=config.periods, samples_per_period=spp
+    )
+    traj = sec.trajectory
+    failed, reason = bool(sec.failed[0]), str(sec.reason[0])
+    lle, running = None, np.zeros(0)
+    if config.lyapunov_time > 0 and not failed:
+        periods = max(1, math.ceil(config.lyapunov_time / T))
+        q_end = sec.q0 + 4 * config.periods
+        fn = lyapunov.tangent if config.method == "tangent" else lyapunov.benettin
+        result = fn(engine, sec.points[:, -1], q_end, periods)
+        running = result.running[0]
+        if result.failed[0]:
+            failed, reason = True, str(result.reason[0])
+        else:
+            lle = float(result.lle[0])
+    dt = float(engine.dt[0]) if isinstance(engine, MujocoEngine) else math.nan
+    return RunResult(
+        config=config,
+        t=traj.t[0],
+        trajectory=traj.state[0],
+        force=traj.force[0],
+        section_t=sec.t[0],
+        poincare=sec.points[0],
+        lle=lle,
+        lle_running=running,
+        dt=dt,
+        failed=failed,
+        reason=reason,
+        wall_time=time.perf_counter() - start,
+    )
+
+
+def save_run(result: RunResult, path: Path | str) -> None:
+    """Write the run to ``path`` (.npz): arrays plus a ``meta`` JSON with its config."""
+    path = Path(path)
+    meta = result.summary()
+    del meta["poincare"]
+    try:
+        with path.open("wb") as f:
+            np.savez_compressed(
+                f,
+                t=result.t,
+                trajectory=result.trajectory,
+                force=result.force,
+                section_t=result.section_t,
+                poincare=result.poincare,
+                lle=np.nan if result.lle is None else result.lle,
+                lle_running=result.lle_running,
+                meta=json.dumps(meta),
+            )
+    except OSError as exc:
+        raise VibroError(f"out: cannot write {str(path)!r}: {exc.strerror}") from None
+
+
+def load_run(path: Path | str) -> tuple[RunConfig, dict[str, np.ndarray]]:
+    """Read a saved run: its config (to rerun it with ``simulate``) and its arrays."""
+    try:
+        with np.load(path) as f:
+            arrays = {k: f[k] for k in f.files}
+        meta = json.loads(str(arrays.pop("meta")))
+        return RunConfig.from_dict(meta["config"]), arrays
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise VibroError(f"run file {str(path)!r}: not a vibro run ({exc})") from None
+
+
+def _choice(name: str, value: str, accepted: tuple[str, ...]) -> None:
+    if value not in accepted:
+        raise VibroError(f"{name}: unknown {value!r}; accepted: {', '.join(accepted)}")
+
+
+def _positive(name: str, value: float, unit: str) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise VibroError(f"{name}: must be a finite number > 0 {unit}, got {value}")
+
+
+def _nonnegative(name: str, value: float, unit: str) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise VibroError(f"{name}: must be a finite number >= 0 {unit}, got {value}")
