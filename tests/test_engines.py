@@ -8,6 +8,7 @@ from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.models import ModelOptions
 from vibro.params import VibroImpactParams
 from vibro.poincare import detect_period, stroboscopic
+from vibro.systems import VibroImpact
 
 NO_IMPACT = dict(B=1.0)  # the wall is far beyond the ~0.03 m amplitude
 
@@ -17,7 +18,7 @@ def test_reference_matches_analytic_steady_state(omega):
     # the solution is exact; after 150 s the slowest transient (time constant ~2.5 s)
     # has decayed by e^-60, so only rounding is left
     p = VibroImpactParams(**NO_IMPACT)
-    sec = stroboscopic(ReferenceEngine(p, [omega]), np.zeros(4), transient=150, periods=3)
+    sec = stroboscopic(ReferenceEngine(VibroImpact(p), [omega]), np.zeros(4), transient=150, periods=3)
     expected = steady_state(p, omega, sec.t[0])
     np.testing.assert_allclose(sec.points[0], expected, atol=1e-11)
 
@@ -26,7 +27,7 @@ def test_mujoco_matches_analytic_steady_state():
     # semi-implicit Euler is first order: the error is O(w_n dt) ~ 1e-3 of each
     # component's amplitude at dt = 1e-4 (measured 1.5e-4 for x2')
     p = VibroImpactParams(**NO_IMPACT)
-    sec = stroboscopic(MujocoEngine(p, [3.0]), np.zeros(4), transient=150, periods=2)
+    sec = stroboscopic(MujocoEngine(VibroImpact(p), [3.0]), np.zeros(4), transient=150, periods=2)
     expected = steady_state(p, 3.0, sec.t[0])
     amplitude = np.abs(steady_state(p, 3.0, np.linspace(0, 2 * np.pi / 3.0, 400))).max(axis=0)
     assert np.all(np.abs(sec.points[0] - expected) < 1e-3 * amplitude)
@@ -36,7 +37,7 @@ def single_impact(engine_cls, **kw):
     """m2 nearly free (c2 tiny, no forcing) hits the wall at 1 m/s; dense samples."""
     p = VibroImpactParams(c2=1e-9, a2=0.0, B=0.03)
     T = 0.04  # one 'period' of a dummy excitation frequency, s; the impact lasts ~4.5 ms
-    engine = engine_cls(p, [2 * np.pi / T], **kw)
+    engine = engine_cls(VibroImpact(p), [2 * np.pi / T], **kw)
     state = np.array([[0.0, 0.0, p.B - 0.005, 1.0]])  # 5 ms before contact
     seg = engine.advance(state, np.zeros(1, dtype=int), 4, samples=4000)  # every 1e-5 s
     return p, seg
@@ -95,8 +96,8 @@ def period_one():
     p = VibroImpactParams()
     sections = {}
     for name, engine in [
-        ("reference", ReferenceEngine(p, [1.3])),
-        ("mujoco", MujocoEngine(p, [1.3])),
+        ("reference", ReferenceEngine(VibroImpact(p), [1.3])),
+        ("mujoco", MujocoEngine(VibroImpact(p), [1.3])),
     ]:
         sections[name] = stroboscopic(engine, np.zeros(4), transient=150, periods=10)
     return sections
@@ -114,7 +115,7 @@ def test_period_one_orbit_mujoco_against_reference(period_one):
 
 def test_period_one_orbit_is_a_fixed_point_of_the_section_map(period_one):
     ref = period_one["reference"]
-    engine = ReferenceEngine(VibroImpactParams(), [1.3])
+    engine = ReferenceEngine(VibroImpact(), [1.3])
     p = ref.points[:, -1]
     image = engine.advance(p, ref.q0 + 4 * 9, 4).last
     np.testing.assert_allclose(image, p, atol=1e-12)
@@ -125,7 +126,9 @@ def test_reference_section_points_are_converged():
     # the solution between checks is exact and each switch is located to rounding
     p = VibroImpactParams()
     runs = [
-        stroboscopic(ReferenceEngine(p, [1.3, 2.4], resolution=r), np.zeros(4), transient=60, periods=4)
+        stroboscopic(
+            ReferenceEngine(VibroImpact(p), [1.3, 2.4], resolution=r), np.zeros(4), transient=60, periods=4
+        )
         for r in (0.1, 0.02)
     ]
     np.testing.assert_allclose(runs[0].points[0], runs[1].points[0], atol=1e-8)
@@ -136,7 +139,7 @@ def test_reference_section_points_are_converged():
 def test_rk4_and_implicitfast_run():
     p = VibroImpactParams()
     for integrator in ("RK4", "implicitfast"):
-        e = MujocoEngine(p, [1.3], options=ModelOptions(integrator=integrator, timestep=2e-4))
+        e = MujocoEngine(VibroImpact(p), [1.3], options=ModelOptions(integrator=integrator, timestep=2e-4))
         seg = e.advance(np.zeros((1, 4)), np.zeros(1, dtype=int), 8)
         assert not seg.failed[0]
 
@@ -144,7 +147,7 @@ def test_rk4_and_implicitfast_run():
 def test_divergence_is_reported_not_returned():
     # dt = 0.05 s is far beyond the explicit stability limit of the stiff contact
     p = VibroImpactParams()
-    e = MujocoEngine(p, [6.0], options=ModelOptions(timestep=0.05))
+    e = MujocoEngine(VibroImpact(p), [6.0], options=ModelOptions(timestep=0.05))
     seg = e.advance(np.array([[0.0, 0.0, 0.0, 5.0]]), np.zeros(1, dtype=int), 400)
     assert seg.failed[0]
     assert seg.reason[0]

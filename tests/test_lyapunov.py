@@ -8,6 +8,7 @@ from vibro import lyapunov
 from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.params import VibroImpactParams
 from vibro.poincare import stroboscopic
+from vibro.systems import VibroImpact
 
 
 def linear_lle(p: VibroImpactParams) -> float:
@@ -19,7 +20,7 @@ def linear_lle(p: VibroImpactParams) -> float:
 def test_lle_of_damped_linear_system(engine_cls):
     p = VibroImpactParams(B=1.0)  # no impact: a damped linear 2-DOF oscillator
     expected = linear_lle(p)  # -0.396 1/s; its mode is underdamped
-    engine = engine_cls(p, [2.0])
+    engine = engine_cls(VibroImpact(p), [2.0])
     state = np.array([[0.001, 0.0, 0.002, 0.0]])
     result = lyapunov.benettin(engine, state, np.zeros(1, dtype=int), 60)
     # over 188 s, the O(1) offset of log|projection on the slowest mode| and the
@@ -29,7 +30,7 @@ def test_lle_of_damped_linear_system(engine_cls):
 
 def test_tangent_lle_of_damped_linear_system():
     p = VibroImpactParams(B=1.0)
-    engine = ReferenceEngine(p, [2.0])
+    engine = ReferenceEngine(VibroImpact(p), [2.0])
     result = lyapunov.tangent(engine, np.zeros((1, 4)), np.zeros(1, dtype=int), 60)
     assert abs(result.lle[0] - linear_lle(p)) < 0.01
 
@@ -40,7 +41,7 @@ def test_benettin_agrees_with_tangent_and_saltation(obstacle_force):
     # renormalised every quarter period, so it follows the tangent vector closely: the
     # two estimates agree far better than their statistical spread (~0.05 1/s).
     p = VibroImpactParams()
-    engine = ReferenceEngine(p, [4.64, 1.3], obstacle_force=obstacle_force)
+    engine = ReferenceEngine(VibroImpact(p, obstacle_force), [4.64, 1.3])
     sec = stroboscopic(engine, np.zeros(4), transient=100, periods=1)
     start = sec.points[:, -1]
     q = sec.q0 + 4
@@ -56,18 +57,18 @@ def test_saltation_matters_for_the_literal_force():
     # the literal force jumps by c3 B at the switch: without the saltation matrix
     # the tangent flow would miss the stretching that the twin trajectory sees
     p = VibroImpactParams()
-    engine = ReferenceEngine(p, [1.3], obstacle_force="literal")
+    engine = ReferenceEngine(VibroImpact(p, "literal"), [1.3])
     z = np.zeros(7)
     z[2], z[3], z[6] = p.B, 0.5, 1.0
-    s = engine._saltation(0, 0, z)
+    s = engine._saltation(0, 0, 1, 0, z)
     assert s[3, 2] == pytest.approx(-p.c3 * p.B / p.m2 / 0.5)
-    offset = ReferenceEngine(p, [1.3])._saltation(0, 0, z)
+    offset = ReferenceEngine(VibroImpact(p), [1.3])._saltation(0, 0, 1, 0, z)
     np.testing.assert_allclose(offset, np.eye(4), atol=1e-9)
 
 
 def test_mujoco_lle_positive_at_a_chaotic_frequency():
     p = VibroImpactParams()
-    engine = MujocoEngine(p, [4.64])
+    engine = MujocoEngine(VibroImpact(p), [4.64])
     sec = stroboscopic(engine, np.zeros(4), transient=150, periods=1)
     result = lyapunov.benettin(engine, sec.points[:, -1], sec.q0 + 4, 100)
     assert result.lle[0] > 0.05

@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 
 from vibro.errors import VibroError
-from vibro.models import MJCF_DIR, OBSTACLES, ModelOptions, build_model, load_spec
+from vibro.models import MJCF_DIR, OBSTACLES, ModelOptions, load_spec
 from vibro.params import VibroImpactParams
+from vibro.systems import VibroImpact
+from vibro.systems.vibro_impact import REQUIRED_NAMES
 
 MJCF_FILES = sorted(MJCF_DIR.glob("*.xml"))
 
@@ -38,7 +40,7 @@ def test_mjcf_files_exist():
 @pytest.mark.parametrize("obstacle", OBSTACLES)
 @pytest.mark.parametrize("integrator", ["Euler", "implicitfast", "RK4"])
 def test_variants_step_without_warnings(obstacle, integrator):
-    model = build_model(VibroImpactParams(), ModelOptions(obstacle=obstacle, integrator=integrator))
+    model = VibroImpact().build_model(ModelOptions(obstacle=obstacle, integrator=integrator))
     data = step_one_second(model)
     assert not data.warning.number.any()
 
@@ -47,7 +49,7 @@ def test_overrides_reach_the_compiled_model():
     p = VibroImpactParams(
         m1=80, m2=40, c1=20000, c2=3000, b1=100, b2=5, a1=10, a2=50, B=0.02, stiffness_factor=100
     )
-    m = build_model(p, ModelOptions(timestep=2e-4, integrator="RK4"))
+    m = VibroImpact(p).build_model(ModelOptions(timestep=2e-4, integrator="RK4"))
     assert m.body("m1").mass[0] == 80 and m.body("m2").mass[0] == 40
     assert m.jnt_stiffness[m.joint("x1").id] == 20000
     assert m.dof_damping[m.joint("x1").dofadr[0]] == 100
@@ -68,7 +70,7 @@ def test_limit_and_spring_match_contact_force():
     p = VibroImpactParams()
     forces = {}
     for obstacle in ("contact", "limit", "spring"):
-        m = build_model(p, ModelOptions(obstacle=obstacle))
+        m = VibroImpact(p).build_model(ModelOptions(obstacle=obstacle))
         d = mujoco.MjData(m)
         d.qpos[1], d.qvel[1] = p.B + 1e-3, 0.3
         mujoco.mj_forward(m, d)
@@ -88,6 +90,6 @@ def test_malformed_and_incomplete_mjcf(tmp_path: Path):
         "<geom size='0.1'/></body></worldbody></mujoco>"
     )
     with pytest.raises(VibroError, match="missing joint 'x2'"):
-        load_spec(incomplete)
+        load_spec(incomplete, REQUIRED_NAMES)
     with pytest.raises(VibroError, match="no such file"):
         load_spec(tmp_path / "missing.xml")

@@ -22,6 +22,7 @@ from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.params import OBSTACLE_FORCES, VibroImpactParams
 from vibro.poincare import stroboscopic
+from vibro.systems import VibroImpact
 
 SYSTEMS = ("vibro-impact",)
 LYAPUNOV_METHODS = ("benettin", "tangent")
@@ -141,10 +142,11 @@ class RunResult:
 
 def make_engine(config: RunConfig, omega: np.ndarray, *, samples_per_period: int = 4) -> Engine:
     """The engine ``config`` names, for frequencies omega (n,)."""
+    system = VibroImpact(config.params, config.obstacle_force)
     if config.engine == "reference":
-        return ReferenceEngine(config.params, omega, obstacle_force=config.obstacle_force)
+        return ReferenceEngine(system, omega)
     return MujocoEngine(
-        config.params,
+        system,
         omega,
         options=config.model,
         samples_per_period=samples_per_period,

@@ -1,10 +1,10 @@
-"""MuJoCo engine: the MJCF model stepped in one ``mujoco.batch.Batch`` on all cores.
+"""MuJoCo engine: a system's MJCF model stepped in one ``mujoco.batch.Batch`` on all cores.
 
 Each simulation has its own excitation frequency and its own timestep
 dt = T / N, with N a multiple of 4 (and of the samples per period), so that the
 stroboscopic section t_k = (1 + 4k) T / 4 falls exactly on a step. The forcing
-a sin(wt) enters as ctrl = sin(w t_j) at the start of step j (the motors' gears
-are the amplitudes), held over the step, and is passed to ``Batch.rollout`` in
+a sin(wt) enters as ctrl = sin(w t_j) of the system's forcing actuators at the
+start of step j (their gears are the amplitudes), held over the step, and is passed to ``Batch.rollout`` in
 chunks, so that no Python code runs per step.
 """
 
@@ -19,19 +19,17 @@ from mujoco.batch import Batch
 
 from vibro.engines.base import Segment, failure_mask, period
 from vibro.errors import VibroError
-from vibro.models import ModelOptions, build_model
-from vibro.params import VibroImpactParams
+from vibro.models import ModelOptions
+from vibro.systems.base import System
 
 CHUNK = 2048  # steps per rollout call: bounds the recording buffers
-POSITION_LIMIT = 1e3  # m
-VELOCITY_LIMIT = 1e5  # m/s
 
 
 class MujocoEngine:
-    """n MuJoCo simulations of the vibro-impact model, one omega each.
+    """n MuJoCo simulations of a system's model, one omega each.
 
     Args:
-      params: the physical parameters, written into the MJCF through MjSpec.
+      system: the system; its parameters are written into the MJCF through MjSpec.
       omega: (n,) excitation frequencies, rad/s.
       options: obstacle variant, target timestep (s) and integrator. The timestep
         used is the largest T / N <= options.timestep with N a multiple of
@@ -45,7 +43,7 @@ class MujocoEngine:
 
     def __init__(
         self,
-        params: VibroImpactParams,
+        system: System,
         omega: np.ndarray,
         *,
         options: ModelOptions | None = None,
@@ -54,7 +52,7 @@ class MujocoEngine:
         nthread: int = 0,
     ) -> None:
         options = options or ModelOptions()
-        self.params = params
+        self.system = system
         self.options = options
         self._settings = dict(
             options=options,
@@ -63,14 +61,16 @@ class MujocoEngine:
             nthread=nthread,
         )
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        self.model = build_model(params, options, path=model_path)
+        self.model = system.build_model(options, model_path)
+        self.forcing = np.zeros(self.model.nu)
+        self.forcing[[self.model.actuator(a).id for a in system.forcing_actuators]] = 1.0
+        self.limits = system.runaway_limits()
         grain = math.lcm(4, samples_per_period)
         T = period(self.omega)
         self.steps_per_period = grain * np.ceil(T / (grain * options.timestep)).astype(np.int64)
         self.dt = T / self.steps_per_period
         self.batch = Batch(self.model, nsim=len(self.omega), nthread=nthread)
         self.batch.expand("opt.timestep")[:] = self.dt
-        self._x2 = self.model.joint("x2").dofadr[0]
 
     @property
     def nthread(self) -> int:
@@ -78,7 +78,7 @@ class MujocoEngine:
 
     def with_omega(self, omega: np.ndarray) -> MujocoEngine:
         """The same engine and settings for other frequencies (n',)."""
-        return MujocoEngine(self.params, omega, **self._settings)
+        return MujocoEngine(self.system, omega, **self._settings)
 
     def advance(
         self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, *, samples: int = 1
@@ -121,7 +121,7 @@ class MujocoEngine:
             try:
                 rec = batch.rollout(
                     nstep,
-                    control=np.repeat(ctrl[:, :, None], self.model.nu, axis=2),
+                    control=ctrl[:, :, None] * self.forcing,
                     record=("qpos", "qvel", "qfrc_constraint"),
                     ids=act,
                 )
@@ -138,11 +138,12 @@ class MujocoEngine:
             sim, col = np.nonzero(take)
             slot = k[sim, col] // stride[act][sim] - 1
             out[act[sim], slot] = traj[sim, col]
-            force[act[sim], slot] = self._obstacle_force(traj, rec["qfrc_constraint"])[sim, col]
+            impact = self.system.mujoco_impact_force(self.options, traj, rec["qfrc_constraint"])
+            force[act[sim], slot] = impact[sim, col]
             done[act] += nstep
 
             warned = batch.warning[act, :, 1].any(axis=1)
-            runaway = failure_mask(traj, position_limit=POSITION_LIMIT, velocity_limit=VELOCITY_LIMIT)
+            runaway = failure_mask(traj, position_limit=self.limits[0], velocity_limit=self.limits[1])
             for i in act[warned | runaway]:
                 failed[i] = True
                 reason[i] = self._warning_text(i) or "diverged: non-finite or runaway state"
@@ -150,13 +151,6 @@ class MujocoEngine:
         force[failed] = np.nan
         t = (step0[:, None] + stride[:, None] * np.arange(1, samples + 1)) * self.dt[:, None]
         return Segment(t=t, state=out, force=force, failed=failed, reason=reason.astype(str))
-
-    def _obstacle_force(self, traj: np.ndarray, qfrc_constraint: np.ndarray) -> np.ndarray:
-        """(m, s) obstacle force on m2, N, >= 0 when pushing back."""
-        if self.options.obstacle == "spring":
-            x2 = traj[..., 2]
-            return np.where(x2 > self.params.B, self.params.c3 * (x2 - self.params.B), 0.0)
-        return -qfrc_constraint[..., self._x2]
 
     def _warning_text(self, sim: int) -> str:
         counts = self.batch.warning[sim, :, 1]

@@ -1,18 +1,20 @@
-"""The penalty-spring ODE of the seed, solved exactly region by region.
+"""Piecewise-linear systems (the seed's penalty-spring ODE), solved exactly region by region.
 
-In each region (free flight x2 <= B, contact x2 > B) the system is linear with
-sinusoidal forcing. Augmenting the state with (sin wt, cos wt, 1) makes it
+In each region (for the vibro-impact oscillator: free flight x2 <= B, contact
+x2 > B) the system is linear with sinusoidal forcing. Augmenting the state with (sin wt, cos wt, 1) makes it
 homogeneous, z' = G z with a constant 7 x 7 generator G, so
 
     z(t + s) = Re(V exp(L s) V^-1) z(t),      G = V diag(L) V^-1,
 
-is exact for any s. The switch x2 = B is located as an event by safeguarded
+is exact for any s. A switch (x2 = B) is located as an event by safeguarded
 Newton on that closed form; steps inside a region only bound the spacing of
-the event checks (at most one extremum of x2 per step), never the accuracy.
+the event checks (at most one extremum of a surface function per step), never
+the accuracy.
 
 The tangent (variational) flow uses the same propagator on (dx, 0, 0, 0); at a
 switch it is mapped by the saltation matrix S = I + (f+ - f-) n^T / (n^T f-),
-n = grad(x2 - B), which is the identity for the continuous "offset" force.
+n the surface normal; it is the identity where the vector field is continuous
+(the "offset" obstacle force).
 """
 
 from __future__ import annotations
@@ -21,85 +23,47 @@ import numpy as np
 
 from vibro.engines.base import Segment, failure_mask, period
 from vibro.errors import VibroError
-from vibro.params import OBSTACLE_FORCES, VibroImpactParams
+from vibro.systems.base import System
 
-FREE, CONTACT = 0, 1
 # phase advanced per check step, rad, at the region's fastest rate
 DEFAULT_RESOLUTION = 0.1
-POSITION_LIMIT = 1e3  # m
-VELOCITY_LIMIT = 1e5  # m/s
 
 
 class ReferenceEngine:
-    """Exact piecewise-linear solution for n excitation frequencies.
+    """Exact piecewise-linear solution of a ``System`` for n excitation frequencies.
 
     Args:
-      params: the physical parameters.
+      system: the system (parameters, regions, switching surfaces).
       omega: (n,) excitation frequencies, rad/s.
-      obstacle_force: "offset" for c3 (x2 - B), "literal" for c3 x2 as printed.
       resolution: phase per event-check step, rad; smaller only adds checks.
     """
 
     name = "reference"
 
-    def __init__(
-        self,
-        params: VibroImpactParams,
-        omega: np.ndarray,
-        *,
-        obstacle_force: str = "offset",
-        resolution: float = DEFAULT_RESOLUTION,
-    ) -> None:
-        if obstacle_force not in OBSTACLE_FORCES:
-            raise VibroError(
-                f"obstacle_force: unknown {obstacle_force!r}; accepted: {', '.join(OBSTACLE_FORCES)}"
-            )
+    def __init__(self, system: System, omega: np.ndarray, *, resolution: float = DEFAULT_RESOLUTION) -> None:
         if not 0 < resolution <= 0.5:
             raise VibroError(f"resolution: must be in (0, 0.5] rad, got {resolution}")
-        self.params = params
+        self.system = system
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        self.obstacle_force = obstacle_force
-        self.generator = np.stack(
-            [[self._generator(w, region) for region in (FREE, CONTACT)] for w in self.omega]
-        )  # (n, 2, 7, 7)
+        self.resolution = resolution
+        self.generator = np.stack([system.generators(w) for w in self.omega])  # (n, R, 7, 7)
         self.eigval, self.eigvec = np.linalg.eig(self.generator)
         cond = np.linalg.cond(self.eigvec)
         if not np.all(cond < 1e10):
-            i = int(np.argmax(cond))
+            i = int(np.unravel_index(np.argmax(cond), cond.shape)[0])
             raise VibroError(
                 f"omega={self.omega[i]:g}: the forcing is resonant with an undamped mode; "
                 "the exact solution is not diagonalisable (add damping or change omega)"
             )
         self.eigvec_inv = np.linalg.inv(self.eigvec)
-        self.resolution = resolution
-        self.step = resolution / np.abs(self.eigval).max(axis=-1)  # (n, 2) s
+        self.step = resolution / np.abs(self.eigval).max(axis=-1)  # (n, R) s
+        self.normals = np.array([sf.normal for sf in system.surfaces], dtype=float)  # (J, 4)
+        self.offsets = np.array([sf.offset for sf in system.surfaces], dtype=float)  # (J,)
+        self.limits = system.runaway_limits()
 
     def with_omega(self, omega: np.ndarray) -> ReferenceEngine:
         """The same engine and settings for other frequencies (n',)."""
-        return ReferenceEngine(
-            self.params, omega, obstacle_force=self.obstacle_force, resolution=self.resolution
-        )
-
-    # -- model ---------------------------------------------------------------------------
-    def _generator(self, omega: float, region: int) -> np.ndarray:
-        p = self.params
-        k3 = p.c3 if region == CONTACT else 0.0
-        offset = p.B if self.obstacle_force == "offset" else 0.0
-        g = np.zeros((7, 7))
-        g[0, 1] = 1.0
-        g[1, :] = [-(p.c1 + p.c2), -(p.b1 + p.b2), p.c2, p.b2, p.a1, 0.0, 0.0]
-        g[1] /= p.m1
-        g[2, 3] = 1.0
-        g[3, :] = [p.c2, p.b2, -(p.c2 + k3), -p.b2, p.a2, 0.0, k3 * offset]
-        g[3] /= p.m2
-        g[4, 5], g[5, 4] = omega, -omega
-        return g
-
-    def obstacle_force_of(self, x2: np.ndarray) -> np.ndarray:
-        """Obstacle force on m2 (N, >= 0 when pushing back) for positions x2 (m)."""
-        p = self.params
-        offset = p.B if self.obstacle_force == "offset" else 0.0
-        return np.where(x2 > p.B, p.c3 * (x2 - offset), 0.0)
+        return ReferenceEngine(self.system, omega, resolution=self.resolution)
 
     # -- stepping interface --------------------------------------------------------------
     def advance(
@@ -116,6 +80,11 @@ class ReferenceEngine:
         return self._run(state, q0, nq, 1, tangent=tangent)
 
     # -- integration ---------------------------------------------------------------------
+    def region_of(self, state: np.ndarray) -> np.ndarray:
+        """(n,) region index of states (n, 4): bit j set beyond surface j."""
+        beyond = state @ self.normals.T > self.offsets
+        return (beyond * (1 << np.arange(len(self.offsets)))).sum(axis=-1)
+
     def _run(self, state, q0, nq, samples, tangent):
         n = len(self.omega)
         state = np.asarray(state, dtype=float).reshape(n, 4)
@@ -131,13 +100,13 @@ class ReferenceEngine:
         if tangent is not None:
             z[:, :4, 1] = tangent
         t = t0.copy()
-        region = np.where(state[:, 2] > self.params.B, CONTACT, FREE)
+        region = self.region_of(np.nan_to_num(state))
         out = np.full((n, samples, 4), np.nan)
         done = np.zeros(n, dtype=int)  # samples recorded per simulation
         failed = ~np.isfinite(state).all(axis=1)
         reason = np.where(failed, "non-finite initial state", "").astype(object)
         rows = np.arange(n)
-        B = self.params.B
+        bits = 1 << np.arange(len(self.offsets))
         while True:
             act = rows[(done < samples) & ~failed]
             if act.size == 0:
@@ -147,35 +116,39 @@ class ReferenceEngine:
             tau = np.minimum(self.step[act, reg], target - t[act])
             z_old = z[act]
             z_new = self._flow(act, reg, z_old, tau)
-            g_new = z_new[:, 2, 0] - B
-            v_old, v_new = z_old[:, 3, 0], z_new[:, 3, 0]
-            free = reg == FREE
-            suspect = np.where(
-                free, (g_new > 0) | ((v_old > 0) & (v_new < 0)), (g_new <= 0) | ((v_old < 0) & (v_new > 0))
-            )
+            # leaving a region: a surface function changes sign, or turns back inside the step
+            sign = np.where(reg[:, None] & bits, -1.0, 1.0)  # (m, J): + where below surface j
+            g_new = sign * (z_new[:, :4, 0] @ self.normals.T - self.offsets)
+            slope_old = sign * (self._rate(act, reg, z_old) @ self.normals.T)
+            slope_new = sign * (self._rate(act, reg, z_new) @ self.normals.T)
+            suspect = ((g_new > 0) | ((slope_old > 0) & (slope_new < 0))).any(axis=1)
             for j in np.flatnonzero(suspect):
                 i = act[j]
-                s = self._event_time(i, region[i], z_old[j, :, 0], tau[j])
-                if s is None:
+                hit = self._event(i, region[i], z_old[j, :, 0], tau[j])
+                if hit is None:
                     continue
-                z_new[j] = self._flow(np.array([i]), np.array([region[i]]), z_old[j][None], np.array([s]))[0]
+                s, surface = hit
+                one = np.array([i])
+                z_new[j] = self._flow(one, np.array([region[i]]), z_old[j][None], np.array([s]))[0]
+                new_region = region[i] ^ bits[surface]
                 if tangent is not None:
-                    z_new[j, :4, 1] = self._saltation(i, region[i], z_new[j, :, 0]) @ z_new[j, :4, 1]
-                region[i] = 1 - region[i]
+                    salt = self._saltation(i, region[i], new_region, surface, z_new[j, :, 0])
+                    z_new[j, :4, 1] = salt @ z_new[j, :4, 1]
+                region[i] = new_region
                 tau[j] = s
             reached = tau >= target - t[act]
             t[act] = np.where(reached, target, t[act] + tau)
             z[act] = z_new
-            hit = act[reached]
-            if hit.size:
-                w = self.omega[hit] * t[hit]
-                z[hit, 4, 0], z[hit, 5, 0] = np.sin(w), np.cos(w)  # no phase drift
-                out[hit, done[hit]] = z[hit, :4, 0]
-                done[hit] += 1
+            hit_rows = act[reached]
+            if hit_rows.size:
+                w = self.omega[hit_rows] * t[hit_rows]
+                z[hit_rows, 4, 0], z[hit_rows, 5, 0] = np.sin(w), np.cos(w)  # no phase drift
+                out[hit_rows, done[hit_rows]] = z[hit_rows, :4, 0]
+                done[hit_rows] += 1
             bad = failure_mask(
                 z_new[:, :4, :1].transpose(0, 2, 1),
-                position_limit=POSITION_LIMIT,
-                velocity_limit=VELOCITY_LIMIT,
+                position_limit=self.limits[0],
+                velocity_limit=self.limits[1],
             )
             if bad.any():
                 failed[act[bad]] = True
@@ -184,7 +157,7 @@ class ReferenceEngine:
         seg = Segment(
             t=targets,
             state=out,
-            force=self.obstacle_force_of(out[..., 2]),
+            force=self.system.impact_force(out),
             failed=failed,
             reason=reason.astype(str),
         )
@@ -196,40 +169,51 @@ class ReferenceEngine:
         coef *= np.exp(self.eigval[idx, reg] * tau[:, None])[:, :, None]
         return np.einsum("mij,mjk->mik", self.eigvec[idx, reg], coef).real
 
-    def _event_time(self, i: int, reg: int, z0: np.ndarray, tau: float) -> float | None:
-        """First time s in (0, tau] at which x2 crosses B leaving region reg, or None."""
+    def _rate(self, idx, reg, z):
+        """(m, 4) time derivative of the states in z (m, 7, k)."""
+        return np.einsum("mij,mj->mi", self.generator[idx, reg, :4], z[:, :, 0])
+
+    def _event(self, i: int, reg: int, z0: np.ndarray, tau: float) -> tuple[float, int] | None:
+        """Earliest (time in (0, tau], surface) at which the state leaves region reg, or None."""
         lam, vec = self.eigval[i, reg], self.eigvec[i, reg]
         coef = self.eigvec_inv[i, reg] @ z0
-        sign = 1.0 if reg == FREE else -1.0  # sign * (x2 - B) > 0 means leaving
+        best = None
+        for j, (normal, offset) in enumerate(zip(self.normals, self.offsets, strict=True)):
+            sign = -1.0 if (reg >> j) & 1 else 1.0  # sign * (n . s - offset) > 0: leaving
+            row = sign * (normal @ vec[:4])  # (7,) complex
 
-        def g(s: float) -> tuple[float, float]:
-            e = np.exp(lam * s) * coef
-            return sign * ((vec[2] @ e).real - self.params.B), sign * (vec[3] @ e).real
+            def g(s: float, row=row, offset=sign * offset) -> tuple[float, float]:
+                e = np.exp(lam * s) * coef
+                return (row @ e).real - offset, (row @ (lam * e)).real
 
-        def falling(s: float) -> tuple[float, float]:  # > 0 once x2 turns back
-            e = np.exp(lam * s) * coef
-            return -sign * (vec[3] @ e).real, -sign * (vec[3] @ (lam * e)).real
+            def turning(s: float, row=row) -> tuple[float, float]:  # > 0 once g turns back
+                e = np.exp(lam * s) * coef
+                return -(row @ (lam * e)).real, -(row @ (lam * lam * e)).real
 
-        g_end, _ = g(tau)
-        if g_end > 0:
-            return _root(g, 0.0, tau)
-        # both ends inside: leaving happens only around an extremum of x2 inside the step
-        _, slope0 = g(0.0)
-        _, slope1 = g(tau)
-        if not (slope0 > 0 > slope1):
-            return None
-        s_peak = _root(falling, 0.0, tau)
-        if g(s_peak)[0] <= 0:
-            return None
-        return _root(g, 0.0, s_peak)
+            s = _first_crossing(g, turning, tau)
+            if s is not None and (best is None or s < best[0]):
+                best = (s, j)
+        return best
 
-    def _saltation(self, i: int, reg: int, z: np.ndarray) -> np.ndarray:
-        """4 x 4 saltation matrix for leaving region reg at augmented state z (7,)."""
-        f_minus = self.generator[i, reg] @ z
-        f_plus = self.generator[i, 1 - reg] @ z
-        s = np.eye(4)
-        s[:, 2] += (f_plus[:4] - f_minus[:4]) / f_minus[2]
-        return s
+    def _saltation(self, i: int, reg: int, new_reg: int, surface: int, z: np.ndarray) -> np.ndarray:
+        """4 x 4 saltation matrix I + (f+ - f-) n^T / (n . f-) at augmented state z (7,)."""
+        f_minus = self.generator[i, reg, :4] @ z
+        f_plus = self.generator[i, new_reg, :4] @ z
+        normal = self.normals[surface]
+        return np.eye(4) + np.outer(f_plus - f_minus, normal) / (normal @ f_minus)
+
+
+def _first_crossing(g, turning, tau: float) -> float | None:
+    """First root in (0, tau] of g (value, slope), g(0) <= 0, with at most one extremum."""
+    if g(tau)[0] > 0:
+        return _root(g, 0.0, tau)
+    # both ends inside: leaving happens only around an extremum inside the step
+    if not (g(0.0)[1] > 0 > g(tau)[1]):
+        return None
+    s_peak = _root(turning, 0.0, tau)
+    if g(s_peak)[0] <= 0:
+        return None
+    return _root(g, 0.0, s_peak)
 
 
 def _root(fun, a: float, b: float) -> float:

@@ -1,0 +1,68 @@
+"""What an engine needs to know about a system: the ``System`` protocol.
+
+A system is a 2-DOF mechanism with state s = (q1, q1', q2, q2') (SI units),
+harmonically forced at omega, and piecewise linear: switching surfaces
+n . s = offset split the state space into regions, each with its own linear
+vector field. The reference engine solves it exactly from ``generators``; the
+MuJoCo engine steps the MJCF model from ``build_model``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from vibro.models import ModelOptions
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A switching surface normal . s = offset; its bit in the region index is 1 beyond it."""
+
+    normal: tuple[float, float, float, float]
+    offset: float
+    name: str = ""
+
+
+class System(Protocol):
+    """A piecewise-linear, harmonically forced 2-DOF system, with its MJCF model."""
+
+    name: str
+    state_labels: tuple[str, str, str, str]
+    surfaces: tuple[Surface, ...]
+
+    def generators(self, omega: float) -> np.ndarray:
+        """(2**len(surfaces), 7, 7) generators G of z' = G z, z = (s, sin wt, cos wt, 1).
+
+        Region r has bit j set when surface j's function is positive.
+        """
+        ...
+
+    def impact_force(self, state: np.ndarray) -> np.ndarray:
+        """Force of the impact element (obstacle, bump stop) for states (..., 4), N, >= 0."""
+        ...
+
+    def build_model(self, options: ModelOptions, path: Path | str | None = None) -> mujoco.MjModel:
+        """The MJCF model with this system's parameters and ``options`` written into it.
+
+        Its qpos and qvel are (q1, q2) and (q1', q2'); the actuators named in
+        ``forcing_actuators`` apply gear * sin(wt).
+        """
+        ...
+
+    @property
+    def forcing_actuators(self) -> tuple[str, ...]: ...
+
+    def mujoco_impact_force(
+        self, options: ModelOptions, state: np.ndarray, qfrc_constraint: np.ndarray
+    ) -> np.ndarray:
+        """(m, s) impact force in a MuJoCo run from states (m, s, 4) and qfrc_constraint."""
+        ...
+
+    def runaway_limits(self) -> tuple[float, float]:
+        """(position m, velocity m/s) beyond which a run counts as diverged."""
+        ...
