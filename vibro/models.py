@@ -84,3 +84,48 @@ def compile_spec(spec: mujoco.MjSpec, options: ModelOptions) -> mujoco.MjModel:
 
 def one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
+
+
+def direct_solref(stiffness: float, inverse_mass: float, options: ModelOptions) -> tuple[float, float]:
+    """Direct-format solref (-stiffness, -damping) for a penalty spring ``stiffness`` N/m.
+
+    inverse_mass: A = J M^-1 J^T of the constraint, 1/kg (exact with ``diagexact``).
+    With the impedance at mjMINIMP the constraint force is then stiffness * penetration.
+    """
+    return (-stiffness * inverse_mass, -options.contact_damping)
+
+
+def write_obstacle(
+    spec: mujoco.MjSpec,
+    geoms: Sequence[str],
+    options: ModelOptions,
+    solref: tuple[float, float],
+    *,
+    enabled: bool = True,
+) -> None:
+    """Make ``geoms`` the normal-only contact pair of the obstacle variant in ``options``.
+
+    They collide for "contact" and "mujoco-default" (with MuJoCo's default solref and
+    solimp there, ``solref`` at minimal impedance otherwise), and only when ``enabled``.
+    """
+    collide = enabled and options.obstacle in ("contact", "mujoco-default")
+    for name in geoms:
+        geom = spec.geom(name)
+        geom.contype = geom.conaffinity = int(collide)
+        geom.condim = 1
+        geom.margin = geom.gap = 0.0
+        if options.obstacle == "mujoco-default":
+            geom.solref, geom.solimp = DEFAULT_SOLREF, DEFAULT_SOLIMP
+        else:
+            geom.solref, geom.solimp = solref, MIN_SOLIMP
+
+
+def add_deadband_spring(
+    spec: mujoco.MjSpec, name: str, coefs: Mapping[str, float], stiffness: float, free: tuple[float, float]
+) -> None:
+    """A fixed tendon sum(coef * joint) with a spring that is slack on the interval ``free`` (m)."""
+    tendon = spec.add_tendon(name=name)
+    for joint, coef in coefs.items():
+        tendon.wrap_joint(joint, coef)
+    tendon.stiffness[0] = stiffness
+    tendon.springlength = list(free)

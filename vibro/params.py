@@ -35,17 +35,7 @@ class VibroImpactParams:
     stiffness_factor: float = 1000.0  # c3 / c1
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise VibroError(f"{f.name}: expected a number, got {value!r}")
-            if not math.isfinite(value):
-                raise VibroError(f"{f.name}: must be finite, got {value}")
-            lower, strict = _LOWER_BOUNDS.get(f.name, (None, False))
-            if lower is not None and (value <= lower if strict else value < lower):
-                relation = ">" if strict else ">="
-                raise VibroError(f"{f.name}: must be {relation} {lower:g}, got {value:g}")
-            object.__setattr__(self, f.name, float(value))
+        _validate(self, _LOWER_BOUNDS)
 
     @property
     def c3(self) -> float:
@@ -70,6 +60,72 @@ _LOWER_BOUNDS = {
     "b2": (0.0, False),
     "stiffness_factor": (0.0, True),
 }
+
+
+@dataclass(frozen=True, kw_only=True)
+class QuarterCarParams:
+    """The seed's quarter car: unsprung m1 on the tyre c1, sprung m2 on the suspension c2.
+
+    The road z0 = a sin(wt), wavelength L, enters as the force c1 z0 on m1 (the
+    tyre is undamped). The damper is b_rebound for suspension extension,
+    (z2 - z1)' > 0, and b_compression otherwise. The optional bump stop is a
+    spring bump_stiffness (z1 - z2 - clearance) between the masses once the
+    suspension is compressed beyond ``clearance`` from static equilibrium;
+    bump_stiffness = 0 means no bump stop.
+    """
+
+    m1: float = 28.0  # kg, unsprung mass (wheel, axle)
+    m2: float = 280.0  # kg, sprung mass (quarter body)
+    c1: float = 170000.0  # N/m, tyre
+    c2: float = 24123.21  # N/m, suspension spring
+    b_rebound: float = 2300.0  # N*s/m, damper in extension
+    b_compression: float = 1351.0  # N*s/m, damper in compression
+    a: float = 0.01  # m, road amplitude (not in the paper)
+    L: float = 5.0  # m, road wavelength: omega = 2 pi v / L (not in the paper)
+    bump_stiffness: float = 0.0  # N/m, 0: no bump stop
+    clearance: float = 0.02  # m, suspension compression z1 - z2 at which the bump stop engages
+
+    def __post_init__(self) -> None:
+        _validate(self, _QUARTER_CAR_BOUNDS)
+
+    def replace(self, **changes: float) -> QuarterCarParams:
+        """A copy with the named fields changed (validated)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+
+_QUARTER_CAR_BOUNDS = {
+    "m1": (0.0, True),
+    "m2": (0.0, True),
+    "c1": (0.0, True),
+    "c2": (0.0, True),
+    "b_rebound": (0.0, False),
+    "b_compression": (0.0, False),
+    "a": (0.0, False),
+    "L": (0.0, True),
+    "bump_stiffness": (0.0, False),
+    "clearance": (0.0, False),
+}
+
+
+def _validate(params, bounds: Mapping[str, tuple[float, bool]]) -> None:
+    """Check every field of a frozen params dataclass is a finite number within ``bounds``; store floats.
+
+    bounds: name -> (lower bound, strict).
+    """
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise VibroError(f"{f.name}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise VibroError(f"{f.name}: must be finite, got {value}")
+        lower, strict = bounds.get(f.name, (None, False))
+        if lower is not None and (value <= lower if strict else value < lower):
+            relation = ">" if strict else ">="
+            raise VibroError(f"{f.name}: must be {relation} {lower:g}, got {value:g}")
+        object.__setattr__(params, f.name, float(value))
 
 
 def parse_overrides(items: Iterable[str], cls: type = VibroImpactParams) -> dict[str, float]:

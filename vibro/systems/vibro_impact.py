@@ -15,13 +15,14 @@ import numpy as np
 
 from vibro.errors import VibroError
 from vibro.models import (
-    DEFAULT_SOLIMP,
-    DEFAULT_SOLREF,
     MIN_SOLIMP,
     MJCF_DIR,
     ModelOptions,
+    add_deadband_spring,
     compile_spec,
+    direct_solref,
     load_spec,
+    write_obstacle,
 )
 from vibro.params import OBSTACLE_FORCES, VibroImpactParams
 from vibro.systems.base import Surface
@@ -47,6 +48,7 @@ class VibroImpact:
     name = "vibro-impact"
     state_labels = ("x1", "x1'", "x2", "x2'")
     forcing_actuators = ("F1", "F2")
+    params_type = VibroImpactParams
 
     def __post_init__(self) -> None:
         if self.obstacle_force not in OBSTACLE_FORCES:
@@ -118,16 +120,8 @@ class VibroImpact:
         contact_x = spec.body("m2").pos[0] + impactor.pos[0] + impactor.size[0]
         spec.body("wall").pos[0] = contact_x + p.B - wall.pos[0]
 
-        solref = (-p.c3 / p.m2, -options.contact_damping)
-        geoms_collide = options.obstacle in ("contact", "mujoco-default")
-        for geom in (impactor, wall):
-            geom.contype = geom.conaffinity = int(geoms_collide)
-            geom.condim = 1
-            geom.margin = geom.gap = 0.0
-            if options.obstacle == "mujoco-default":
-                geom.solref, geom.solimp = DEFAULT_SOLREF, DEFAULT_SOLIMP
-            else:
-                geom.solref, geom.solimp = solref, MIN_SOLIMP
+        solref = direct_solref(p.c3, 1.0 / p.m2, options)
+        write_obstacle(spec, ("impactor", "wall"), options, solref)
 
         if options.obstacle == "limit":
             x2.limited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -136,7 +130,4 @@ class VibroImpact:
             x2.margin = 0.0
         elif options.obstacle == "spring":
             # dead-band spring: no force for x2 in [-1000, B], c3 (x2 - B) beyond B
-            tendon = spec.add_tendon(name="obstacle_spring")
-            tendon.wrap_joint("x2", 1.0)
-            tendon.stiffness[0] = p.c3
-            tendon.springlength = [-1e3, p.B]
+            add_deadband_spring(spec, "obstacle_spring", {"x2": 1.0}, p.c3, (-1e3, p.B))
