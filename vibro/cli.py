@@ -17,7 +17,8 @@ from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES, make_params, parse_overrides
 from vibro.poincare import detect_period
-from vibro.simulate import LYAPUNOV_METHODS, SYSTEMS, RunConfig, save_run, simulate
+from vibro.simulate import LYAPUNOV_METHODS, SYSTEM_TYPES, SYSTEMS, RunConfig, save_run, simulate
+from vibro.systems.quarter_car import speed_to_omega
 
 DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE with --lyapunov
 
@@ -66,7 +67,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=OBSTACLE_FORCES,
         help="reference obstacle force: c3 (x2 - B) or c3 x2 (default: offset)",
     )
-    sim.add_argument("--omega", type=_number, required=True, help="excitation frequency, rad/s")
+    drive = sim.add_mutually_exclusive_group(required=True)
+    drive.add_argument("--omega", type=_number, help="excitation frequency, rad/s")
+    drive.add_argument(
+        "--speed", type=_number, help="quarter car: vehicle speed v, m/s (omega = 2 pi v / L, L a --param)"
+    )
     sim.add_argument(
         "--transient",
         type=_number,
@@ -119,7 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="override a physical parameter (m1 m2 c1 c2 b1 b2 a1 a2 B stiffness_factor), repeatable",
+        help="override a physical parameter, repeatable: vibro-impact m1 m2 c1 c2 b1 b2 a1 a2 B "
+        "stiffness_factor; quarter-car m1 m2 c1 c2 b_rebound b_compression a L bump_stiffness clearance",
     )
     sim.add_argument("--model", type=Path, help="an MJCF file to use instead of the bundled one")
     sim.add_argument("--out", type=Path, help="save trajectory, section points and config (.npz)")
@@ -130,11 +136,18 @@ def build_parser() -> argparse.ArgumentParser:
 def run_simulate(args: argparse.Namespace) -> int:
     if args.out is not None:
         _check_writable(args.out, "out")
+    params_type = SYSTEM_TYPES[args.system][0]
+    params = make_params(parse_overrides(args.param, params_type), params_type)
+    omega = args.omega
+    if args.speed is not None:
+        if args.system != "quarter-car":
+            raise VibroError(f"speed: only for --system quarter-car; {args.system} takes --omega")
+        omega = speed_to_omega(args.speed, params.L)
     config = RunConfig(
         system=args.system,
         engine=args.engine,
-        omega=args.omega,
-        params=make_params(parse_overrides(args.param)),
+        omega=omega,
+        params=params,
         model=ModelOptions(obstacle=args.obstacle, timestep=args.dt, integrator=args.integrator),
         obstacle_force=args.obstacle_force,
         transient=args.transient,
@@ -164,15 +177,17 @@ def _print_summary(result, summary: dict) -> None:
     c = result.config
     dt = "exact" if math.isnan(result.dt) else f"dt={result.dt:.4g} s, {c.model.integrator}"
     obstacle = c.model.obstacle if c.engine == "mujoco" else f"penalty ({c.obstacle_force})"
-    print(f"{c.system}  engine={c.engine}  obstacle={obstacle}  omega={c.omega:g} rad/s  {dt}")
+    speed = "" if c.speed is None else f" (v={c.speed:g} m/s)"
+    print(f"{c.system}  engine={c.engine}  obstacle={obstacle}  omega={c.omega:g} rad/s{speed}  {dt}")
     if result.failed:
         print(f"status: diverged: {result.reason}")
         return
     k = detect_period(result.poincare)
     kind = f"period-{k}" if k else "no period found (chaotic or quasi-periodic?)"
     print(f"section points: {len(result.poincare)} kept after {c.transient:g} s; {kind}")
+    labels = SYSTEM_TYPES[c.system][1](c).state_labels
     for p in result.poincare[-min(5, len(result.poincare)) :]:
-        print("  x1={:+.8f} x1'={:+.8f} x2={:+.8f} x2'={:+.8f}".format(*p))
+        print("  " + " ".join(f"{label}={value:+.8f}" for label, value in zip(labels, p, strict=True)))
     if result.lle is not None:
         print(f"LLE: {result.lle:+.4f} 1/s ({summary['lle_method']}, {c.lyapunov_time:g} s)")
     print(f"wall time: {result.wall_time:.2f} s")

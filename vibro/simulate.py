@@ -10,6 +10,7 @@ import dataclasses
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,11 +21,17 @@ from vibro.engines import ENGINES, MujocoEngine, ReferenceEngine
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
-from vibro.params import OBSTACLE_FORCES, VibroImpactParams
+from vibro.params import OBSTACLE_FORCES, QuarterCarParams, VibroImpactParams
 from vibro.poincare import stroboscopic
-from vibro.systems import VibroImpact
+from vibro.systems import QuarterCar, System, VibroImpact
+from vibro.systems.quarter_car import omega_to_speed
 
-SYSTEMS = ("vibro-impact",)
+# system name -> (its parameter class, the system a config describes)
+SYSTEM_TYPES: dict[str, tuple[type, Callable[[RunConfig], System]]] = {
+    "vibro-impact": (VibroImpactParams, lambda c: VibroImpact(c.params, c.obstacle_force)),
+    "quarter-car": (QuarterCarParams, lambda c: QuarterCar(c.params)),
+}
+SYSTEMS = tuple(SYSTEM_TYPES)
 LYAPUNOV_METHODS = ("benettin", "tangent")
 
 
@@ -36,12 +43,13 @@ class RunConfig:
     periods: kept section points (forcing periods).
     sample_dt: spacing of the kept trajectory samples, s (rounded to T / 4m).
     lyapunov_time: seconds over which the LLE is averaged, 0 for no LLE.
+    params: the system's parameter class (``SYSTEM_TYPES``); None for its defaults.
     """
 
     system: str = "vibro-impact"
     engine: str = "mujoco"
     omega: float = 1.3
-    params: VibroImpactParams = field(default_factory=VibroImpactParams)
+    params: VibroImpactParams | QuarterCarParams | None = None
     model: ModelOptions = field(default_factory=ModelOptions)
     obstacle_force: str = "offset"
     transient: float = 150.0
@@ -54,6 +62,11 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         _choice("system", self.system, SYSTEMS)
+        params_type = SYSTEM_TYPES[self.system][0]
+        if self.params is None:
+            object.__setattr__(self, "params", params_type())
+        elif not isinstance(self.params, params_type):
+            raise VibroError(f"params: {self.system} needs {params_type.__name__}, got {self.params!r}")
         _choice("engine", self.engine, ENGINES)
         _choice("obstacle-force", self.obstacle_force, OBSTACLE_FORCES)
         if self.lyapunov_method:
@@ -68,6 +81,8 @@ class RunConfig:
             raise VibroError(
                 f"initial-state: expected 4 finite numbers x1,x1',x2,x2', got {self.initial_state}"
             )
+        if self.system == "quarter-car" and self.obstacle_force != "offset":
+            raise VibroError("obstacle-force: the quarter car's bump stop has only the 'offset' form")
         if self.engine == "mujoco" and self.obstacle_force != "offset":
             raise VibroError(
                 "obstacle-force: MuJoCo's obstacle is c3 (x2 - B); 'literal' needs --engine reference"
@@ -82,6 +97,13 @@ class RunConfig:
             return self.lyapunov_method
         return "tangent" if self.engine == "reference" else "benettin"
 
+    @property
+    def speed(self) -> float | None:
+        """Vehicle speed omega L / (2 pi), m/s, for the quarter car; None for other systems."""
+        if not isinstance(self.params, QuarterCarParams):
+            return None
+        return float(omega_to_speed(self.omega, self.params.L))
+
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["initial_state"] = list(self.initial_state)
@@ -90,7 +112,7 @@ class RunConfig:
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
         d = dict(d)
-        d["params"] = VibroImpactParams(**d["params"])
+        d["params"] = SYSTEM_TYPES[d.get("system", "vibro-impact")][0](**d["params"])
         d["model"] = ModelOptions(**d["model"])
         d["initial_state"] = tuple(d["initial_state"])
         return cls(**d)
@@ -127,6 +149,7 @@ class RunResult:
             "obstacle": self.config.model.obstacle if self.config.engine == "mujoco" else None,
             "obstacle_force": self.config.obstacle_force,
             "omega": self.config.omega,
+            "speed": self.config.speed,
             "dt": None if math.isnan(self.dt) else self.dt,
             "integrator": self.config.model.integrator if self.config.engine == "mujoco" else None,
             "status": "diverged" if self.failed else "ok",
@@ -142,7 +165,7 @@ class RunResult:
 
 def make_engine(config: RunConfig, omega: np.ndarray, *, samples_per_period: int = 4) -> Engine:
     """The engine ``config`` names, for frequencies omega (n,)."""
-    system = VibroImpact(config.params, config.obstacle_force)
+    system = SYSTEM_TYPES[config.system][1](config)
     if config.engine == "reference":
         return ReferenceEngine(system, omega)
     return MujocoEngine(
