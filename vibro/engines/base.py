@@ -43,7 +43,13 @@ class Engine(Protocol):
     omega: np.ndarray  # (n,) rad/s
 
     def advance(
-        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, *, samples: int = 1
+        self,
+        state: np.ndarray,
+        q0: np.ndarray,
+        nq: int | np.ndarray,
+        *,
+        samples: int = 1,
+        active: np.ndarray | None = None,
     ) -> Segment:
         """Advance each state from t = q0 T / 4 by nq quarter periods.
 
@@ -52,6 +58,8 @@ class Engine(Protocol):
           q0: (n,) integer start times in quarter periods.
           nq: quarter periods to advance, an int or one per simulation (n,).
           samples: evenly spaced samples to return over (t0, t1], t1 included.
+          active: (n,) bool, or None for all; inactive simulations do not move
+            (their samples repeat the initial state).
         """
         ...
 

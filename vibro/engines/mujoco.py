@@ -81,7 +81,13 @@ class MujocoEngine:
         return MujocoEngine(self.system, omega, **self._settings)
 
     def advance(
-        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, *, samples: int = 1
+        self,
+        state: np.ndarray,
+        q0: np.ndarray,
+        nq: int | np.ndarray,
+        *,
+        samples: int = 1,
+        active: np.ndarray | None = None,
     ) -> Segment:
         """Advance from t = q0 T/4 by nq quarter periods; see ``Engine.advance``.
 
@@ -111,8 +117,10 @@ class MujocoEngine:
         reason = np.where(failed, "non-finite initial state", "").astype(object)
         done = np.zeros(n, dtype=np.int64)  # steps taken
         rows = np.arange(n)
+        idle = np.zeros(n, dtype=bool) if active is None else ~np.asarray(active, dtype=bool)
+        out[idle] = state[idle, None]
         while True:
-            act = rows[(done < steps) & ~failed]
+            act = rows[(done < steps) & ~failed & ~idle]
             if act.size == 0:
                 break
             nstep = int(min(CHUNK, (steps[act] - done[act]).min()))

@@ -67,17 +67,23 @@ class ReferenceEngine:
 
     # -- stepping interface --------------------------------------------------------------
     def advance(
-        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, *, samples: int = 1
+        self,
+        state: np.ndarray,
+        q0: np.ndarray,
+        nq: int | np.ndarray,
+        *,
+        samples: int = 1,
+        active: np.ndarray | None = None,
     ) -> Segment:
         """Advance from t = q0 T/4 by nq quarter periods; see ``Engine.advance``."""
-        segment, _ = self._run(state, q0, nq, samples, tangent=None)
+        segment, _ = self._run(state, q0, nq, samples, tangent=None, active=active)
         return segment
 
     def advance_tangent(
         self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, tangent: np.ndarray
     ) -> tuple[Segment, np.ndarray]:
         """As ``advance`` with one sample, also carrying tangent vectors (n, 4) along."""
-        return self._run(state, q0, nq, 1, tangent=tangent)
+        return self._run(state, q0, nq, 1, tangent=tangent, active=None)
 
     # -- integration ---------------------------------------------------------------------
     def region_of(self, state: np.ndarray) -> np.ndarray:
@@ -85,7 +91,7 @@ class ReferenceEngine:
         beyond = state @ self.normals.T > self.offsets
         return (beyond * (1 << np.arange(len(self.offsets)))).sum(axis=-1)
 
-    def _run(self, state, q0, nq, samples, tangent):
+    def _run(self, state, q0, nq, samples, tangent, active):
         n = len(self.omega)
         state = np.asarray(state, dtype=float).reshape(n, 4)
         q0 = np.broadcast_to(np.asarray(q0), (n,))
@@ -107,8 +113,10 @@ class ReferenceEngine:
         reason = np.where(failed, "non-finite initial state", "").astype(object)
         rows = np.arange(n)
         bits = 1 << np.arange(len(self.offsets))
+        idle = np.zeros(n, dtype=bool) if active is None else ~np.asarray(active, dtype=bool)
+        out[idle] = state[idle, None]
         while True:
-            act = rows[(done < samples) & ~failed]
+            act = rows[(done < samples) & ~failed & ~idle]
             if act.size == 0:
                 break
             reg = region[act]
