@@ -1,0 +1,1 @@
+"""Visualisation back ends. ``vibro.viz.rerun`` replays runs in the Rerun viewer (imported on demand)."""

@@ -1,0 +1,589 @@
+"""Replay runs and bifurcation diagrams in the Rerun viewer; the only module that imports ``rerun``.
+
+``rerun`` is imported inside the functions, so ``import vibro`` stays fast and a
+missing rerun-sdk is a one-line ``VibroError``. Units: s, m, m/s, N, rad/s.
+
+Public functions (``rec`` is a ``rerun.RecordingStream``)::
+
+    open_recording(path: Path | str | None = None, *, spawn: bool = False) -> RecordingStream
+        a recording written to the .rrd ``path`` and/or streamed to a newly spawned viewer
+    send_blueprint(rec, *, runs: Mapping[str, RunResult] = {}, bifurcations: Sequence[str] = ()) -> None
+        the default layout for the runs (prefix -> result) and bifurcation prefixes logged in ``rec``
+    close_recording(rec) -> None
+        flush and finish the file
+    log_runs(rec, runs: Mapping[str, RunResult]) -> None
+        each run under ``/{prefix}``, all on the ``sim_time`` timeline, sharing one section view
+    log_bifurcation(rec, omega (n,), poincare (n, k, 4), status (n,), *, prefix: str) -> None
+        x2 at the section against omega under ``/{prefix}``; status is a string per omega,
+        "ok" for a finished run, anything else for a failed one (drawn red on the lower edge)
+    write_runs(runs: Mapping[str, RunResult], path, *, spawn: bool = False) -> None
+        open + blueprint + log_runs + close: ``vibro replay``, ``vibro simulate --rrd``
+    write_bifurcation(path, omega, poincare, status, *, prefix: str = "sweep", spawn: bool = False) -> None
+        the same for one diagram: ``vibro sweep --rrd``
+    replay_indices(t (S,), force (S,), *, rate: float = REPLAY_RATE) -> (m,) int
+        the trajectory samples that are logged
+
+Entities of one run (prefix ``p``), on the ``sim_time`` duration timeline. The
+series are named after the system's state labels (x1, x1', x2, x2' for the
+vibro-impact oscillator, z1 ... for the quarter car, with ' written _dot); only
+the vibro-impact oscillator has a 3D scene::
+
+    /p/scene                 3D, z up: ground, wall at x = 0.61 + B, springs c1 and c2 (line strips)
+    /p/scene/{m1,m2,c1,c2}   posed by Transform3D columns: m1 at x1, m2 at 0.5 + x2 (with its
+                             impactor), each spring by a translation and an x scale
+    /p/scene/contact         a marker on the wall for FLASH_TIME s after each impact begins
+    /p/series/{x1,x1_dot,x2,x2_dot,force}   scalars: m, m/s, m, m/s, N (obstacle force)
+    /p/impacts               one row per impact: its peak force, at the peak's time
+    /p/poincare/points       the section points, one row per section time (x2, x2')
+    /p/poincare/attractor    the kept trajectory in the (x2, x2') plane (static)
+    /section/frame           axes and tick labels of the section view (static)
+
+Replay rate: poses and scalars are logged at REPLAY_RATE (100 Hz), plus every
+sample within one sample of a contact. An impact lasts about 4.5 ms (4 to 5
+samples at the default 1 ms sample_dt), so 100 Hz alone would skip most of them;
+this way each keeps its shape and peak. The full-resolution trajectory is what
+``--out`` saves (.npz).
+
+The section and bifurcation views are 2D views of a frame with drawn axes and
+tick labels in real units. Rerun's 2D view has y pointing down, so the vertical
+quantity is drawn at -y.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from vibro.errors import VibroError
+
+if TYPE_CHECKING:
+    import rerun as rr
+
+    from vibro.simulate import RunResult
+
+TIMELINE = "sim_time"
+REPLAY_RATE = 100.0  # Hz, poses and scalars between impacts
+FLASH_TIME = 0.1  # s, how long the contact marker stays on after an impact begins
+
+# Scene geometry, from mjcf/vibro_impact.xml (m).
+Z = 0.3  # height of the masses
+M1_HALF = 0.1  # m1 box half size
+M2_ORIGIN = 0.5  # m2 is drawn at 0.5 + x2
+M2_HALF = 0.07  # m2 box half size
+IMPACTOR_X, IMPACTOR_R = 0.09, 0.02  # impactor sphere: offset from m2, radius
+WALL_X = 0.61  # the wall plane is at 0.61 + B: the impactor touches it when x2 = B
+GROUND_X = -0.35  # right face of the ground anchor of spring c1
+
+RUN_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40))  # one per run, in order
+M1_COLOR, M2_COLOR = (51, 102, 204), (217, 89, 51)  # rgba of the MJCF geoms
+STEEL, SPRING, FLASH, FAILED = (150, 150, 150), (90, 90, 90), (255, 210, 0), (214, 39, 40)
+FRAME_WIDTH = 1.5  # width of the 2D plot frame (its height is 1)
+
+
+def open_recording(path: Path | str | None = None, *, spawn: bool = False) -> rr.RecordingStream:
+    """A recording written to the .rrd file ``path`` and/or streamed to a spawned viewer."""
+    rr = _rerun()
+    if path is None and not spawn:
+        raise VibroError("rrd: nowhere to send the recording: give a file or open a viewer (--spawn)")
+    rec = rr.RecordingStream("vibro")
+    sinks: list[Any] = []
+    if spawn:
+        try:
+            rr.spawn(connect=False, executable_path=_viewer_executable(), recording=rec)
+        except (RuntimeError, OSError) as exc:
+            raise VibroError(f"spawn: cannot start the Rerun viewer: {exc}") from None
+        sinks.append(rr.GrpcSink())
+    if path is not None:
+        try:
+            sinks.append(rr.FileSink(str(path)))
+            rec.set_sinks(*sinks)
+        except RuntimeError as exc:
+            reason = str(exc).split(": ", 1)[-1].split(" (os error")[0]
+            raise VibroError(f"rrd: cannot write {str(path)!r}: {reason}") from None
+    else:
+        rec.set_sinks(*sinks)
+    return rec
+
+
+def close_recording(rec: rr.RecordingStream) -> None:
+    """Flush everything logged to ``rec`` and finish its file."""
+    rec.flush()
+    rec.disconnect()
+
+
+def send_blueprint(
+    rec: rr.RecordingStream,
+    *,
+    runs: Mapping[str, RunResult] | None = None,
+    bifurcations: Sequence[str] = (),
+) -> None:
+    """Make the default layout active: the runs' 3D views side by side, their series overlaid, the section.
+
+    runs: prefix -> result, as given to ``log_runs``; bifurcations: prefixes given to ``log_bifurcation``.
+    """
+    rr = _rerun()
+    rrb = rr.blueprint
+    runs = runs or {}
+    rows, shares = [], []
+    scenes = [
+        rrb.Spatial3DView(
+            origin=f"/{p}/scene",
+            name=_label(r),
+            eye_controls=rrb.EyeControls3D(
+                position=(0.15, -1.3, 0.5), look_target=(0.15, 0.0, 0.25), eye_up=(0, 0, 1)
+            ),
+        )
+        for p, r in runs.items()
+        if r.config.system == "vibro-impact"
+    ]
+    if scenes:
+        rows.append(rrb.Horizontal(*scenes))
+        shares.append(2)
+    if runs:
+        labels = _state_labels(next(iter(runs.values())))
+
+        def series(j: int, unit: str) -> Any:
+            return rrb.TimeSeriesView(
+                name=f"{labels[j]} ({unit})",
+                origin="/",
+                contents=[f"/{p}/series/{_entity(labels[j])}" for p in runs],
+            )
+
+        rows.append(
+            rrb.Horizontal(
+                rrb.Vertical(
+                    rrb.Tabs(series(2, "m"), series(0, "m"), series(3, "m/s"), series(1, "m/s")),
+                    rrb.TimeSeriesView(
+                        name="obstacle force (N)",
+                        origin="/",
+                        contents=[c for p in runs for c in (f"/{p}/series/force", f"/{p}/impacts")],
+                    ),
+                ),
+                rrb.Spatial2DView(
+                    name=f"Poincaré section ({labels[2]}, {labels[3]}) and attractor",
+                    origin="/",
+                    contents=["/section/**", *(f"/{p}/poincare/**" for p in runs)],
+                    time_ranges=rrb.VisibleTimeRange(
+                        TIMELINE,
+                        start=rrb.TimeRangeBoundary.infinite(),
+                        end=rrb.TimeRangeBoundary.cursor_relative(),
+                    ),
+                ),
+                column_shares=[3, 2],
+            )
+        )
+        shares.append(3)
+    for p in bifurcations:
+        rows.append(
+            rrb.Spatial2DView(name="bifurcation diagram: x2 at the section against omega", origin=f"/{p}")
+        )
+        shares.append(3)
+    panels = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]
+    if runs:  # replay from the start, looping
+        panels.append(
+            rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="playing", loop_mode="all")
+        )
+    layout = rrb.Blueprint(rrb.Vertical(*rows, row_shares=shares), *panels)
+    rec.send_blueprint(layout, make_active=True, make_default=True)
+
+
+def log_runs(rec: rr.RecordingStream, runs: Mapping[str, RunResult]) -> None:
+    """Log each run under ``/{prefix}`` (prefix -> result); failed runs are left out.
+
+    Log all runs in one call: they share the section view's frame.
+    """
+    rr = _rerun()
+    ok = {p: r for p, r in runs.items() if len(r.t) and not r.failed}
+    if not ok:
+        return
+    first = next(iter(ok.values()))
+    labels = _state_labels(first)
+    plane = np.concatenate([r.trajectory[:, 2:4] for r in ok.values()])
+    frame = _Frame.around(plane[:, 0], plane[:, 1])
+    frame.log(rec, "/section/frame", x_title=f"{labels[2]} (m)", y_title=f"{labels[3]} (m/s)")
+    for i, (prefix, result) in enumerate(runs.items()):
+        if prefix in ok:
+            color = RUN_COLORS[i % len(RUN_COLORS)]
+            _log_run(rec, rr, result, frame, prefix=prefix, color=color, first=result is first)
+
+
+def log_bifurcation(
+    rec: rr.RecordingStream,
+    omega: np.ndarray,
+    poincare: np.ndarray,
+    status: np.ndarray,
+    *,
+    prefix: str,
+) -> None:
+    """Log a bifurcation diagram, x2 at the section against omega, under ``/{prefix}`` (static).
+
+    omega: (n,) rad/s; poincare: (n, k, 4) section points (x1, x1', x2, x2'); status: (n,) str,
+    "ok" for a finished run (its points are drawn), anything else for a failed one.
+    """
+    rr = _rerun()
+    omega, poincare, status = np.asarray(omega, float), np.asarray(poincare, float), np.asarray(status)
+    n = len(omega)
+    if poincare.ndim != 3 or poincare.shape[::2] != (n, 4) or status.shape != (n,):
+        raise VibroError(
+            f"bifurcation: expected omega (n,), poincare (n, k, 4), status (n,); got {omega.shape}, "
+            f"{poincare.shape}, {status.shape}"
+        )
+    good = status == "ok"
+    w = np.repeat(omega[good], poincare.shape[1])
+    x2 = poincare[good, :, 2].ravel()
+    finite = np.isfinite(x2)
+    w, x2 = w[finite], x2[finite]
+    frame = _Frame.around(omega, x2 if len(x2) else np.zeros(1))
+    frame.log(rec, f"/{prefix}/frame", x_title="omega (rad/s)", y_title="x2 (m)")
+    rec.log(
+        f"/{prefix}/points",
+        rr.Points2D(frame.map(w, x2), radii=rr.Radius.ui_points(1.5), colors=RUN_COLORS[0]),
+        static=True,
+    )
+    if not good.all():
+        lower = np.full((~good).sum(), frame.y[0])
+        rec.log(
+            f"/{prefix}/failed",
+            rr.Points2D(frame.map(omega[~good], lower), radii=rr.Radius.ui_points(3.0), colors=FAILED),
+            static=True,
+        )
+
+
+def write_runs(runs: Mapping[str, RunResult], path: Path | str | None, *, spawn: bool = False) -> None:
+    """Write the runs (prefix -> result) with their default layout to the .rrd ``path`` and/or a viewer."""
+    rec = open_recording(path, spawn=spawn)
+    send_blueprint(rec, runs=runs)
+    log_runs(rec, runs)
+    close_recording(rec)
+
+
+def write_bifurcation(
+    path: Path | str | None,
+    omega: np.ndarray,
+    poincare: np.ndarray,
+    status: np.ndarray,
+    *,
+    prefix: str = "sweep",
+    spawn: bool = False,
+) -> None:
+    """Write one bifurcation diagram (see ``log_bifurcation``) to the .rrd ``path`` and/or a viewer."""
+    rec = open_recording(path, spawn=spawn)
+    send_blueprint(rec, bifurcations=[prefix])
+    log_bifurcation(rec, omega, poincare, status, prefix=prefix)
+    close_recording(rec)
+
+
+def replay_indices(t: np.ndarray, force: np.ndarray, *, rate: float = REPLAY_RATE) -> np.ndarray:
+    """(m,) indices of samples t (S,) to log: every 1/rate s, the last, and all within one of a contact."""
+    n = len(t)
+    if n < 2:
+        return np.arange(n)
+    stride = max(1, round(1.0 / (rate * float(np.median(np.diff(t))))))
+    keep = np.zeros(n, dtype=bool)
+    keep[::stride] = True
+    keep[-1] = True
+    contact = np.asarray(force) > 0
+    keep |= contact
+    keep[1:] |= contact[:-1]
+    keep[:-1] |= contact[1:]
+    return np.flatnonzero(keep)
+
+
+def _log_run(
+    rec: rr.RecordingStream,
+    rr: Any,
+    result: RunResult,
+    frame: _Frame,
+    *,
+    prefix: str,
+    color: tuple,
+    first: bool,
+) -> None:
+    p, label = f"/{prefix}", _label(result)
+    idx = replay_indices(result.t, result.force)
+    t, s, f = result.t[idx], result.trajectory[idx], result.force[idx]
+    times = [rr.TimeColumn(TIMELINE, duration=t)]
+    start, peak_t, peak = _impacts(result.t, result.force)
+    if result.config.system == "vibro-impact":
+        _log_scene(rec, rr, f"{p}/scene", times, s[:, 0], s[:, 2], start, B=result.config.params.B)
+
+    # time series
+    width = 4.0 if first else 1.5  # the first run drawn wider, so that overlaid equal curves both show
+    for j, title in enumerate(_state_labels(result)):
+        path = f"{p}/series/{_entity(title)}"
+        _series(rec, rr, path, times, s[:, j], name=f"{label} {title}", color=color, width=width)
+    # the peak of each impact survives when the plot has fewer pixels than samples
+    _series(
+        rec, rr, f"{p}/series/force", times, f, name=f"{label} force", color=color, width=width, policy="max"
+    )
+    if len(start):
+        rec.log(
+            f"{p}/impacts",
+            rr.SeriesPoints(colors=color, names=f"{label} impact peak", markers="circle", marker_sizes=4.0),
+            static=True,
+        )
+        rr.send_columns(
+            f"{p}/impacts",
+            indexes=[rr.TimeColumn(TIMELINE, duration=peak_t)],
+            columns=rr.Scalars.columns(scalars=peak),
+            recording=rec,
+        )
+
+    # section view: the attractor (static) and the section points as they accumulate
+    rec.log(
+        f"{p}/poincare/attractor",
+        rr.LineStrips2D(
+            [frame.map(s[:, 2], s[:, 3])],
+            radii=rr.Radius.ui_points(1.0 if first else 0.5),
+            colors=(*color, 120),
+        ),
+        static=True,
+    )
+    n = len(result.section_t)
+    rr.send_columns(
+        f"{p}/poincare/points",
+        indexes=[rr.TimeColumn(TIMELINE, duration=result.section_t)],
+        columns=rr.Points2D.columns(
+            positions=frame.map(result.poincare[:, 2], result.poincare[:, 3]),
+            colors=np.tile(color, (n, 1)),
+            radii=np.full(n, rr.Radius.ui_points(6.0 if first else 3.5)),
+        ),
+        recording=rec,
+    )
+
+
+def _log_scene(
+    rec: rr.RecordingStream,
+    rr: Any,
+    scene: str,
+    times: list,
+    x1: np.ndarray,
+    x2: np.ndarray,
+    impacts: np.ndarray,
+    *,
+    B: float,
+) -> None:
+    """The vibro-impact oscillator in 3D: x1, x2 (m,) at the logged times; impacts (k,): start times, s."""
+    zeros, ones, height = np.zeros_like(x1), np.ones_like(x1), np.full_like(x1, Z)
+    # static geometry, then the poses over time
+    rec.log(scene, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    solid = rr.components.FillMode.Solid
+    rec.log(
+        f"{scene}/ground",
+        rr.Boxes3D(
+            centers=[(GROUND_X - 0.02, 0, Z)], half_sizes=[(0.02, 0.2, 0.2)], colors=STEEL, fill_mode=solid
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{scene}/wall",
+        rr.Boxes3D(
+            centers=[(WALL_X + B + 0.01, 0, Z)],
+            half_sizes=[(0.01, 0.25, 0.25)],
+            colors=STEEL,
+            fill_mode=solid,
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{scene}/m1",
+        rr.Boxes3D(half_sizes=[(M1_HALF,) * 3], colors=M1_COLOR, fill_mode=solid, labels="m1"),
+        static=True,
+    )
+    rec.log(
+        f"{scene}/m2",
+        rr.Boxes3D(half_sizes=[(M2_HALF,) * 3], colors=M2_COLOR, fill_mode=solid, labels="m2"),
+        static=True,
+    )
+    rec.log(
+        f"{scene}/m2/impactor",
+        rr.Ellipsoids3D(centers=[(IMPACTOR_X, 0, 0)], radii=[IMPACTOR_R], colors=STEEL, fill_mode=solid),
+        static=True,
+    )
+    rr.send_columns(
+        f"{scene}/m1",
+        indexes=times,
+        columns=rr.Transform3D.columns(translation=np.column_stack([x1, zeros, height])),
+        recording=rec,
+    )
+    rr.send_columns(
+        f"{scene}/m2",
+        indexes=times,
+        columns=rr.Transform3D.columns(translation=np.column_stack([M2_ORIGIN + x2, zeros, height])),
+        recording=rec,
+    )
+    # springs: a unit zig-zag along x, stretched from one attachment to the other
+    for name, left, right in (
+        ("c1", np.full_like(x1, GROUND_X), x1 - M1_HALF),
+        ("c2", x1 + M1_HALF, M2_ORIGIN + x2 - M2_HALF),
+    ):
+        rec.log(
+            f"{scene}/{name}",
+            rr.LineStrips3D([_zigzag()], radii=rr.Radius.ui_points(1.5), colors=SPRING),
+            static=True,
+        )
+        rr.send_columns(
+            f"{scene}/{name}",
+            indexes=times,
+            columns=rr.Transform3D.columns(
+                translation=np.column_stack([left, zeros, height]),
+                scale=np.column_stack([right - left, ones, ones]),
+            ),
+            recording=rec,
+        )
+    if len(impacts):
+        # the marker appears when an impact begins and goes FLASH_TIME s later (or at the next impact)
+        hold = np.minimum(FLASH_TIME, np.diff(impacts, append=np.inf) / 2)
+        rec.log(f"{scene}/contact", rr.Points3D.from_fields(radii=0.03, colors=FLASH), static=True)
+        rr.send_columns(
+            f"{scene}/contact",
+            indexes=[rr.TimeColumn(TIMELINE, duration=np.column_stack([impacts, impacts + hold]).ravel())],
+            columns=rr.Points3D.columns(positions=np.tile((WALL_X + B, 0.0, Z), (len(impacts), 1))).partition(
+                np.tile([1, 0], len(impacts))
+            ),
+            recording=rec,
+        )
+
+
+def _series(
+    rec: rr.RecordingStream,
+    rr: Any,
+    path: str,
+    times: list,
+    values: np.ndarray,
+    *,
+    name: str,
+    color: tuple,
+    width: float,
+    policy: str = "average",
+) -> None:
+    style = rr.SeriesLines(colors=color, names=name, widths=width, aggregation_policy=policy)
+    rec.log(path, style, static=True)
+    rr.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=values), recording=rec)
+
+
+def _impacts(t: np.ndarray, force: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Impacts in samples t (S,), force (S,): (m,) first contact sample time, peak time, peak force N."""
+    contact = np.concatenate([[False], np.asarray(force) > 0, [False]])
+    edges = np.flatnonzero(np.diff(contact.astype(np.int8)))
+    begin, end = edges[::2], edges[1::2]  # contact on samples begin..end-1
+    at_peak = np.array([b + int(np.argmax(force[b:e])) for b, e in zip(begin, end, strict=True)], dtype=int)
+    return t[begin], t[at_peak], np.asarray(force)[at_peak]
+
+
+def _zigzag(*, turns: int = 8, amplitude: float = 0.03) -> np.ndarray:
+    """(2 turns + 4, 3) a spring from x = 0 to 1 along x: straight ends, a zig-zag in z between."""
+    x = np.linspace(0.15, 0.85, 2 * turns + 1)
+    z = amplitude * np.where(np.arange(2 * turns + 1) % 2, 1.0, -1.0)
+    z[0] = z[-1] = 0.0
+    xs = np.concatenate([[0.0], x, [1.0]])
+    zs = np.concatenate([[0.0], z, [0.0]])
+    return np.column_stack([xs, np.zeros_like(xs), zs])
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """A 2D plot frame: data x in [x0, x1], y in [y0, y1] drawn in [0, FRAME_WIDTH] x [0, 1], y up."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+    @classmethod
+    def around(cls, x: np.ndarray, y: np.ndarray, *, pad: float = 0.06) -> _Frame:
+        """The frame around the data x (m,), y (m,), with a margin of ``pad`` of the span."""
+        return cls(_padded(x, pad), _padded(y, pad))
+
+    def map(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(m, 2) view positions of data x (m,), y (m,)."""
+        u = (np.asarray(x) - self.x[0]) / (self.x[1] - self.x[0]) * FRAME_WIDTH
+        v = (self.y[1] - np.asarray(y)) / (self.y[1] - self.y[0])  # the 2D view's y points down
+        return np.column_stack([u, v])
+
+    def log(self, rec: rr.RecordingStream, path: str, *, x_title: str, y_title: str) -> None:
+        """The frame's box, grid, tick labels and axis titles under ``path`` (static)."""
+        rr = _rerun()
+        W = FRAME_WIDTH
+        xt, yt = _ticks(*self.x), _ticks(*self.y)
+        ux = self.map(xt, np.full_like(xt, self.y[0]))[:, 0]
+        vy = self.map(np.full_like(yt, self.x[0]), yt)[:, 1]
+        grid = [[(u, 0), (u, 1)] for u in ux] + [[(0, v), (W, v)] for v in vy]
+        rec.log(
+            f"{path}/grid",
+            rr.LineStrips2D(grid, radii=rr.Radius.ui_points(0.5), colors=(128, 128, 128, 70)),
+            static=True,
+        )
+        box = [(0, 0), (W, 0), (W, 1), (0, 1), (0, 0)]
+        rec.log(
+            f"{path}/box",
+            rr.LineStrips2D([box], radii=rr.Radius.ui_points(1.0), colors=(160, 160, 160)),
+            static=True,
+        )
+        labels = [*(_tick_label(v, xt) for v in xt), *(_tick_label(v, yt) for v in yt), x_title, y_title]
+        at = [*((u, 1.05) for u in ux), *((-0.09, v) for v in vy), (W / 2, 1.13), (-0.09, -0.07)]
+        rec.log(
+            f"{path}/labels",
+            rr.Points2D(at, labels=labels, radii=0.0, colors=(200, 200, 200), show_labels=True),
+            static=True,
+        )
+
+
+def _padded(values: np.ndarray, pad: float) -> tuple[float, float]:
+    lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
+    span = hi - lo if hi > lo else max(abs(hi), 1e-3)
+    return lo - pad * span, hi + pad * span
+
+
+def _ticks(lo: float, hi: float, *, target: int = 5) -> np.ndarray:
+    """Round tick values inside [lo, hi], about ``target`` of them (steps 1, 2 or 5 x 10^k)."""
+    raw = (hi - lo) / target
+    mag = 10.0 ** math.floor(math.log10(raw))
+    step = next(m * mag for m in (1, 2, 5, 10) if m * mag >= raw)
+    first = math.ceil(lo / step)
+    return np.arange(first, math.floor(hi / step) + 1) * step
+
+
+def _tick_label(value: float, ticks: np.ndarray) -> str:
+    step = ticks[1] - ticks[0] if len(ticks) > 1 else abs(value) or 1.0
+    decimals = max(0, -math.floor(math.log10(step) + 1e-9))
+    return f"{value:.{decimals}f}"
+
+
+def _state_labels(result: RunResult) -> tuple[str, str, str, str]:
+    from vibro.simulate import SYSTEM_TYPES
+
+    return SYSTEM_TYPES[result.config.system][1](result.config).state_labels
+
+
+def _entity(label: str) -> str:
+    return label.replace("'", "_dot")
+
+
+def _label(result: RunResult) -> str:
+    c = result.config
+    if c.engine == "mujoco":
+        return f"MuJoCo {c.model.obstacle}"
+    return f"reference {c.obstacle_force}"
+
+
+def _viewer_executable() -> str | None:
+    """The ``rerun`` script next to this Python (a venv that is not on PATH), else PATH's."""
+    local = Path(sys.executable).with_name("rerun")
+    return str(local) if local.exists() else shutil.which("rerun")
+
+
+def _rerun() -> Any:
+    try:
+        import rerun
+        import rerun.blueprint  # noqa: F401
+    except ImportError:
+        raise VibroError(
+            "rrd: the rerun-sdk package is not installed: pip install 'rerun-sdk>=0.41'"
+        ) from None
+    return rerun
