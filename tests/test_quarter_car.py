@@ -1,0 +1,263 @@
+"""The quarter car: damper signs, the linear case, the road input, MuJoCo against the reference."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from vibro import lyapunov
+from vibro.cli import main
+from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.errors import VibroError
+from vibro.models import ModelOptions
+from vibro.params import QuarterCarParams
+from vibro.poincare import detect_period, stroboscopic
+from vibro.simulate import load_run, simulate
+from vibro.systems import QuarterCar
+from vibro.systems.quarter_car import MODEL_FILE, omega_to_speed, speed_to_omega
+
+BUMP = dict(bump_stiffness=100 * 24123.21, clearance=0.005)  # the study's stop, engaged near 10 m/s
+
+
+def test_speed_to_omega():
+    assert speed_to_omega(20.0, 5.0) == pytest.approx(2 * np.pi * 4)
+    np.testing.assert_allclose(speed_to_omega(np.array([5.0, 10.0]), 5.0), [2 * np.pi, 4 * np.pi])
+    assert omega_to_speed(speed_to_omega(13.0, 2.0), 2.0) == pytest.approx(13.0)
+    with pytest.raises(VibroError, match="^speed:"):
+        speed_to_omega(np.array([1.0, -2.0]), 5.0)
+    with pytest.raises(VibroError, match="^L:"):
+        speed_to_omega(1.0, 0.0)
+
+
+# -- the damper -------------------------------------------------------------------------
+@pytest.mark.parametrize("rate, b, region", [(0.3, 2300.0, 1), (-0.3, 1351.0, 0)])
+def test_damper_force_in_both_engines(rate, b, region):
+    """Rebound ((z2 - z1)' > 0) is resisted with 2300 N*s/m, compression with 1351."""
+    car = QuarterCar()
+    state = np.array([0.0, -rate / 2, 0.0, rate / 2])  # springs at rest: only the damper acts
+    expected = -b * rate  # N on m2, opposing the suspension velocity
+    assert car.damper_force(state) == pytest.approx(expected, rel=1e-15)
+
+    engine = ReferenceEngine(car, [10.0])
+    assert engine.region_of(state[None])[0] == region
+    z = np.concatenate([state, [0.0, 1.0, 1.0]])  # at t = 0: sin = 0, cos = 1
+    accel = engine.generator[0, region, :4] @ z
+    assert car.params.m2 * accel[3] == pytest.approx(expected, rel=1e-12)
+    assert car.params.m1 * accel[1] == pytest.approx(-expected, rel=1e-12)
+
+    model = car.build_model(ModelOptions())
+    data = mujoco.MjData(model)
+    data.qvel[:] = state[1::2]
+    mujoco.mj_forward(model, data)
+    # the active actuator carries the whole force, the other is clamped to zero
+    active = "damper_rebound" if rate > 0 else "damper_compression"
+    idle = "damper_compression" if rate > 0 else "damper_rebound"
+    assert data.actuator_force[model.actuator(active).id] == pytest.approx(expected, rel=1e-12)
+    assert data.actuator_force[model.actuator(idle).id] == 0.0
+    assert car.params.m2 * data.qacc[1] == pytest.approx(expected, rel=1e-12)
+
+
+# -- the linear case ----------------------------------------------------------------------
+def frequency_response(p: QuarterCarParams, omega: float) -> np.ndarray:
+    """Complex amplitudes (Z1, Z2) of the linear car (one damper b) on the road z0 = a sin(wt).
+
+    The textbook displacement form: the tyre spring c1 (z1 - z0) moves with the road.
+    """
+    b = p.b_rebound
+    M = np.diag([p.m1, p.m2])
+    K = np.array([[p.c1 + p.c2, -p.c2], [-p.c2, p.c2]])
+    C = np.array([[b, -b], [-b, b]])
+    return np.linalg.solve(K - omega**2 * M + 1j * omega * C, [p.c1 * p.a, 0.0])  # z = Im(Z e^{iwt})
+
+
+@pytest.mark.parametrize("speed", [3.0, 7.0, 20.0, 35.0])  # below, near and above the body mode (7 m/s)
+def test_linear_car_against_the_analytic_response(speed):
+    p = QuarterCarParams(b_compression=2300.0)  # equal coefficients: a linear 2-DOF system
+    omega = speed_to_omega(speed, p.L)
+    Z = frequency_response(p, omega)
+    for engine, tol in [
+        # exact solution; after 20 s the slowest transient (rate ~2.4 1/s) is down by e^-48,
+        # measured 1e-11 (rounding)
+        (ReferenceEngine(QuarterCar(p), [omega]), 1e-10),
+        # Euler at dt = 1e-4 is first order: O(w_hop dt) ~ 8e-3 at the wheel-hop mode (83 rad/s),
+        # measured <= 1.6e-3 relative in amplitude and 2.6e-3 rad in phase (at 35 m/s)
+        (MujocoEngine(QuarterCar(p), [omega]), 1e-2),
+    ]:
+        sec = stroboscopic(engine, np.zeros(4), transient=20, periods=2)
+        z, v = sec.points[0, -1, 0::2], sec.points[0, -1, 1::2]
+        # at the section wt = pi/2 + 2 pi k: z = |Z| cos(phi), z' = -w |Z| sin(phi)
+        amplitude = np.hypot(z, v / omega)
+        phase = np.arctan2(-v / omega, z)
+        np.testing.assert_allclose(amplitude, np.abs(Z), rtol=tol)
+        np.testing.assert_allclose(phase, np.angle(Z), atol=tol)
+
+
+def test_road_force_is_the_moving_tyre_base():
+    """c1 a sin(wt) on m1 (the model's form) = the tyre spring c1 (z1 - z0) on a moving road."""
+    car = QuarterCar(QuarterCarParams(a=0.02))
+    p, omega, dt = car.params, speed_to_omega(15.0, 5.0), 1e-4
+    force_form = car.build_model(ModelOptions(timestep=dt))
+
+    spec = mujoco.MjSpec.from_file(str(MODEL_FILE))
+    car._write(spec, ModelOptions(timestep=dt))
+    spec.joint("z1").stiffness[0] = 0.0
+    spec.actuator("road").gear[0] = 0.0
+    road = spec.worldbody.add_body(name="road", pos=[0, 0, 0.0])
+    road.add_joint(name="z0", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
+    road.add_geom(size=[0.05, 0.05, 0.01], type=mujoco.mjtGeom.mjGEOM_BOX, contype=0, conaffinity=0, mass=1)
+    tyre = spec.add_tendon(name="tyre")
+    tyre.wrap_joint("z1", 1.0)
+    tyre.wrap_joint("z0", -1.0)
+    tyre.stiffness[0] = p.c1
+    displacement_form = spec.compile()
+
+    runs = []
+    for model, drive in ((force_form, "ctrl"), (displacement_form, "road")):
+        data = mujoco.MjData(model)
+        data.qvel[:2] = [0.1, -0.05]
+        out = []
+        for _ in range(round(1.0 / dt)):
+            if drive == "ctrl":
+                data.ctrl[model.actuator("road").id] = np.sin(omega * data.time)
+            else:  # the road's position and velocity are prescribed
+                data.qpos[2], data.qvel[2] = (
+                    p.a * np.sin(omega * data.time),
+                    p.a * omega * np.cos(omega * data.time),
+                )
+            mujoco.mj_step(model, data)
+            out.append(np.r_[data.qpos[:2], data.qvel[:2]])
+        runs.append(np.array(out))
+    # the same forces in the same order each step: equal to rounding over 10^4 steps
+    np.testing.assert_allclose(runs[1], runs[0], atol=1e-12)
+    assert np.abs(runs[0][:, 1]).max() > 1e-3  # and the road did move the body
+
+
+# -- the paper's case at v = 20 m/s --------------------------------------------------------
+@pytest.fixture(scope="module")
+def at_20():
+    omega = speed_to_omega(np.array([20.0]), 5.0)
+    out = {}
+    for name, engine, method in [
+        ("reference", ReferenceEngine(QuarterCar(), omega), lyapunov.tangent),
+        ("mujoco", MujocoEngine(QuarterCar(), omega), lyapunov.benettin),
+    ]:
+        sec = stroboscopic(engine, np.zeros(4), transient=20, periods=6)
+        out[name] = sec, method(engine, sec.points[:, -1], sec.q0 + 24, 40)
+    return out
+
+
+def test_period_one_at_20_mps_mujoco_against_reference(at_20):
+    ref, mj = at_20["reference"][0], at_20["mujoco"][0]
+    assert detect_period(ref.points[0], tol=1e-10) == 1
+    assert detect_period(mj.points[0], tol=1e-10) == 1
+    # contract 1e-4 m; Euler at dt = 1e-4 measured 3.1e-6 m in z2 and 2.7e-4 m/s in z1'
+    np.testing.assert_allclose(mj.points[0, :, 0::2], ref.points[0, :, 0::2], atol=1e-5)
+    np.testing.assert_allclose(mj.points[0, :, 1::2], ref.points[0, :, 1::2], atol=1e-3)
+
+
+def test_negative_lle_at_20_mps(at_20):
+    ref, mj = at_20["reference"][1], at_20["mujoco"][1]
+    # measured -2.4454 1/s with both; over 10 s the estimate of a period-1 orbit is
+    # settled to ~1e-3 (the decay of the slowest Floquet mode is almost uniform)
+    assert ref.lle[0] < -2.0 and mj.lle[0] < -2.0
+    assert abs(ref.lle[0] - mj.lle[0]) < 0.01
+
+
+# -- the bump stop -------------------------------------------------------------------------
+def test_bump_stop_engages_at_the_clearance():
+    car = QuarterCar(QuarterCarParams(**BUMP))
+    c = car.params.clearance
+    states = np.array([[c - 1e-6, 0, 0, 0], [c + 1e-3, 0, 0, 0]])
+    np.testing.assert_allclose(car.impact_force(states), [0.0, car.params.bump_stiffness * 1e-3])
+    assert ReferenceEngine(car, [10.0]).region_of(states).tolist() == [0, 2]
+    model = car.build_model(ModelOptions())
+    data = mujoco.MjData(model)
+    forces = {}
+    for z1, ncon in ((c - 1e-6, 0), (c + 1e-3, 1)):
+        data.qpos[:] = [z1, 0.0]
+        mujoco.mj_forward(model, data)
+        assert data.ncon == ncon
+        forces[ncon] = data.qfrc_constraint[1]
+    # impedance 1e-4 leaves a fraction 1e-4 of the free-acceleration term
+    assert forces[1] == pytest.approx(car.params.bump_stiffness * 1e-3, rel=1e-3)
+    # without a bump stop nothing collides
+    plain = QuarterCar().build_model(ModelOptions())
+    assert (plain.geom_contype == 0).all()
+
+
+@pytest.mark.parametrize("obstacle", ["contact", "limit", "spring"])
+def test_bump_stop_mujoco_against_reference(obstacle):
+    car = QuarterCar(QuarterCarParams(**BUMP))
+    omega = speed_to_omega(np.array([10.0]), 5.0)  # hits the stop every period
+    ref = stroboscopic(
+        ReferenceEngine(car, omega), np.zeros(4), transient=10, periods=2, samples_per_period=200
+    )
+    mj = stroboscopic(
+        MujocoEngine(car, omega, options=ModelOptions(obstacle=obstacle), samples_per_period=200),
+        np.zeros(4),
+        transient=10,
+        periods=2,
+        samples_per_period=200,
+    )
+    assert ref.trajectory.force.max() > 1000  # N: the stop carries load
+    # Euler at dt = 1e-4 through 10 ms contacts: measured 4.5e-4 m/s (positions 2.5e-5 m), peak force 0.4 %
+    np.testing.assert_allclose(mj.points[0], ref.points[0], atol=2e-3)
+    np.testing.assert_allclose(mj.trajectory.force.max(), ref.trajectory.force.max(), rtol=1e-2)
+
+
+@pytest.mark.parametrize("obstacle", ["contact", "limit", "spring", "mujoco-default"])
+@pytest.mark.parametrize("integrator", ["Euler", "implicitfast", "RK4"])
+def test_variants_step_without_warnings(obstacle, integrator):
+    model = QuarterCar(QuarterCarParams(**BUMP)).build_model(
+        ModelOptions(obstacle=obstacle, integrator=integrator)
+    )
+    data = mujoco.MjData(model)
+    data.qvel[:] = [1.0, -1.0]  # drive the suspension into the stop
+    for _ in range(round(1.0 / model.opt.timestep)):
+        data.ctrl[model.actuator("road").id] = np.sin(25.0 * data.time)
+        mujoco.mj_step(model, data)
+    assert not data.warning.number.any()
+    assert np.isfinite(data.qpos).all()
+
+
+# -- CLI -------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["--speed", "-20"], "speed"),
+        (["--speed", "0"], "speed"),
+        (["--speed", "20", "--param", "L=0"], "L"),
+        (["--speed", "20", "--param", "clearance=-0.01"], "clearance"),
+        (["--speed", "20", "--param", "b_rebound=-1"], "b_rebound"),
+        (["--speed", "20", "--param", "B=0.03"], "B"),
+        (["--speed", "20", "--obstacle-force", "literal"], "obstacle-force"),
+    ],
+)
+def test_bad_input_is_one_line_naming_the_field(capsys, argv, field):
+    code = main(["simulate", "--system", "quarter-car", *argv])
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("vibro: error:")
+    assert field in err
+
+
+def test_speed_needs_the_quarter_car(capsys):
+    assert main(["simulate", "--speed", "20"]) == 2
+    assert "speed" in capsys.readouterr().err
+
+
+def test_json_and_npz_contract(capsys, tmp_path):
+    out = tmp_path / "car.npz"
+    argv = ["simulate", "--system", "quarter-car", "--engine", "reference", "--speed", "20"]
+    argv += ["--transient", "10", "--periods", "3", "--lyapunov", "--lyapunov-time", "5", "--json"]
+    code = main([*argv, "--out", str(out), "--param", "a=0.02"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and summary["status"] == "ok"
+    assert summary["speed"] == pytest.approx(20.0) and summary["omega"] == pytest.approx(8 * np.pi)
+    assert len(summary["poincare"]) == 3 and len(summary["poincare"][0]) == 4
+    assert summary["lle"] < 0
+    config, arrays = load_run(out)
+    assert config.params == QuarterCarParams(a=0.02)
+    again = simulate(config)
+    np.testing.assert_array_equal(again.poincare, arrays["poincare"])
