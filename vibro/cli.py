@@ -9,7 +9,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
+import time
 from pathlib import Path
 
 from vibro.engines import ENGINES
@@ -130,6 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--model", type=Path, help="an MJCF file to use instead of the bundled one")
     sim.add_argument("--out", type=Path, help="save trajectory, section points and config (.npz)")
     sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    sim.add_argument("--rrd", type=Path, help="also write the run for the Rerun viewer (.rrd)")
+    _add_replay_parser(sub)
     return parser
 
 
@@ -170,6 +174,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         _print_summary(result, summary)
+    if args.rrd is not None:
+        saved = [] if args.out is None else [args.out]
+        _write_rrd({config.engine: result}, args.rrd, spawn=False, saved=saved, quiet=args.json)
     return 1 if result.failed else 0
 
 
@@ -201,7 +208,131 @@ def _check_writable(path: Path, field: str) -> None:
         raise VibroError(f"{field}: cannot write {str(path)!r}: it is a directory")
 
 
-COMMANDS = {"simulate": run_simulate}
+def _engines(text: str) -> tuple[str, ...]:
+    names = tuple(name.strip() for name in text.split(","))
+    for name in names:
+        if name not in ENGINES:
+            raise argparse.ArgumentTypeError(f"unknown engine {name!r}; accepted: {', '.join(ENGINES)}")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"each engine at most once, got {text!r}")
+    return names
+
+
+def _add_replay_parser(sub) -> None:
+    rep = sub.add_parser(
+        "replay", help="run the engines at one omega from the same state and replay them in Rerun"
+    )
+    rep.add_argument("--omega", type=_number, required=True, help="excitation frequency, rad/s")
+    rep.add_argument(
+        "--engines",
+        type=_engines,
+        default=ENGINES,
+        metavar="NAME,NAME",
+        help=f"engines to run, comma-separated (default: {','.join(ENGINES)})",
+    )
+    rep.add_argument(
+        "--obstacle", default="contact", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)"
+    )
+    rep.add_argument(
+        "--obstacle-force",
+        default="offset",
+        choices=OBSTACLE_FORCES,
+        help="reference obstacle force: c3 (x2 - B) or c3 x2 (default: offset)",
+    )
+    rep.add_argument(
+        "--transient", type=_number, default=150.0, help="seconds discarded before the replay (default: 150)"
+    )
+    rep.add_argument("--periods", type=_integer, default=20, help="forcing periods replayed (default: 20)")
+    rep.add_argument("--dt", type=_number, default=1e-4, help="MuJoCo target timestep, s (default: 1e-4)")
+    rep.add_argument(
+        "--initial-state",
+        type=_state,
+        default=(0.0, 0.0, 0.0, 0.0),
+        metavar="X1,V1,X2,V2",
+        help="state at t = 0 of every engine (default: at rest)",
+    )
+    rep.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a physical parameter (m1 m2 c1 c2 b1 b2 a1 a2 B stiffness_factor), repeatable",
+    )
+    rep.add_argument("--rrd", type=Path, help="write the recording to this .rrd file")
+    rep.add_argument(
+        "--spawn",
+        action="store_true",
+        help="open the Rerun viewer (default when there is a display and no --rrd)",
+    )
+    rep.add_argument("--out", type=Path, help="also save each run to DIR/<engine>.npz (full resolution)")
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    display = _display_available()
+    if args.spawn and not display:
+        raise VibroError("spawn: no display to open the viewer on (DISPLAY is not set); give --rrd FILE")
+    if args.rrd is None and not display:
+        raise VibroError("rrd: no display to open the viewer on; give --rrd FILE")
+    spawn = args.spawn or args.rrd is None
+    if args.out is not None and (args.out.exists() and not args.out.is_dir() or not args.out.parent.is_dir()):
+        raise VibroError(f"out: cannot save in {str(args.out)!r}: not a directory, nor one to create")
+    params = make_params(parse_overrides(args.param))
+    configs = {
+        engine: RunConfig(
+            engine=engine,
+            omega=args.omega,
+            params=params,
+            model=ModelOptions(obstacle=args.obstacle, timestep=args.dt),
+            obstacle_force=args.obstacle_force if engine == "reference" else "offset",
+            transient=args.transient,
+            periods=args.periods,
+            initial_state=args.initial_state,
+        )
+        for engine in args.engines
+    }
+    runs = {}
+    for engine, config in configs.items():
+        runs[engine] = result = simulate(config)
+        status = f"diverged: {result.reason}" if result.failed else _period(result.poincare)
+        print(f"{engine}: omega={args.omega:g} rad/s, {status}, {result.wall_time:.2f} s")
+    saved = []
+    if args.out is not None:
+        args.out.mkdir(exist_ok=True)
+        for engine, result in runs.items():
+            save_run(result, args.out / f"{engine}.npz")
+            saved.append(args.out / f"{engine}.npz")
+    _write_rrd(runs, args.rrd, spawn=spawn, saved=saved, quiet=False)
+    return 1 if any(r.failed for r in runs.values()) else 0
+
+
+def _period(points) -> str:
+    k = detect_period(points)
+    return f"period-{k}" if k else "no period found"
+
+
+def _write_rrd(runs: dict, path: Path | None, *, spawn: bool, saved: list[Path], quiet: bool) -> None:
+    """Write runs (prefix -> RunResult) to the .rrd ``path`` and/or a viewer; errors name ``saved``."""
+    from vibro.viz.rerun import write_runs
+
+    start = time.perf_counter()
+    try:
+        write_runs(runs, path, spawn=spawn)
+    except VibroError as exc:
+        if saved:
+            raise VibroError(f"{exc} (the results are saved in {', '.join(map(str, saved))})") from None
+        raise
+    if path is not None and not quiet:
+        size = path.stat().st_size / 1e6
+        print(f"wrote {path}: {size:.2f} MB, logged in {time.perf_counter() - start:.2f} s")
+
+
+def _display_available() -> bool:
+    return sys.platform in ("darwin", "win32") or bool(
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    )
+
+
+COMMANDS = {"simulate": run_simulate, "replay": run_replay}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -114,8 +114,12 @@ def open_recording(path: Path | str | None = None, *, spawn: bool = False) -> rr
 
 def close_recording(rec: rr.RecordingStream) -> None:
     """Flush everything logged to ``rec`` and finish its file."""
-    rec.flush()
-    rec.disconnect()
+    try:
+        rec.flush()
+    except RuntimeError as exc:  # e.g. a spawned viewer that did not start
+        raise VibroError(f"rrd: sending the recording failed: {str(exc).splitlines()[0]}") from None
+    finally:
+        rec.disconnect()
 
 
 def send_blueprint(
