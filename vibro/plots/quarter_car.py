@@ -1,0 +1,274 @@
+"""Quarter-car figures: the paper's Fig. 9 (attractor at 20 m/s) and Fig. 10 (section vs speed),
+an LLE-vs-speed companion, and the bump-stop LLE map.
+
+Each speed sweep is one batched run per engine: ``stroboscopic`` over an (n,)
+omega array, then the LLE (tangent + saltation for the reference, Benettin for
+MuJoCo) from the last section point. Every figure states the engine, the
+timestep, the road (a, L) and how many points it shows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from vibro import lyapunov
+from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.engines.base import Engine, period
+from vibro.models import ModelOptions
+from vibro.params import QuarterCarParams
+from vibro.poincare import stroboscopic
+from vibro.systems.quarter_car import QuarterCar, speed_to_omega
+
+TRANSIENT = 20.0  # s: the slowest free mode decays at ~2 1/s, so e^-40 is left
+FIG9_SPEED = 20.0  # m/s, the paper's Fig. 9
+ENGINE_STYLE = {"reference": dict(color="C0", marker="o"), "mujoco": dict(color="C3", marker="x")}
+
+
+@dataclass(frozen=True)
+class SpeedSweep:
+    """Section points and LLE of one engine over vehicle speeds.
+
+    speed: (n,) m/s; omega: (n,) rad/s.
+    points: (n, P, 4) section states (z1, z1', z2, z2') at the excitation maximum, SI.
+    lle: (n,) 1/s (NaN where a run failed), averaged over the second half of lle_periods (n,)
+      forcing periods, which span at least ``lle_time`` s.
+    engine: "reference" or "mujoco"; dt: the MuJoCo target step, s (NaN: exact).
+    """
+
+    speed: np.ndarray
+    omega: np.ndarray
+    points: np.ndarray
+    lle: np.ndarray
+    lle_periods: np.ndarray
+    lle_time: float
+    engine: str
+    dt: float
+    params: QuarterCarParams
+
+    @property
+    def label(self) -> str:
+        return engine_label(self.engine, self.dt)
+
+
+def engine_label(engine: str, dt: float) -> str:
+    """'reference (exact)' or 'MuJoCo Euler, dt <= 1e-04 s'."""
+    return "reference (exact)" if engine == "reference" else f"MuJoCo Euler, dt <= {dt:.0e} s"
+
+
+def road_label(params: QuarterCarParams) -> str:
+    text = f"road a = {params.a:g} m, L = {params.L:g} m"
+    if params.bump_stiffness > 0:
+        text += f"; bump stop k = {params.bump_stiffness:.3g} N/m"
+    return text
+
+
+def settled_lle(result: lyapunov.Lyapunov, omega: np.ndarray) -> np.ndarray:
+    """(n,) LLE averaged over the second half of a run only, 1/s.
+
+    The first half lets the tangent vector align with the leading direction; for a
+    stable periodic orbit this removes the O(1/t) bias of the alignment.
+    """
+    m = result.running.shape[1]
+    quarter = period(omega) / 4.0
+    half = m // 2
+    total = result.running[:, -1] * m * quarter
+    first = result.running[:, half - 1] * half * quarter
+    return (total - first) / ((m - half) * quarter)
+
+
+def make_car_engine(
+    engine: str,
+    params: QuarterCarParams,
+    omega: np.ndarray,
+    *,
+    dt: float = 1e-4,
+    samples_per_period: int = 4,
+) -> Engine:
+    """The reference or MuJoCo (Euler, bump stop as a contact) engine of the car for omega (n,)."""
+    car = QuarterCar(params)
+    if engine == "reference":
+        return ReferenceEngine(car, omega)
+    options = ModelOptions(timestep=dt)
+    return MujocoEngine(car, omega, options=options, samples_per_period=samples_per_period)
+
+
+def speed_sweep(
+    engine: str,
+    speeds: np.ndarray,
+    *,
+    params: QuarterCarParams | None = None,
+    dt: float = 1e-4,
+    transient: float = TRANSIENT,
+    periods: int = 10,
+    lle_time: float = 30.0,
+) -> SpeedSweep:
+    """All speeds (n,) m/s at once: ``periods`` section points after ``transient`` s, then the LLE.
+
+    The section is one batched run; the LLE one batched run per power-of-two number of
+    periods (2^ceil(log2(lle_time / T))), so that every speed averages over lle_time..2 lle_time s.
+    """
+    params = params or QuarterCarParams()
+    speeds = np.asarray(speeds, dtype=float)
+    omega = speed_to_omega(speeds, params.L)
+    eng = make_car_engine(engine, params, omega, dt=dt)
+    sec = stroboscopic(eng, np.zeros(4), transient=transient, periods=periods)
+    method = lyapunov.tangent if engine == "reference" else lyapunov.benettin
+    lle_periods = 2 ** np.ceil(np.log2(lle_time / period(omega))).astype(int)
+    lle = np.full(len(speeds), np.nan)
+    for count in np.unique(lle_periods):
+        rows = np.flatnonzero(lle_periods == count)
+        group = eng.with_omega(omega[rows])
+        result = method(group, sec.points[rows, -1], sec.q0[rows] + 4 * periods, int(count))
+        lle[rows] = settled_lle(result, omega[rows])
+    lle = np.where(sec.failed, np.nan, lle)
+    return SpeedSweep(
+        speed=speeds,
+        omega=omega,
+        points=sec.points,
+        lle=lle,
+        lle_periods=lle_periods,
+        lle_time=lle_time,
+        engine=engine,
+        dt=np.nan if engine == "reference" else dt,
+        params=params,
+    )
+
+
+def plot_attractor(path: Path, *, params: QuarterCarParams | None = None, speed: float = FIG9_SPEED) -> Path:
+    """Fig. 9: the attractor projected on (z2, z2') at ``speed`` m/s, both engines, with its section."""
+    params = params or QuarterCarParams()
+    omega = np.array([speed_to_omega(speed, params.L)])
+    samples, periods, dt = 400, 3, 1e-4
+    fig = Figure(figsize=(6.4, 5.2), layout="constrained")
+    ax = fig.subplots()
+    notes = []
+    for engine, style in (("reference", "-"), ("mujoco", "--")):
+        eng = make_car_engine(engine, params, omega, dt=dt, samples_per_period=samples)
+        sec = stroboscopic(eng, np.zeros(4), transient=TRANSIENT, periods=periods, samples_per_period=samples)
+        method = lyapunov.tangent if engine == "reference" else lyapunov.benettin
+        lle = settled_lle(method(eng, sec.points[:, -1], sec.q0 + 4 * periods, 40), omega)[0]
+        traj = sec.trajectory.state[0]
+        color = ENGINE_STYLE[engine]["color"]
+        label = engine_label(engine, np.nan if engine == "reference" else dt)
+        ax.plot(
+            traj[:, 2] * 1e3, traj[:, 3], style, color=color, lw=1.2, label=f"{label}, LLE = {lle:+.3f} 1/s"
+        )
+        ax.plot(
+            sec.points[0, :, 2] * 1e3,
+            sec.points[0, :, 3],
+            ls="none",
+            ms=9,
+            mfc="none",
+            **ENGINE_STYLE[engine],
+        )
+        notes.append(f"{engine}: z2 = {sec.points[0, -1, 2] * 1e3:+.5f} mm at the section")
+    ax.set_xlabel("z2, sprung-mass displacement (mm)")
+    ax.set_ylabel("z2', sprung-mass velocity (m/s)")
+    ax.set_title(f"Fig. 9: quarter-car attractor at v = {speed:g} m/s (omega = {omega[0]:.3f} rad/s)")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.text(
+        0.5,
+        0.5,
+        f"{road_label(params)}\n{periods} periods x {samples} samples after {TRANSIENT:g} s;"
+        f" markers: {periods} section points\n" + "\n".join(notes),
+        transform=ax.transAxes,
+        ha="center",
+        va="center",
+        fontsize=8,
+    )
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def plot_section_vs_speed(path: Path, sweeps: list[SpeedSweep]) -> Path:
+    """Fig. 10: z2 at the section (excitation maximum) against vehicle speed, one series per engine."""
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
+    for sw in sweeps:
+        n, p = sw.points.shape[:2]
+        x = np.repeat(sw.speed, p)
+        ax.plot(
+            x,
+            sw.points[:, :, 2].ravel() * 1e3,
+            ls="none",
+            ms=4,
+            mfc="none",
+            **ENGINE_STYLE[sw.engine],
+            label=f"{sw.label}: {n} speeds x {p} points",
+        )
+    ref = sweeps[0]
+    ax.set_xlabel("vehicle speed v (m/s)")
+    ax.set_ylabel("z2 at the section (mm)")
+    ax.set_title("Fig. 10: sprung mass at the excitation maximum against speed")
+    ax.text(
+        0.98,
+        0.84,
+        f"{road_label(ref.params)}\nomega = 2 pi v / L; transient {TRANSIENT:g} s",
+        transform=ax.transAxes,
+        ha="right",
+        va="top",
+        fontsize=8,
+    )
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def plot_lle_vs_speed(path: Path, sweeps: list[SpeedSweep]) -> Path:
+    """The Fig. 10 companion: the LLE against vehicle speed, one series per engine."""
+    fig = Figure(figsize=(7.5, 4.2), layout="constrained")
+    ax = fig.subplots()
+    for sw in sweeps:
+        method = "tangent" if sw.engine == "reference" else "Benettin"
+        ax.plot(
+            sw.speed,
+            sw.lle,
+            lw=0.8,
+            ms=4,
+            mfc="none",
+            **ENGINE_STYLE[sw.engine],
+            label=f"{sw.label}, {method}: {len(sw.speed)} speeds, {sw.lle_time:g}-{2 * sw.lle_time:g} s each",
+        )
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("vehicle speed v (m/s)")
+    ax.set_ylabel("largest Lyapunov exponent (1/s)")
+    highest = max(np.nanmax(sw.lle) for sw in sweeps)
+    ax.set_title(f"Quarter car: LLE against speed (largest: {highest:+.3f} 1/s)")
+    ax.set_ylim(min(np.nanmin(sw.lle) for sw in sweeps) - 0.5, max(1.5, highest + 1.5))
+    ax.text(
+        0.02,
+        0.04,
+        f"{road_label(sweeps[0].params)}; LLE averaged over the second half",
+        transform=ax.transAxes,
+        fontsize=8,
+    )
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def quarter_car_figures(out_dir: Path, *, quick: bool = False) -> list[Path]:
+    """Compute and write Fig. 9, Fig. 10 and the LLE companion into ``out_dir``; return the paths.
+
+    Full: 1-40 m/s every 0.5 m/s (79 speeds), 10 section points, LLE over >= 30 s
+    (a few minutes on 2 cores). quick: every 2 m/s, 4 points, LLE over >= 10 s.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    step, periods, lle_time = (2.0, 4, 10.0) if quick else (0.5, 10, 30.0)
+    speeds = np.arange(1.0, 40.0 + 1e-9, step)
+    sweeps = [
+        speed_sweep(engine, speeds, periods=periods, lle_time=lle_time) for engine in ("reference", "mujoco")
+    ]
+    return [
+        plot_attractor(out_dir / "fig9_quarter_car_attractor.png"),
+        plot_section_vs_speed(out_dir / "fig10_quarter_car_section_vs_speed.png", sweeps),
+        plot_lle_vs_speed(out_dir / "fig10_quarter_car_lle_vs_speed.png", sweeps),
+    ]
