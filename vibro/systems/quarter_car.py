@@ -116,6 +116,12 @@ class QuarterCar:
         compression = state[..., 0] - state[..., 2] - self.params.clearance
         return self.params.bump_stiffness * np.clip(compression, 0.0, None)
 
+    def impact_gap(self, state: np.ndarray) -> np.ndarray:
+        """Travel left before the bump stop, clearance - (z1 - z2), m (< 0 in contact; inf: none)."""
+        if not self.has_bump_stop:
+            return np.full(np.shape(state)[:-1], np.inf)
+        return self.params.clearance - (state[..., 0] - state[..., 2])
+
     def damper_force(self, state: np.ndarray) -> np.ndarray:
         """Damper force on m2 (N) for states (..., 4): -b (z2' - z1'), b by the sign of (z2 - z1)'."""
         rate = state[..., 3] - state[..., 1]
