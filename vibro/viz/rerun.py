@@ -345,8 +345,8 @@ def _log_run(
         f"{p}/poincare/attractor",
         rr.LineStrips2D(
             [frame.map(s[:, 2], s[:, 3])],
-            radii=rr.Radius.ui_points(1.0 if first else 0.5),
-            colors=(*color, 120),
+            radii=rr.Radius.ui_points(0.5),
+            colors=(*color, 60),
         ),
         static=True,
     )
@@ -356,7 +356,8 @@ def _log_run(
         indexes=[rr.TimeColumn(TIMELINE, duration=result.section_t)],
         columns=rr.Points2D.columns(
             positions=frame.map(result.poincare[:, 2], result.poincare[:, 3]),
-            colors=np.tile(color, (n, 1)),
+            # lighter than the attractor, the first run's larger: equal points show as a ring and a dot
+            colors=np.tile(_lighter(color), (n, 1)),
             radii=np.full(n, rr.Radius.ui_points(6.0 if first else 3.5)),
         ),
         recording=rec,
@@ -480,6 +481,11 @@ def _impacts(t: np.ndarray, force: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     begin, end = edges[::2], edges[1::2]  # contact on samples begin..end-1
     at_peak = np.array([b + int(np.argmax(force[b:e])) for b, e in zip(begin, end, strict=True)], dtype=int)
     return t[begin], t[at_peak], np.asarray(force)[at_peak]
+
+
+def _lighter(color: tuple, *, amount: float = 0.4) -> tuple[int, int, int]:
+    """``color`` (r, g, b) mixed with white."""
+    return tuple(round(c + amount * (255 - c)) for c in color)
 
 
 def _zigzag(*, turns: int = 8, amplitude: float = 0.03) -> np.ndarray:
