@@ -296,3 +296,15 @@ def test_import_vibro_does_not_import_rerun():
     code = "import sys, vibro, vibro.cli, vibro.simulate, vibro.viz.rerun; print('rerun' in sys.modules)"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "False"
+
+
+def test_quarter_car_run_has_series_but_no_scene(capsys, tmp_path):
+    rrd = tmp_path / "car.rrd"
+    argv = ["simulate", "--system", "quarter-car", "--speed", "20", "--transient", "1", "--periods", "2"]
+    code, _, _ = run_cli(capsys, *argv, "--rrd", str(rrd))
+    assert code == 0
+    chunks = RrdReader(rrd).stream().to_chunks()
+    assert not any("/scene" in c.entity_path for c in chunks)
+    t, z2 = scalars(chunks, "/mujoco/series/z2")
+    assert len(t) > 0 and np.all(np.abs(z2) < 0.1)
+    assert len(temporal(chunks, "/mujoco/poincare/points", "Points2D:positions")[0]) == 2

@@ -13,12 +13,14 @@ Public functions (``rec`` is a ``rerun.RecordingStream``)::
         flush and finish the file
     log_runs(rec, runs: Mapping[str, RunResult]) -> None
         each run under ``/{prefix}``, all on the ``sim_time`` timeline, sharing one section view
-    log_bifurcation(rec, omega (n,), poincare (n, k, 4), status (n,), *, prefix: str) -> None
+    log_bifurcation(rec, omega (n,), poincare (n, k, 4), status (n,), *, prefix: str,
+                    titles: tuple[str, str] = ("omega (rad/s)", "x2 (m)")) -> None
         x2 at the section against omega under ``/{prefix}``; status is a string per omega,
-        "ok" for a finished run, anything else for a failed one (drawn red on the lower edge)
+        "ok" for a finished run, anything else for a failed one (drawn red on the lower edge);
+        titles name the axes (e.g. ("v (m/s)", "z2 (m)") with speeds for the quarter car)
     write_runs(runs: Mapping[str, RunResult], path, *, spawn: bool = False) -> None
         open + blueprint + log_runs + close: ``vibro replay``, ``vibro simulate --rrd``
-    write_bifurcation(path, omega, poincare, status, *, prefix: str = "sweep", spawn: bool = False) -> None
+    write_bifurcation(path, omega, poincare, status, *, prefix="sweep", titles=..., spawn=False) -> None
         the same for one diagram: ``vibro sweep --rrd``
     replay_indices(t (S,), force (S,), *, rate: float = REPLAY_RATE) -> (m,) int
         the trajectory samples that are logged
@@ -98,17 +100,15 @@ def open_recording(path: Path | str | None = None, *, spawn: bool = False) -> rr
         try:
             rr.spawn(connect=False, executable_path=_viewer_executable(), recording=rec)
         except (RuntimeError, OSError) as exc:
-            raise VibroError(f"spawn: cannot start the Rerun viewer: {exc}") from None
+            raise VibroError(f"spawn: cannot start the Rerun viewer: {str(exc).splitlines()[0]}") from None
         sinks.append(rr.GrpcSink())
     if path is not None:
-        try:
-            sinks.append(rr.FileSink(str(path)))
-            rec.set_sinks(*sinks)
-        except RuntimeError as exc:
-            reason = str(exc).split(": ", 1)[-1].split(" (os error")[0]
-            raise VibroError(f"rrd: cannot write {str(path)!r}: {reason}") from None
-    else:
+        sinks.append(rr.FileSink(str(path)))
+    try:
         rec.set_sinks(*sinks)
+    except RuntimeError as exc:  # the file cannot be created
+        reason = str(exc).split(": ", 1)[-1].split(" (os error")[0]
+        raise VibroError(f"rrd: cannot write {str(path)!r}: {reason}") from None
     return rec
 
 
@@ -185,9 +185,7 @@ def send_blueprint(
         )
         shares.append(3)
     for p in bifurcations:
-        rows.append(
-            rrb.Spatial2DView(name="bifurcation diagram: x2 at the section against omega", origin=f"/{p}")
-        )
+        rows.append(rrb.Spatial2DView(name=f"bifurcation diagram ({p})", origin=f"/{p}"))
         shares.append(3)
     panels = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]
     if runs:  # replay from the start, looping
@@ -225,11 +223,13 @@ def log_bifurcation(
     status: np.ndarray,
     *,
     prefix: str,
+    titles: tuple[str, str] = ("omega (rad/s)", "x2 (m)"),
 ) -> None:
     """Log a bifurcation diagram, x2 at the section against omega, under ``/{prefix}`` (static).
 
     omega: (n,) rad/s; poincare: (n, k, 4) section points (x1, x1', x2, x2'); status: (n,) str,
     "ok" for a finished run (its points are drawn), anything else for a failed one.
+    titles: the horizontal and vertical axis titles.
     """
     rr = _rerun()
     omega, poincare, status = np.asarray(omega, float), np.asarray(poincare, float), np.asarray(status)
@@ -245,7 +245,7 @@ def log_bifurcation(
     finite = np.isfinite(x2)
     w, x2 = w[finite], x2[finite]
     frame = _Frame.around(omega, x2 if len(x2) else np.zeros(1))
-    frame.log(rec, f"/{prefix}/frame", x_title="omega (rad/s)", y_title="x2 (m)")
+    frame.log(rec, f"/{prefix}/frame", x_title=titles[0], y_title=titles[1])
     rec.log(
         f"/{prefix}/points",
         rr.Points2D(frame.map(w, x2), radii=rr.Radius.ui_points(1.5), colors=RUN_COLORS[0]),
@@ -275,12 +275,13 @@ def write_bifurcation(
     status: np.ndarray,
     *,
     prefix: str = "sweep",
+    titles: tuple[str, str] = ("omega (rad/s)", "x2 (m)"),
     spawn: bool = False,
 ) -> None:
     """Write one bifurcation diagram (see ``log_bifurcation``) to the .rrd ``path`` and/or a viewer."""
     rec = open_recording(path, spawn=spawn)
     send_blueprint(rec, bifurcations=[prefix])
-    log_bifurcation(rec, omega, poincare, status, prefix=prefix)
+    log_bifurcation(rec, omega, poincare, status, prefix=prefix, titles=titles)
     close_recording(rec)
 
 
