@@ -4,13 +4,21 @@ Each simulation has its own excitation frequency and its own timestep
 dt = T / N, with N a multiple of 4 (and of the samples per period), so that the
 stroboscopic section t_k = (1 + 4k) T / 4 falls exactly on a step. The forcing
 a sin(wt) enters as ctrl = sin(w t_j) of the system's forcing actuators at the
-start of step j (their gears are the amplitudes), held over the step, and is passed to ``Batch.rollout`` in
-chunks, so that no Python code runs per step.
+start of step j (their gears are the amplitudes), held over the step, and is
+passed to ``Batch.rollout`` in chunks, so that no Python code runs per step.
+
+Impact-refined stepping (``coarse_dt``): time is cut into windows of
+COARSE_STEPS coarse steps K dt. A window is first tried at K dt; if any of its
+states comes within one step's motion of the impact surface
+(``System.impact_gap``), it is undone and redone at dt, and the following
+windows stay at dt until the surface is out of reach. So every contact is
+integrated at dt, and free flight at K dt.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -22,7 +30,24 @@ from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.systems.base import System
 
-CHUNK = 2048  # steps per rollout call: bounds the recording buffers
+CHUNK = 2048  # steps per rollout call without a coarse timestep: bounds the recording buffers
+COARSE_STEPS = 10  # coarse steps per window
+GAP_SLACK = 1e-5  # m, added to the motion bound of the impact-gap checks
+RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
+COARSE_INTEGRATOR = RK4
+
+
+@dataclass
+class _Run:
+    """Book-keeping of one ``advance``: (n,) step counts, (n, samples, ...) outputs."""
+
+    step0: np.ndarray
+    stride: np.ndarray
+    out: np.ndarray
+    force: np.ndarray
+    failed: np.ndarray
+    reason: np.ndarray
+    done: np.ndarray
 
 
 class MujocoEngine:
@@ -35,6 +60,8 @@ class MujocoEngine:
         used is the largest T / N <= options.timestep with N a multiple of
         4 * samples_per_period / gcd.
       samples_per_period: the finest sampling ``advance`` will be asked for.
+      coarse_dt: free-flight timestep, s, for impact-refined stepping (module
+        docstring); None steps at dt throughout.
       model_path: an MJCF file to use instead of the bundled model.
       nthread: threads for the batch, 0 for all cores.
     """
@@ -48,6 +75,7 @@ class MujocoEngine:
         *,
         options: ModelOptions | None = None,
         samples_per_period: int = 4,
+        coarse_dt: float | None = None,
         model_path: Path | str | None = None,
         nthread: int = 0,
     ) -> None:
@@ -57,6 +85,7 @@ class MujocoEngine:
         self._settings = dict(
             options=options,
             samples_per_period=samples_per_period,
+            coarse_dt=coarse_dt,
             model_path=model_path,
             nthread=nthread,
         )
@@ -65,7 +94,12 @@ class MujocoEngine:
         self.forcing = np.zeros(self.model.nu)
         self.forcing[[self.model.actuator(a).id for a in system.forcing_actuators]] = 1.0
         self.limits = system.runaway_limits()
-        grain = math.lcm(4, samples_per_period)
+        if coarse_dt is not None and not (math.isfinite(coarse_dt) and coarse_dt >= options.timestep):
+            raise VibroError(f"coarse-dt: must be >= dt = {options.timestep:g} s, got {coarse_dt}")
+        self.coarse_factor = 1 if coarse_dt is None else max(1, round(coarse_dt / options.timestep))
+        # window: fine steps per rollout; with a coarse step, whole windows fill every quarter period
+        self.window = COARSE_STEPS * self.coarse_factor if self.coarse_factor > 1 else CHUNK
+        grain = math.lcm(4 * (self.window if self.coarse_factor > 1 else 1), samples_per_period)
         T = period(self.omega)
         self.steps_per_period = grain * np.ceil(T / (grain * options.timestep)).astype(np.int64)
         self.dt = T / self.steps_per_period
@@ -92,7 +126,8 @@ class MujocoEngine:
         """Advance from t = q0 T/4 by nq quarter periods; see ``Engine.advance``.
 
         ``force`` is the obstacle force MuJoCo applied over the step that ends at
-        each sample (computed at its start, as mj_step does).
+        each sample (computed at its start, as mj_step does). With a coarse factor
+        K > 1, samples must fall on window boundaries (every WINDOW * K steps).
         """
         n = len(self.omega)
         state = np.asarray(state, dtype=float).reshape(n, 4)
@@ -101,64 +136,119 @@ class MujocoEngine:
         steps = np.asarray(nq, dtype=np.int64) * quarter_steps
         if np.any(steps % samples):
             raise VibroError(f"samples={samples}: must divide the {int(steps.min())} steps of the advance")
-        stride = steps // samples
-        step0 = q0 * quarter_steps  # integer step count at the start
+        stride = np.broadcast_to(steps // samples, (n,))
+        if self.coarse_factor > 1 and np.any(stride % self.window):
+            raise VibroError(f"samples={samples}: with a coarse timestep, samples must be whole windows")
 
         batch = self.batch
         batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
-        batch.time[:] = step0 * self.dt
+        batch.time[:] = q0 * quarter_steps * self.dt
         batch.qpos[:] = state[:, 0::2]
         batch.qvel[:] = state[:, 1::2]
         batch.forward()
 
-        out = np.full((n, samples, 4), np.nan)
-        force = np.full((n, samples), np.nan)
-        failed = ~np.isfinite(state).all(axis=1)
-        reason = np.where(failed, "non-finite initial state", "").astype(object)
-        done = np.zeros(n, dtype=np.int64)  # steps taken
-        rows = np.arange(n)
+        run = _Run(
+            step0=q0 * quarter_steps,
+            stride=stride,
+            out=np.full((n, samples, 4), np.nan),
+            force=np.full((n, samples), np.nan),
+            failed=~np.isfinite(state).all(axis=1),
+            reason=np.where(np.isfinite(state).all(axis=1), "", "non-finite initial state").astype(object),
+            done=np.zeros(n, dtype=np.int64),
+        )
         idle = np.zeros(n, dtype=bool) if active is None else ~np.asarray(active, dtype=bool)
-        out[idle] = state[idle, None]
+        run.out[idle] = state[idle, None]
+        fine = np.full(n, self.coarse_factor == 1)  # the mode of each simulation's next window
+        rows = np.arange(n)
         while True:
-            act = rows[(done < steps) & ~failed & ~idle]
+            act = rows[(run.done < steps) & ~run.failed & ~idle]
             if act.size == 0:
                 break
-            nstep = int(min(CHUNK, (steps[act] - done[act]).min()))
-            j = (step0[act] + done[act])[:, None] + np.arange(nstep)
-            ctrl = np.sin(self.omega[act, None] * j * self.dt[act, None])
-            try:
-                rec = batch.rollout(
-                    nstep,
-                    control=ctrl[:, :, None] * self.forcing,
-                    record=("qpos", "qvel", "qfrc_constraint"),
-                    ids=act,
-                )
-            except mujoco.batch.SimulationError as exc:
-                bad = np.isin(act, exc.ids)
-                failed[act[bad]] = True
-                reason[act[bad]] = "MuJoCo error: " + " ".join(str(exc).split())
-                continue
-            traj = np.empty((act.size, nstep, 4))
-            traj[..., 0::2], traj[..., 1::2] = rec["qpos"], rec["qvel"]
-            # samples falling in this chunk: steps k (1-based) with k % stride == 0
-            k = done[act, None] + np.arange(1, nstep + 1)
-            take = k % stride[act, None] == 0
-            sim, col = np.nonzero(take)
-            slot = k[sim, col] // stride[act][sim] - 1
-            out[act[sim], slot] = traj[sim, col]
-            impact = self.system.mujoco_impact_force(self.options, traj, rec["qfrc_constraint"])
-            force[act[sim], slot] = impact[sim, col]
-            done[act] += nstep
+            window = int(min(self.window, (steps[act] - run.done[act]).min()))
+            speculative = act[~fine[act]]
+            if speculative.size:
+                rejected = self._coarse_window(run, speculative, window)
+                fine[rejected] = True
+            refined = act[fine[act]]
+            if refined.size:
+                stepped = self._step(run, refined, window, 1)
+                if self.coarse_factor > 1 and stepped is not None:
+                    traj = stepped[0]
+                    # stay fine while the impact surface is within reach of the next window
+                    reach = np.abs(traj[:, -1, 1::2]).max(axis=1) * 2 * window * self.dt[refined] + GAP_SLACK
+                    fine[refined] = self.system.impact_gap(traj[:, -1]) < reach
+        run.out[run.failed] = np.nan
+        run.force[run.failed] = np.nan
+        t = (run.step0[:, None] + stride[:, None] * np.arange(1, samples + 1)) * self.dt[:, None]
+        return Segment(t=t, state=run.out, force=run.force, failed=run.failed, reason=run.reason.astype(str))
 
-            warned = batch.warning[act, :, 1].any(axis=1)
-            runaway = failure_mask(traj, position_limit=self.limits[0], velocity_limit=self.limits[1])
-            for i in act[warned | runaway]:
-                failed[i] = True
-                reason[i] = self._warning_text(i) or "diverged: non-finite or runaway state"
-        out[failed] = np.nan
-        force[failed] = np.nan
-        t = (step0[:, None] + stride[:, None] * np.arange(1, samples + 1)) * self.dt[:, None]
-        return Segment(t=t, state=out, force=force, failed=failed, reason=reason.astype(str))
+    def _coarse_window(self, run: _Run, ids: np.ndarray, window: int) -> np.ndarray:
+        """Step ids by window steps at K dt; undo and return those that came near an impact."""
+        saved = self.batch.state[ids].copy()
+        timestep, integrator = self.batch.expand("opt.timestep"), self.batch.expand("opt.integrator")
+        timestep[ids] = self.coarse_factor * self.dt[ids]
+        integrator[ids] = COARSE_INTEGRATOR
+        try:
+            stepped = self._step(run, ids, window // self.coarse_factor, self.coarse_factor, commit=False)
+        finally:
+            timestep[ids] = self.dt[ids]
+            integrator[ids] = self.model.opt.integrator
+        if stepped is None:
+            return ids[:0]
+        traj, force = stepped
+        # free flight only: every coarse state clear of the surface by more than one step's motion
+        motion = np.abs(traj[..., 1::2]).max(axis=(1, 2)) * self.coarse_factor * self.dt[ids] + GAP_SLACK
+        near = self.system.impact_gap(traj).min(axis=1) <= motion
+        near |= run.failed[ids]
+        self.batch.state[ids[near]] = saved[near]
+        run.failed[ids[near]] = False
+        run.reason[ids[near]] = ""
+        self._commit(run, ids[~near], traj[~near], force[~near], self.coarse_factor)
+        return ids[near]
+
+    def _step(self, run: _Run, ids: np.ndarray, nstep: int, every: int, *, commit: bool = True):
+        """Roll ids out nstep steps of every * dt; record samples and failures. (m, nstep, 4) states."""
+        j = (run.step0[ids] + run.done[ids])[:, None] + every * np.arange(nstep)
+        # RK4 holds ctrl over its stages: the midpoint value makes the forcing second order
+        j = j + (0.5 * every if every > 1 and COARSE_INTEGRATOR == RK4 else 0.0)
+        ctrl = np.sin(self.omega[ids, None] * j * self.dt[ids, None])
+        try:
+            rec = self.batch.rollout(
+                nstep,
+                control=ctrl[:, :, None] * self.forcing,
+                record=("qpos", "qvel", "qfrc_constraint"),
+                ids=ids,
+            )
+        except mujoco.batch.SimulationError as exc:
+            bad = np.isin(ids, exc.ids)
+            run.failed[ids[bad]] = True
+            run.reason[ids[bad]] = "MuJoCo error: " + " ".join(str(exc).split())
+            return None
+        traj = np.empty((ids.size, nstep, 4))
+        traj[..., 0::2], traj[..., 1::2] = rec["qpos"], rec["qvel"]
+        force = self.system.mujoco_impact_force(self.options, traj, rec["qfrc_constraint"])
+        warned = self.batch.warning[ids, :, 1].any(axis=1)
+        runaway = failure_mask(traj, position_limit=self.limits[0], velocity_limit=self.limits[1])
+        for i in ids[warned | runaway]:
+            run.failed[i] = True
+            run.reason[i] = self._warning_text(i) or "diverged: non-finite or runaway state"
+        if commit:
+            self._commit(run, ids, traj, force, every)
+        return traj, force
+
+    def _commit(self, run: _Run, ids, traj: np.ndarray, force: np.ndarray, every: int) -> None:
+        """Keep the samples of an accepted window of steps of every * dt, and count them."""
+        if ids.size == 0:
+            return
+        done = run.done[ids]
+        nstep = traj.shape[1]
+        k = done[:, None] + every * np.arange(1, nstep + 1)
+        take = k % run.stride[ids, None] == 0
+        sim, col = np.nonzero(take)
+        slot = k[sim, col] // run.stride[ids][sim] - 1
+        run.out[ids[sim], slot] = traj[sim, col]
+        run.force[ids[sim], slot] = force[sim, col]
+        run.done[ids] = done + every * nstep
 
     def _warning_text(self, sim: int) -> str:
         counts = self.batch.warning[sim, :, 1]

@@ -63,6 +63,13 @@ class System(Protocol):
         """(m, s) impact force in a MuJoCo run from states (m, s, 4) and qfrc_constraint."""
         ...
 
+    def impact_gap(self, state: np.ndarray) -> np.ndarray:
+        """Distance to the impact surface for states (..., 4), m, < 0 in contact (inf: none).
+
+        The MuJoCo engine's impact-refined stepping integrates at its fine dt wherever it is small.
+        """
+        ...
+
     def runaway_limits(self) -> tuple[float, float]:
         """(position m, velocity m/s) beyond which a run counts as diverged."""
         ...

@@ -82,6 +82,10 @@ class VibroImpact:
         x2 = state[..., 2]
         return np.where(x2 > self.params.B, self.params.c3 * (x2 - self._offset), 0.0)
 
+    def impact_gap(self, state: np.ndarray) -> np.ndarray:
+        """Distance B - x2 to the obstacle for states (..., 4), m (< 0 in contact)."""
+        return self.params.B - state[..., 2]
+
     def runaway_limits(self) -> tuple[float, float]:
         return 1e3, 1e5
 

@@ -1,0 +1,474 @@
+"""Parameter sweeps: Poincaré points and LLE over omega (and one more parameter).
+
+A sweep runs in chunks of frequencies, each chunk one batched engine (all
+cores for MuJoCo). Each simulation advances one forcing period per engine
+call, so the driver can stop it early:
+
+- transient: at most ``transient`` s; it ends early once the section points
+  repeat with some period k <= 8 to ``tol`` (m and m/s) over 3k points;
+- kept part: at most ``periods`` points; a point that is periodic to ``tol``
+  over 3k points and has kept at least ``min_points`` stops there, its
+  remaining points NaN (a period-k orbit has k distinct points).
+
+The LLE (Benettin, twin in the same batch) is averaged over the kept part,
+skipping the first ``ALIGN_PERIODS`` periods (alignment with the leading
+direction). Results are written to the output file after every chunk, so an
+interrupted sweep keeps what it finished and ``resume`` continues it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vibro import __version__
+from vibro.engines.base import Engine, period
+from vibro.errors import VibroError
+from vibro.lyapunov import DEFAULT_D0
+from vibro.poincare import detect_period, first_section
+from vibro.simulate import RunConfig, make_engine
+
+MAX_POINTS_WITHOUT_YES = 10**6
+ALIGN_PERIODS = 2  # kept periods skipped in the LLE average
+STATUS = ("pending", "ok", "diverged", "error")
+
+
+def parse_range(text: str, *, name: str) -> np.ndarray:
+    """``start:stop:step`` (stop included within rounding), or one number, or a comma list."""
+    try:
+        if ":" in text:
+            start, stop, step = (float(v) for v in text.split(":"))
+            if not all(map(math.isfinite, (start, stop, step))):
+                raise VibroError(f"{name}: range {text!r} must be finite")
+            if step <= 0:
+                raise VibroError(f"{name}: step must be > 0 in start:stop:step, got {step:g}")
+            if stop < start:
+                raise VibroError(f"{name}: range {text!r} is inverted (stop < start)")
+            count = math.floor((stop - start) / step + 1e-9) + 1
+            return start + step * np.arange(count)
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise VibroError(f"{name}: expected start:stop:step or a list of numbers, got {text!r}") from None
+    if values.size == 0 or not np.isfinite(values).all():
+        raise VibroError(f"{name}: expected finite numbers, got {text!r}")
+    return values
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepConfig:
+    """A 1-D sweep over omega (rad/s), or 2-D over omega x ``param``.
+
+    run: everything else about each run (system, engine, parameters, model,
+      transient s, periods = the most points kept); its omega is ignored.
+    lyapunov: compute the LLE at every point.
+    early_stop, tol, min_points: the periodic early stop (module docstring).
+    """
+
+    run: RunConfig
+    omega: tuple[float, ...]
+    param: str | None = None
+    values: tuple[float, ...] = ()
+    lyapunov: bool = True
+    early_stop: bool = True
+    tol: float = 1e-9
+    min_points: int = 16
+    chunk: int = 64
+    d0: float = DEFAULT_D0
+
+    def __post_init__(self) -> None:
+        omega = np.asarray(self.omega, dtype=float)
+        if omega.size == 0:
+            raise VibroError("omega: the range is empty")
+        if not (np.isfinite(omega).all() and (omega > 0).all()):
+            raise VibroError("omega: every value must be a finite number > 0 rad/s")
+        names = [f.name for f in dataclasses.fields(self.run.params)]
+        if self.param is not None:
+            if self.param not in names:
+                raise VibroError(f"param {self.param}: unknown parameter; accepted: {', '.join(names)}")
+            if len(self.values) == 0:
+                raise VibroError(f"param {self.param}: the range is empty")
+            for v in self.values:  # validated by the parameter class
+                self.run.params.replace(**{self.param: float(v)})
+        if not (self.tol > 0 and math.isfinite(self.tol)):
+            raise VibroError(f"tol: must be > 0, got {self.tol}")
+        if self.min_points < 1:
+            raise VibroError(f"min-points: must be >= 1, got {self.min_points}")
+        if self.chunk < 1:
+            raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """(n,) for 1-D, (m, n) for 2-D: m values of ``param`` by n omegas."""
+        n = len(self.omega)
+        return (len(self.values), n) if self.param else (n,)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["run"] = self.run.to_dict()
+        d["omega"], d["values"] = list(self.omega), list(self.values)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SweepConfig:
+        d = dict(d)
+        d["run"] = RunConfig.from_dict(d["run"])
+        d["omega"], d["values"] = tuple(d["omega"]), tuple(d["values"])
+        return cls(**d)
+
+    def fingerprint(self) -> str:
+        """Hash of everything that determines the results (resume checks it)."""
+        d = self.to_dict()
+        d.pop("chunk")
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Sweep results; grid shape G = (n,) or (m, n) (``SweepConfig.shape``).
+
+    poincare: G + (k, 4) section points (x1, x1', x2, x2'), NaN-padded.
+    count: G, points kept; lle: G, 1/s (NaN when not computed or failed).
+    status: G, one of STATUS; message: G, why a point failed.
+    period: G, detected period k (0: none found).
+    dt: G, timestep used (s; NaN for the exact reference); wall: G, s per chunk share.
+    """
+
+    config: SweepConfig
+    poincare: np.ndarray
+    count: np.ndarray
+    lle: np.ndarray
+    status: np.ndarray
+    message: np.ndarray
+    period: np.ndarray
+    dt: np.ndarray
+    sim_time: np.ndarray
+    wall_time: float
+
+    @property
+    def omega(self) -> np.ndarray:
+        return np.asarray(self.config.omega)
+
+    @property
+    def values(self) -> np.ndarray:
+        return np.asarray(self.config.values)
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == "ok"
+
+
+@dataclass
+class _Orbits:
+    """Per-chunk output of ``orbit_points``, shapes (n, ...)."""
+
+    points: np.ndarray
+    count: np.ndarray
+    lle: np.ndarray
+    failed: np.ndarray
+    reason: np.ndarray
+    sim_time: np.ndarray
+    stopped: np.ndarray = field(default=None)
+
+
+def orbit_points(
+    engine: Engine,
+    state0: np.ndarray,
+    *,
+    transient: float,
+    periods: int,
+    lyapunov: bool,
+    early_stop: bool = True,
+    tol: float = 1e-9,
+    min_points: int = 16,
+    d0: float = DEFAULT_D0,
+    on_finish=None,
+) -> _Orbits:
+    """Section points and LLE of n runs, one forcing period per engine call.
+
+    Args:
+      engine: any engine with n frequencies; with ``lyapunov`` a twin engine of 2n
+        simulations is made from it (``with_omega``), so the pair steps in one batch.
+      state0: (4,) or (n, 4) states at t = 0.
+      transient, periods, early_stop, tol, min_points: see the module docstring.
+      on_finish: called with the number of runs that finished after each call.
+    """
+    omega = engine.omega
+    n = len(omega)
+    T = period(omega)
+    pair = engine.with_omega(np.concatenate([omega, omega])) if lyapunov else engine
+    width = 2 * n if lyapunov else n
+    state = np.zeros((width, 4))
+    state[:n] = np.broadcast_to(state0, (n, 4))
+    q = np.zeros(width, dtype=np.int64)
+    q_keep = first_section(omega, transient)
+    points = np.full((n, periods, 4), np.nan)
+    count = np.zeros(n, dtype=np.int64)
+    history = np.full((n, 24, 4), np.nan)  # last section points, for early stops
+    logs = np.zeros((n, periods))
+    failed = np.zeros(n, dtype=bool)
+    reason = np.full(n, "", dtype=object)
+    finished = np.zeros(n, dtype=bool)
+    stopped = np.zeros(n, dtype=bool)
+    direction = np.ones(4) / 2.0
+    rows = np.arange(n)
+
+    # the first call lands every run on its first section, q = 1
+    nq = np.ones(width, dtype=np.int64)
+    while not finished.all():
+        live = ~finished
+        keeping = live & (q[:n] >= q_keep)
+        active = np.concatenate([live, keeping & lyapunov]) if lyapunov else live
+        seg = pair.advance(state, q, nq if q.max() == 0 else 4, active=active)
+        end = seg.last
+        bad = live & (seg.failed[:n] | (seg.failed[n:] if lyapunov else False))
+        reason[bad] = np.where(seg.failed[:n], seg.reason[:n], seg.reason[n:] if lyapunov else "")[bad]
+        failed |= bad
+        q = q + np.where(active, np.where(q == 0, 1, 4), 0)
+        state = end.copy()
+
+        # record kept points (and the twin's growth) for runs that were keeping
+        rec = rows[keeping & ~bad]
+        points[rec, count[rec]] = end[rec]
+        if lyapunov and rec.size:
+            sep = end[n + rec] - end[rec]
+            dist = np.linalg.norm(sep, axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                logs[rec, count[rec]] = np.log(dist / d0)
+                state[n + rec] = end[rec] + sep * (d0 / dist)[:, None]
+        count[rec] += 1
+        history = np.roll(history, -1, axis=1)
+        history[:, -1] = end[:n]
+
+        # runs entering the kept part start their twin d0 away
+        entering = rows[live & ~bad & (q[:n] == q_keep)]
+        if early_stop:
+            settled = rows[live & ~bad & ~keeping & (q[:n] < q_keep)]
+            settled = settled[[_periodic(history[i], tol) for i in settled]]
+            q_keep[settled] = q[settled]
+            entering = np.union1d(entering, settled)
+        if lyapunov:
+            state[n + entering] = state[entering] + d0 * direction
+
+        done_now = live & (bad | (count >= periods))
+        if early_stop:
+            candidates = rows[live & ~done_now & (count >= min_points)]
+            periodic = candidates[[_periodic(history[i], tol) for i in candidates]]
+            stopped[periodic] = True
+            done_now[periodic] = True
+        finished |= done_now
+        if on_finish is not None and done_now.any():
+            on_finish(int(done_now.sum()))
+
+    lle = np.full(n, np.nan)
+    if lyapunov:
+        for i in rows[~failed]:
+            used = logs[i, min(ALIGN_PERIODS, count[i] - 1) : count[i]]
+            lle[i] = used.sum() / (len(used) * T[i])
+        bad_lle = ~failed & ~np.isfinite(lle)
+        reason[bad_lle] = "Lyapunov: twin trajectories coincided"
+        failed |= bad_lle
+    points[failed] = np.nan
+    sim_time = q[:n] * T / 4
+    return _Orbits(points, count, lle, failed, reason.astype(str), sim_time, stopped)
+
+
+def _periodic(history: np.ndarray, tol: float) -> bool:
+    """Whether the recent section points (24, 4) repeat with some k <= 8 over 3k points."""
+    for k in range(1, 9):
+        recent = history[-3 * k - k :]
+        if np.isfinite(recent).all() and np.max(np.abs(recent[k:] - recent[:-k])) < tol:
+            return True
+    return False
+
+
+def run_sweep(
+    config: SweepConfig,
+    *,
+    out: Path | str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    yes: bool = False,
+) -> SweepResult:
+    """Run (or resume) a sweep, writing ``out`` after every chunk."""
+    total = int(np.prod(config.shape))
+    if total > MAX_POINTS_WITHOUT_YES and not yes:
+        raise VibroError(f"sweep: {total} points is more than {MAX_POINTS_WITHOUT_YES}; pass --yes to run it")
+    out = Path(out) if out is not None else None
+    if resume:
+        if out is None or not out.exists():
+            raise VibroError(f"resume: no sweep file {str(out)!r} to resume")
+        result = load_sweep(out)
+        if result.config.fingerprint() != config.fingerprint():
+            raise VibroError(f"resume: {str(out)!r} was made by a different sweep configuration")
+    else:
+        result = _empty_result(config)
+    if out is not None:
+        _check_writable(out)
+
+    grid = result.status.reshape(-1)
+    todo = np.flatnonzero(grid == "pending")
+    start = time.perf_counter() - result.wall_time
+    bar = _progress(total, total - todo.size, enabled=progress)
+    try:
+        n = len(config.omega)
+        values = config.values if config.param else (None,)
+        for row, value in enumerate(values):
+            row_todo = todo[(todo // n) == row] % n
+            run = config.run
+            if value is not None:
+                run = dataclasses.replace(run, params=run.params.replace(**{config.param: float(value)}))
+            for begin in range(0, row_todo.size, config.chunk):
+                cols = row_todo[begin : begin + config.chunk]
+                _run_chunk(config, run, result, row if config.param else None, cols, bar)
+                result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
+                if out is not None:
+                    save_sweep(result, out)
+    finally:
+        bar.close()
+    return result
+
+
+def _run_chunk(config, run, result, row, cols, bar) -> None:
+    omega = np.asarray(config.omega)[cols]
+    index = (row, cols) if row is not None else (cols,)
+    try:
+        engine = make_engine(run, omega)
+    except VibroError as exc:
+        result.status[index] = "error"
+        result.message[index] = str(exc)
+        bar.update(cols.size)
+        return
+    orbits = orbit_points(
+        engine,
+        np.array(run.initial_state),
+        transient=run.transient,
+        periods=run.periods,
+        lyapunov=config.lyapunov,
+        early_stop=config.early_stop,
+        tol=config.tol,
+        min_points=config.min_points,
+        d0=config.d0,
+        on_finish=bar.update,
+    )
+    result.poincare[index] = orbits.points
+    result.count[index] = orbits.count
+    result.lle[index] = orbits.lle
+    result.status[index] = np.where(orbits.failed, "diverged", "ok")
+    result.message[index] = orbits.reason
+    result.period[index] = [detect_period(p[:c]) for p, c in zip(orbits.points, orbits.count, strict=True)]
+    result.dt[index] = getattr(engine, "dt", np.full(len(omega), np.nan))
+    result.sim_time[index] = orbits.sim_time
+
+
+def _empty_result(config: SweepConfig) -> SweepResult:
+    g = config.shape
+    return SweepResult(
+        config=config,
+        poincare=np.full(g + (config.run.periods, 4), np.nan),
+        count=np.zeros(g, dtype=np.int64),
+        lle=np.full(g, np.nan),
+        status=np.full(g, "pending", dtype="<U8"),
+        message=np.full(g, "", dtype=object),
+        period=np.zeros(g, dtype=np.int64),
+        dt=np.full(g, np.nan),
+        sim_time=np.zeros(g),
+        wall_time=0.0,
+    )
+
+
+def save_sweep(result: SweepResult, path: Path | str) -> None:
+    """Write the results atomically (a kill leaves the previous complete file)."""
+    path = Path(path)
+    cfg = result.config
+    meta = {
+        "config": cfg.to_dict(),
+        "fingerprint": cfg.fingerprint(),
+        "system": cfg.run.system,
+        "engine": cfg.run.engine,
+        "obstacle": cfg.run.model.obstacle if cfg.run.engine == "mujoco" else None,
+        "obstacle_force": cfg.run.obstacle_force,
+        "dt": cfg.run.model.timestep if cfg.run.engine == "mujoco" else None,
+        "integrator": cfg.run.model.integrator if cfg.run.engine == "mujoco" else None,
+        "params": cfg.run.params.to_dict(),
+        "param": cfg.param,
+        "version": __version__,
+        "seed": None,  # nothing is random: the twin starts at d0 along (1, 1, 1, 1) / 2
+        "wall_time": result.wall_time,
+    }
+    arrays = dict(
+        omega=np.asarray(cfg.omega),
+        poincare=result.poincare,
+        count=result.count,
+        lle=result.lle,
+        status=result.status.astype("<U8"),
+        message=result.message.astype(str),
+        period=result.period,
+        dt=result.dt,
+        sim_time=result.sim_time,
+        meta=np.array(json.dumps(meta)),
+    )
+    if cfg.param:
+        arrays[cfg.param] = np.asarray(cfg.values)
+        arrays["values"] = np.asarray(cfg.values)
+    tmp = path.with_name(path.name + ".partial")
+    try:
+        with tmp.open("wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise VibroError(f"out: cannot write {str(path)!r}: {exc.strerror}") from None
+
+
+def load_sweep(path: Path | str) -> SweepResult:
+    """Read a sweep file: the results with the configuration that made them."""
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            a = {k: f[k] for k in f.files}
+        meta = json.loads(str(a["meta"]))
+        config = SweepConfig.from_dict(meta["config"])
+        result = SweepResult(
+            config=config,
+            poincare=a["poincare"],
+            count=a["count"],
+            lle=a["lle"],
+            status=a["status"].astype("<U8"),
+            message=a["message"].astype(object),
+            period=a["period"],
+            dt=a["dt"],
+            sim_time=a["sim_time"],
+            wall_time=float(meta["wall_time"]),
+        )
+        if result.status.shape != config.shape or result.poincare.shape[:-2] != config.shape:
+            raise ValueError("array shapes do not match the configuration")
+        return result
+    except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as exc:
+        raise VibroError(f"sweep file {str(path)!r}: corrupt or not a vibro sweep ({exc})") from None
+
+
+def _check_writable(path: Path) -> None:
+    parent = path.expanduser().resolve().parent
+    if not parent.is_dir():
+        raise VibroError(f"out: cannot write {str(path)!r}: directory {str(parent)!r} does not exist")
+
+
+def _progress(total: int, initial: int, *, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        unit="pt",
+        desc="sweep",
+        file=sys.stderr,
+        disable=not enabled or not sys.stderr.isatty(),
+        smoothing=0.1,
+    )
