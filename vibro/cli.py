@@ -258,13 +258,15 @@ def _add_replay_parser(sub) -> None:
         metavar="NAME=VALUE",
         help="override a physical parameter (m1 m2 c1 c2 b1 b2 a1 a2 B stiffness_factor), repeatable",
     )
-    rep.add_argument("--rrd", type=Path, help="write the recording to this .rrd file")
+    rep.add_argument("--rrd", type=Path, metavar="FILE", help="write the recording to this .rrd file")
     rep.add_argument(
         "--spawn",
         action="store_true",
         help="open the Rerun viewer (default when there is a display and no --rrd)",
     )
-    rep.add_argument("--out", type=Path, help="also save each run to DIR/<engine>.npz (full resolution)")
+    rep.add_argument(
+        "--out", type=Path, metavar="DIR", help="also save each run to DIR/<engine>.npz (full resolution)"
+    )
 
 
 def run_replay(args: argparse.Namespace) -> int:
