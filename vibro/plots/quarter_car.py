@@ -25,6 +25,8 @@ from vibro.systems.quarter_car import QuarterCar, speed_to_omega
 
 TRANSIENT = 20.0  # s: the slowest free mode decays at ~2 1/s, so e^-40 is left
 FIG9_SPEED = 20.0  # m/s, the paper's Fig. 9
+SAMPLES = 64  # trajectory samples per kept period, for the peak loads
+GRAVITY = 9.81  # m/s^2, only to compare the tyre force with the static wheel load
 ENGINE_STYLE = {"reference": dict(color="C0", marker="o"), "mujoco": dict(color="C3", marker="x")}
 
 
@@ -36,6 +38,9 @@ class SpeedSweep:
     points: (n, P, 4) section states (z1, z1', z2, z2') at the excitation maximum, SI.
     lle: (n,) 1/s (NaN where a run failed), averaged over the second half of lle_periods (n,)
       forcing periods, which span at least ``lle_time`` s.
+    peak_force: (n,) largest sampled bump-stop force over the kept periods, N.
+    tyre_unloading: (n,) largest sampled c1 (z1 - z0) / ((m1 + m2) g): above 1 a real tyre
+      would leave the road, which this bilateral tyre spring does not model.
     engine: "reference" or "mujoco"; dt: the MuJoCo target step, s (NaN: exact).
     """
 
@@ -45,6 +50,8 @@ class SpeedSweep:
     lle: np.ndarray
     lle_periods: np.ndarray
     lle_time: float
+    peak_force: np.ndarray
+    tyre_unloading: np.ndarray
     engine: str
     dt: float
     params: QuarterCarParams
@@ -114,8 +121,11 @@ def speed_sweep(
     params = params or QuarterCarParams()
     speeds = np.asarray(speeds, dtype=float)
     omega = speed_to_omega(speeds, params.L)
-    eng = make_car_engine(engine, params, omega, dt=dt)
-    sec = stroboscopic(eng, np.zeros(4), transient=transient, periods=periods)
+    eng = make_car_engine(engine, params, omega, dt=dt, samples_per_period=SAMPLES)
+    sec = stroboscopic(eng, np.zeros(4), transient=transient, periods=periods, samples_per_period=SAMPLES)
+    traj = sec.trajectory
+    road = params.a * np.sin(omega[:, None] * traj.t)
+    unloading = params.c1 * (traj.state[..., 0] - road) / ((params.m1 + params.m2) * GRAVITY)
     method = lyapunov.tangent if engine == "reference" else lyapunov.benettin
     lle_periods = 2 ** np.ceil(np.log2(lle_time / period(omega))).astype(int)
     lle = np.full(len(speeds), np.nan)
@@ -132,6 +142,8 @@ def speed_sweep(
         lle=lle,
         lle_periods=lle_periods,
         lle_time=lle_time,
+        peak_force=traj.force.max(axis=1),
+        tyre_unloading=unloading.max(axis=1),
         engine=engine,
         dt=np.nan if engine == "reference" else dt,
         params=params,
@@ -272,3 +284,57 @@ def quarter_car_figures(out_dir: Path, *, quick: bool = False) -> list[Path]:
         plot_section_vs_speed(out_dir / "fig10_quarter_car_section_vs_speed.png", sweeps),
         plot_lle_vs_speed(out_dir / "fig10_quarter_car_lle_vs_speed.png", sweeps),
     ]
+
+
+def plot_bump_stop_map(
+    path: Path,
+    speeds: np.ndarray,
+    values: np.ndarray,
+    lle: np.ndarray,
+    *,
+    params: QuarterCarParams,
+    value_label: str,
+    notes: str = "",
+    orbit_period: np.ndarray | None = None,
+    spots: np.ndarray | None = None,
+) -> Path:
+    """LLE map over speed (n,) m/s x a second parameter (m,), lle (m, n) 1/s, 0 contoured.
+
+    orbit_period: (m, n) periods of the section points, written in the cells that are
+      not period-1 ("?" where no period <= 32 was found).
+    spots: (k, 2) (speed, value) points re-checked with MuJoCo, marked on the map.
+    """
+    fig = Figure(figsize=(8.0, 5.0), layout="constrained")
+    ax = fig.subplots()
+    bound = max(0.5, float(np.nanmax(np.abs(lle))))
+    mesh = ax.pcolormesh(speeds, values, lle, shading="nearest", cmap="RdBu_r", vmin=-bound, vmax=bound)
+    fig.colorbar(mesh, ax=ax, label="LLE (1/s); > 0: chaos")
+    if np.nanmax(lle) > 0 > np.nanmin(lle):
+        ax.contour(speeds, values, lle, levels=[0.0], colors="k", linewidths=1.0)
+    if orbit_period is not None:
+        for i, j in zip(*np.nonzero(orbit_period != 1), strict=True):
+            text = str(orbit_period[i, j]) if orbit_period[i, j] else "?"
+            ax.text(speeds[j], values[i], text, ha="center", va="center", fontsize=6)
+    if spots is not None and len(spots):
+        ax.plot(spots[:, 0], spots[:, 1], "k*", ms=10, mfc="none", label="MuJoCo spot checks")
+        ax.legend(loc="upper right", fontsize=8)
+    highest = np.unravel_index(np.nanargmax(lle), lle.shape)
+    ax.set_title(
+        f"Quarter car with a bump stop: LLE\n(largest {lle[highest]:+.3f} 1/s at "
+        f"v = {speeds[highest[1]]:g} m/s, {value_label.split(' (')[0]} = {values[highest[0]]:g})"
+    )
+    ax.set_xlabel("vehicle speed v (m/s)")
+    ax.set_ylabel(value_label)
+    ax.text(
+        0.01,
+        0.01,
+        f"reference (exact), tangent + saltation; {road_label(params)}\n"
+        f"{len(speeds)} speeds x {len(values)} values = {lle.size} points; numbers: period of the"
+        f" section points (? none <= 32){notes}",
+        transform=ax.transAxes,
+        fontsize=7,
+        va="bottom",
+        bbox=dict(facecolor="white", alpha=0.8, lw=0),
+    )
+    fig.savefig(path, dpi=150)
+    return path
