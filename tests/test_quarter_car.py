@@ -261,3 +261,32 @@ def test_json_and_npz_contract(capsys, tmp_path):
     assert config.params == QuarterCarParams(a=0.02)
     again = simulate(config)
     np.testing.assert_array_equal(again.poincare, arrays["poincare"])
+
+
+# -- figures -------------------------------------------------------------------------------
+def test_figures_are_written(tmp_path):
+    from vibro.plots.quarter_car import (
+        plot_bump_stop_map,
+        plot_lle_vs_speed,
+        plot_section_vs_speed,
+        speed_sweep,
+    )
+
+    params = QuarterCarParams(**BUMP)
+    sweep = speed_sweep("reference", [10.0, 30.0], params=params, transient=2.0, periods=2, lle_time=1.0)
+    assert sweep.points.shape == (2, 2, 4) and np.isfinite(sweep.lle).all()
+    assert (sweep.peak_force > 0).any()  # the stop engages at 10 m/s
+    paths = [
+        plot_section_vs_speed(tmp_path / "fig10.png", [sweep]),
+        plot_lle_vs_speed(tmp_path / "lle.png", [sweep]),
+        plot_bump_stop_map(
+            tmp_path / "map.png",
+            sweep.speed,
+            np.array([0.0, 0.5]),
+            np.stack([sweep.lle, sweep.lle]),
+            params=params,
+            value_label="clearance / a",
+            orbit_period=np.array([[1, 2], [0, 1]]),
+        ),
+    ]
+    assert all(p.stat().st_size > 10_000 for p in paths)
