@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from vibro import cli_sweep
 from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -134,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     sim.add_argument("--rrd", type=Path, help="also write the run for the Rerun viewer (.rrd)")
     _add_replay_parser(sub)
+    cli_sweep.add_parsers(sub, _number, _integer, _state)
     return parser
 
 
@@ -334,7 +336,12 @@ def _display_available() -> bool:
     )
 
 
-COMMANDS = {"simulate": run_simulate, "replay": run_replay}
+COMMANDS = {
+    "simulate": run_simulate,
+    "replay": run_replay,
+    "sweep": cli_sweep.run_sweep_command,
+    "figures": cli_sweep.run_figures,
+}
 
 
 def main(argv: list[str] | None = None) -> int:

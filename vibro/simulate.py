@@ -163,8 +163,19 @@ class RunResult:
         }
 
 
-def make_engine(config: RunConfig, omega: np.ndarray, *, samples_per_period: int = 4) -> Engine:
-    """The engine ``config`` names, for frequencies omega (n,)."""
+def make_engine(
+    config: RunConfig,
+    omega: np.ndarray,
+    *,
+    samples_per_period: int = 4,
+    coarse_dt: float | None = None,
+    nthread: int = 0,
+) -> Engine:
+    """The engine ``config`` names, for frequencies omega (n,).
+
+    coarse_dt and nthread apply to MuJoCo: impact-refined stepping (``MujocoEngine``)
+    and its batch threads (0: all cores).
+    """
     system = SYSTEM_TYPES[config.system][1](config)
     if config.engine == "reference":
         return ReferenceEngine(system, omega)
@@ -173,7 +184,9 @@ def make_engine(config: RunConfig, omega: np.ndarray, *, samples_per_period: int
         omega,
         options=config.model,
         samples_per_period=samples_per_period,
+        coarse_dt=coarse_dt,
         model_path=config.model_path,
+        nthread=nthread,
     )
 
 

@@ -71,6 +71,8 @@ class SweepConfig:
       transient s, periods = the most points kept); its omega is ignored.
     lyapunov: compute the LLE at every point.
     early_stop, tol, min_points: the periodic early stop (module docstring).
+    coarse_dt: MuJoCo free-flight timestep, s, for impact-refined stepping; None: dt throughout.
+    chunk: frequencies per batch; nthread: MuJoCo threads (0: all cores). Neither changes results.
     """
 
     run: RunConfig
@@ -81,7 +83,9 @@ class SweepConfig:
     early_stop: bool = True
     tol: float = 1e-9
     min_points: int = 16
+    coarse_dt: float | None = None
     chunk: int = 64
+    nthread: int = 0
     d0: float = DEFAULT_D0
 
     def __post_init__(self) -> None:
@@ -104,6 +108,14 @@ class SweepConfig:
             raise VibroError(f"min-points: must be >= 1, got {self.min_points}")
         if self.chunk < 1:
             raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
+        if self.nthread < 0:
+            raise VibroError(f"threads: must be >= 0 (0: all cores), got {self.nthread}")
+        if self.coarse_dt is not None and not (
+            math.isfinite(self.coarse_dt) and self.coarse_dt >= self.run.model.timestep
+        ):
+            raise VibroError(
+                f"coarse-dt: must be >= dt = {self.run.model.timestep:g} s, got {self.coarse_dt}"
+            )
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -128,6 +140,7 @@ class SweepConfig:
         """Hash of everything that determines the results (resume checks it)."""
         d = self.to_dict()
         d.pop("chunk")
+        d.pop("nthread")
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -341,7 +354,7 @@ def _run_chunk(config, run, result, row, cols, bar) -> None:
     omega = np.asarray(config.omega)[cols]
     index = (row, cols) if row is not None else (cols,)
     try:
-        engine = make_engine(run, omega)
+        engine = make_engine(run, omega, coarse_dt=config.coarse_dt, nthread=config.nthread)
     except VibroError as exc:
         result.status[index] = "error"
         result.message[index] = str(exc)

@@ -1,0 +1,161 @@
+"""Analyses of sweep results: period/chaos classification, windows, the seed's claims.
+
+Classification rule, per frequency (section points in m and m/s, LLE in 1/s):
+  - "failed" if the run diverged or errored;
+  - "period-k" if the kept points repeat with period k <= 32 to PERIOD_TOL;
+  - else "chaotic" if LLE > LLE_TOL;
+  - else "quasi-periodic" if |LLE| <= LLE_TOL (no period, no exponential divergence);
+  - else "periodic-slow" (LLE < -LLE_TOL: contracting, but not converged to PERIOD_TOL
+    within the kept points, or a period above 32);
+  - "aperiodic" when no period was found and no LLE was computed.
+LLE_TOL is the statistical spread of the LLE over ~100 periods (measured 0.02 1/s).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vibro.poincare import detect_period
+from vibro.sweep import SweepResult
+
+PERIOD_TOL = 1e-6
+LLE_TOL = 0.02
+CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
+
+
+def classify(result: SweepResult) -> np.ndarray:
+    """(n,) labels of a 1-D sweep (module docstring)."""
+    labels = []
+    for points, count, lle, status in zip(
+        result.poincare, result.count, result.lle, result.status, strict=True
+    ):
+        if status != "ok":
+            labels.append("failed")
+            continue
+        k = detect_period(points[:count], tol=PERIOD_TOL, max_period=32)
+        if k:
+            labels.append(f"period-{k}")
+        elif not np.isfinite(lle):
+            labels.append("aperiodic")
+        elif lle > LLE_TOL:
+            labels.append("chaotic")
+        elif lle >= -LLE_TOL:
+            labels.append("quasi-periodic")
+        else:
+            labels.append("periodic-slow")
+    return np.array(labels)
+
+
+def category(labels: np.ndarray) -> np.ndarray:
+    """Coarse categories: periodic (any period-k or periodic-slow), chaotic, quasi-periodic, failed."""
+    return np.array([CATEGORY.get(label, "periodic") for label in labels])
+
+
+@dataclass(frozen=True)
+class Window:
+    """A maximal run of neighbouring frequencies with one label; omega in rad/s."""
+
+    label: str
+    start: float
+    stop: float
+    count: int
+
+
+def windows(omega: np.ndarray, labels: Sequence[str]) -> list[Window]:
+    """Consecutive frequencies with the same label, in order."""
+    out: list[Window] = []
+    for w, label in zip(omega, labels, strict=True):
+        if out and out[-1].label == label:
+            last = out[-1]
+            out[-1] = Window(label, last.start, float(w), last.count + 1)
+        else:
+            out.append(Window(str(label), float(w), float(w), 1))
+    return out
+
+
+def write_windows_csv(path: Path, omega: np.ndarray, labels: np.ndarray, engine: str) -> None:
+    """CSV of the windows: engine, label, category, omega_start, omega_stop, points."""
+    with Path(path).open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["engine", "label", "category", "omega_start", "omega_stop", "points"])
+        for win in windows(omega, labels):
+            cat = category(np.array([win.label]))[0]
+            writer.writerow([engine, win.label, cat, f"{win.start:.4f}", f"{win.stop:.4f}", win.count])
+
+
+def claims_report(results: dict[str, SweepResult]) -> str:
+    """Markdown: for each of the seed's claims about figs. 2-3, what each sweep found."""
+    lines = [
+        "# The seed's claims against the sweeps",
+        "",
+        f"Classification: `vibro.analysis` (period to {PERIOD_TOL:g}, LLE threshold {LLE_TOL:g} 1/s).",
+        "",
+    ]
+    for name, result in results.items():
+        omega = result.omega
+        labels = classify(result)
+        cats = category(labels)
+        lines += [f"## {name}", ""]
+
+        below = omega < 1.41
+        periodic = cats[below] == "periodic"
+        verdict = "holds" if periodic.all() else "fails"
+        lines.append(
+            f"- *Periodic for omega < 1.41*: {verdict}: {periodic.sum()} of {below.sum()} frequencies "
+            f"periodic{_exceptions(omega[below], labels[below], ~periodic)}."
+        )
+        near = (omega >= 1.37) & (omega <= 1.47)
+        first = _first(omega, labels, lambda label: label != "period-1")
+        lines.append(
+            "- *Transition at 1.41-1.43*: labels near it: "
+            + ", ".join(f"{w:.2f} {label}" for w, label in zip(omega[near], labels[near], strict=True))
+            + f"; the first frequency that is not period-1 is {first}."
+        )
+        at = np.argmin(np.abs(omega - 3.64))
+        verdict = "holds" if cats[at] == "periodic" else "fails"
+        lines.append(
+            f"- *omega = 3.64 is periodic*: {verdict}: {omega[at]:.2f} is {labels[at]} "
+            f"(LLE {result.lle[at]:+.3f} 1/s)."
+        )
+        beyond = omega > 3.644
+        chaotic = cats[beyond] == "chaotic"
+        share = chaotic.mean() if beyond.any() else float("nan")
+        verdict = "holds" if share > 0.9 else "fails"
+        chaos = [w for w in windows(omega[beyond], cats[beyond]) if w.label == "chaotic"]
+        lines.append(
+            f"- *Chaos from 3.644 to 7*: {verdict}: {chaotic.sum()} of {beyond.sum()} frequencies "
+            f"({100 * share:.0f} %) chaotic; chaotic windows: "
+            + (", ".join(f"{w.start:.2f}-{w.stop:.2f}" for w in chaos) or "none")
+            + "."
+        )
+        lines.append("")
+    if len(results) == 2:
+        (a, ra), (b, rb) = results.items()
+        same = category(classify(ra)) == category(classify(rb))
+        lines += [
+            "## Agreement",
+            "",
+            f"{a} and {b} give the same category (periodic / chaotic / quasi-periodic) at "
+            f"{same.sum()} of {same.size} frequencies ({100 * same.mean():.1f} %).",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def _exceptions(omega, labels, mask) -> str:
+    if not mask.any():
+        return ""
+    shown = zip(omega[mask], labels[mask], strict=True)
+    return " (not: " + ", ".join(f"{w:.2f} {label}" for w, label in shown) + ")"
+
+
+def _first(omega, labels, predicate) -> str:
+    for w, label in zip(omega, labels, strict=True):
+        if predicate(label):
+            return f"{w:.2f} ({label})"
+    return "none"

@@ -1,0 +1,243 @@
+"""``vibro sweep`` and ``vibro figures``: their options, the TOML merge, the runs.
+
+Precedence: a command-line option overrides the ``--config`` file, which
+overrides the defaults below.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vibro.analysis import category, classify, write_windows_csv
+from vibro.config_file import load_config, range_text
+from vibro.engines import ENGINES
+from vibro.errors import VibroError
+from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
+from vibro.params import OBSTACLE_FORCES
+from vibro.simulate import SYSTEM_TYPES, SYSTEMS, RunConfig
+from vibro.sweep import SweepConfig, parse_range, run_sweep
+
+# sweep defaults; coarse_dt "auto" = impact-refined stepping for MuJoCo vibro-impact sweeps
+DEFAULTS: dict[str, Any] = {
+    "system": "vibro-impact",
+    "engine": "mujoco",
+    "obstacle": "contact",
+    "obstacle_force": "offset",
+    "transient": 150.0,
+    "periods": 100,
+    "dt": 1e-4,
+    "coarse_dt": "auto",
+    "integrator": "Euler",
+    "lyapunov": False,
+    "early_stop": True,
+    "tol": 1e-9,
+    "min_points": 16,
+    "chunk": 64,
+    "threads": 0,
+    "initial_state": [0.0, 0.0, 0.0, 0.0],
+    "out": "sweep.npz",
+}
+AUTO_COARSE_DT = {"vibro-impact": 2e-3}  # s; see vibro.figures.COARSE_DT
+
+
+def add_parsers(sub, number, integer, state) -> None:
+    """Register ``sweep`` and ``figures`` on the ``vibro`` subparsers."""
+    sw = sub.add_parser("sweep", help="bifurcation diagram and LLE over omega (and one more parameter)")
+    sw.add_argument("--config", type=Path, help="a TOML file with the same keys (see vibro.config_file)")
+    sw.add_argument("--system", choices=SYSTEMS, help=f"default: {DEFAULTS['system']}")
+    sw.add_argument("--engine", choices=ENGINES, help="default: mujoco")
+    sw.add_argument("--obstacle", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)")
+    sw.add_argument(
+        "--obstacle-force", choices=OBSTACLE_FORCES, help="reference force form (default: offset)"
+    )
+    sw.add_argument("--omega", help="start:stop:step (stop included), a list a,b,c, or a number; rad/s")
+    sw.add_argument("--speed", help="quarter car: speeds start:stop:step, m/s (omega = 2 pi v / L)")
+    sw.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE|NAME=START:STOP:STEP",
+        help="override a parameter; a range makes it the second sweep axis (one at most)",
+    )
+    sw.add_argument("--transient", type=number, help="seconds discarded at most (default: 150)")
+    sw.add_argument("--periods", type=integer, help="section points kept at most (default: 100)")
+    sw.add_argument("--dt", type=number, help="MuJoCo timestep, s (default: 1e-4)")
+    sw.add_argument(
+        "--coarse-dt",
+        help="MuJoCo free-flight timestep for impact-refined stepping, s, or 'none' "
+        f"(default: {AUTO_COARSE_DT['vibro-impact']:g} for vibro-impact, none otherwise)",
+    )
+    sw.add_argument("--integrator", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)")
+    sw.add_argument("--lyapunov", action=argparse.BooleanOptionalAction, help="compute the LLE per point")
+    sw.add_argument(
+        "--early-stop",
+        action=argparse.BooleanOptionalAction,
+        help="stop runs whose section points have become periodic (default: on)",
+    )
+    sw.add_argument("--tol", type=number, help="early-stop periodicity tolerance, m and m/s (default: 1e-9)")
+    sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 16)")
+    sw.add_argument("--chunk", type=integer, help="frequencies per batch (default: 64)")
+    sw.add_argument("--threads", type=integer, help="MuJoCo threads, 0 for all cores (default: 0)")
+    sw.add_argument("--initial-state", type=state, metavar="X1,V1,X2,V2", help="state at t = 0")
+    sw.add_argument("--out", type=Path, help="results file, written after every chunk (default: sweep.npz)")
+    sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
+    sw.add_argument("--classify", type=Path, help="also write the periodic/chaotic windows (CSV)")
+    sw.add_argument("--rrd", type=Path, help="also log the bifurcation diagram for the Rerun viewer")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    sw.add_argument("--yes", action="store_true", help="allow more than 10^6 points")
+
+    fig = sub.add_parser("figures", help="reproduce the seed's figures 2-7, 9-10 as PNG files")
+    fig.add_argument("--out", type=Path, default=Path("figures"), help="directory (default: figures/)")
+    fig.add_argument("--quick", action="store_true", help="coarse grids and short runs (a smoke test)")
+    fig.add_argument("--rrd", type=Path, help="also log the bifurcation diagrams for the Rerun viewer")
+    fig.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]:
+    """Merge defaults, the TOML file and the options into a SweepConfig (and the merged keys)."""
+    merged = dict(DEFAULTS)
+    params: dict[str, Any] = {}
+    if args.config is not None:
+        data = load_config(args.config)
+        params.update(data.pop("params", {}))
+        merged.update(data)
+    for key in DEFAULTS:
+        value = getattr(args, key, None)
+        if value is not None:
+            merged[key] = list(value) if key == "initial_state" else value
+    for key in ("omega", "speed"):
+        if getattr(args, key) is not None:
+            merged[key] = getattr(args, key)
+            merged.pop("speed" if key == "omega" else "omega", None)
+    for item in args.param:
+        name, sep, text = item.partition("=")
+        if not sep:
+            raise VibroError(f"--param {item!r}: expected name=value or name=start:stop:step")
+        params[name.strip()] = text
+
+    system = merged["system"]
+    if system not in SYSTEM_TYPES:
+        raise VibroError(f"system: unknown {system!r}; accepted: {', '.join(SYSTEMS)}")
+    params_type = SYSTEM_TYPES[system][0]
+    names = [f.name for f in dataclasses.fields(params_type)]
+    fixed, axis = {}, None
+    for name, value in params.items():
+        if name not in names:
+            raise VibroError(f"param {name}: unknown parameter for {system}; accepted: {', '.join(names)}")
+        text = range_text(value)
+        if ":" in text or "," in text:
+            if axis is not None:
+                raise VibroError(f"param {name}: only one parameter can be swept (already {axis[0]})")
+            axis = (name, tuple(parse_range(text, name=f"param {name}")))
+        else:
+            fixed[name] = _float(text, f"param {name}")
+    base = params_type(**fixed)
+
+    if "omega" in merged:
+        omega = parse_range(range_text(merged["omega"]), name="omega")
+    elif "speed" in merged:
+        if system != "quarter-car":
+            raise VibroError("speed: only the quarter-car system is driven by a vehicle speed; use --omega")
+        from vibro.systems.quarter_car import speed_to_omega
+
+        speed = parse_range(range_text(merged["speed"]), name="speed")
+        if not (speed > 0).all():
+            raise VibroError("speed: every value must be > 0 m/s")
+        omega = speed_to_omega(speed, base.L)
+    else:
+        raise VibroError("omega: give --omega start:stop:step (or --speed for the quarter car)")
+
+    coarse = merged["coarse_dt"]
+    if coarse == "auto":
+        coarse = AUTO_COARSE_DT.get(system) if merged["engine"] == "mujoco" else None
+    elif isinstance(coarse, str):
+        coarse = None if coarse.lower() == "none" else _float(coarse, "coarse-dt")
+    state = merged["initial_state"]
+    if not (isinstance(state, (list, tuple)) and all(isinstance(v, (int, float)) for v in state)):
+        raise VibroError(f"initial-state: expected 4 numbers, got {state!r}")
+    run = RunConfig(
+        system=system,
+        engine=merged["engine"],
+        omega=1.0,  # unused: the sweep's frequencies are SweepConfig.omega
+        params=base,
+        model=ModelOptions(
+            obstacle=merged["obstacle"], timestep=float(merged["dt"]), integrator=merged["integrator"]
+        ),
+        obstacle_force=merged["obstacle_force"],
+        transient=float(merged["transient"]),
+        periods=merged["periods"],
+        initial_state=tuple(float(v) for v in state),
+    )
+    config = SweepConfig(
+        run=run,
+        omega=tuple(float(w) for w in omega),
+        param=axis[0] if axis else None,
+        values=axis[1] if axis else (),
+        lyapunov=bool(merged["lyapunov"]),
+        early_stop=bool(merged["early_stop"]),
+        tol=float(merged["tol"]),
+        min_points=merged["min_points"],
+        coarse_dt=coarse,
+        chunk=merged["chunk"],
+        nthread=merged["threads"],
+    )
+    return config, merged
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    config, merged = sweep_config(args)
+    out = Path(merged["out"])
+    progress = not args.quiet
+    result = run_sweep(config, out=out, resume=args.resume, progress=progress, yes=args.yes)
+    if args.rrd is not None:
+        from vibro.figures import log_sweeps
+
+        log_sweeps(args.rrd, {config.run.engine: result})
+    if args.classify is not None:
+        if config.param:
+            raise VibroError("classify: the windows table is for 1-D sweeps")
+        write_windows_csv(args.classify, result.omega, classify(result), config.run.engine)
+    if not args.quiet:
+        _print_sweep_summary(result, out)
+    return 0 if (result.status == "ok").all() else 1
+
+
+def run_figures(args: argparse.Namespace) -> int:
+    from vibro.figures import reproduce
+
+    files = reproduce(args.out, quick=args.quick, progress=not args.quiet, rrd=args.rrd)
+    if not args.quiet:
+        for f in files:
+            print(f)
+    return 0
+
+
+def _print_sweep_summary(result, out: Path) -> None:
+    cfg = result.config
+    status, counts = np.unique(result.status, return_counts=True)
+    print(
+        f"{cfg.run.system} {cfg.run.engine}: {result.status.size} points, {result.wall_time:.1f} s -> {out}",
+        file=sys.stderr,
+    )
+    print("  status: " + ", ".join(f"{s} {c}" for s, c in zip(status, counts, strict=True)), file=sys.stderr)
+    if not cfg.param:
+        cats, n = np.unique(category(classify(result)), return_counts=True)
+        print("  classes: " + ", ".join(f"{c} {k}" for c, k in zip(cats, n, strict=True)), file=sys.stderr)
+    for i in np.flatnonzero(result.status.reshape(-1) != "ok")[:10]:
+        print(
+            f"  omega={np.asarray(cfg.omega)[i % len(cfg.omega)]:g}: {result.message.reshape(-1)[i]}",
+            file=sys.stderr,
+        )
+
+
+def _float(text: str, name: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise VibroError(f"{name}: expected a number, got {text!r}") from None

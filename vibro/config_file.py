@@ -1,0 +1,79 @@
+"""Sweep configuration files (TOML): the same keys as the ``vibro sweep`` options.
+
+    system = "vibro-impact"          # option names with '_' for '-'
+    engine = "mujoco"
+    omega = "0.5:7:0.02"             # start:stop:step, a list, or a number
+    lyapunov = true
+    periods = 100
+    [params]
+    a2 = 100.0                       # a number overrides a parameter ...
+    B = "0.02:0.04:0.001"            # ... a range makes it the second sweep axis
+
+Unknown keys and wrong types are one-line errors naming the key.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from vibro.errors import VibroError
+
+NUMBER = (int, float)
+RANGE = (str, int, float, list)
+# key -> accepted Python types after TOML parsing
+KEYS: dict[str, tuple[type, ...]] = {
+    "system": (str,),
+    "engine": (str,),
+    "obstacle": (str,),
+    "obstacle_force": (str,),
+    "omega": RANGE,
+    "speed": RANGE,
+    "transient": NUMBER,
+    "periods": (int,),
+    "dt": NUMBER,
+    "coarse_dt": NUMBER + (str,),
+    "integrator": (str,),
+    "lyapunov": (bool,),
+    "early_stop": (bool,),
+    "tol": NUMBER,
+    "min_points": (int,),
+    "chunk": (int,),
+    "threads": (int,),
+    "initial_state": (list,),
+    "out": (str,),
+    "params": (dict,),
+}
+
+
+def load_config(path: Path | str) -> dict[str, Any]:
+    """Read and type-check a sweep TOML file; returns its keys (``params`` a dict)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise VibroError(f"config: cannot read {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise VibroError(f"config {path.name}: malformed TOML: {exc}") from None
+    for key, value in data.items():
+        if key not in KEYS:
+            raise VibroError(f"config {path.name}: unknown key {key!r}; accepted: {', '.join(KEYS)}")
+        accepted = KEYS[key]
+        is_bool = isinstance(value, bool)
+        if not isinstance(value, accepted) or (is_bool and bool not in accepted):
+            names = " or ".join(t.__name__ for t in accepted)
+            raise VibroError(f"config {path.name}: key {key!r}: expected {names}, got {value!r}")
+    for name, value in data.get("params", {}).items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise VibroError(
+                f"config {path.name}: params.{name}: expected a number or a range string, got {value!r}"
+            )
+    return data
+
+
+def range_text(value: Any) -> str:
+    """A TOML range value (string, number or list) as the CLI's range text."""
+    if isinstance(value, list):
+        return ",".join(str(v) for v in value)
+    return str(value)

@@ -1,0 +1,157 @@
+"""``vibro figures``: the seed's figures 2-7 (and 9-10) from the embedded defaults.
+
+Sweeps are saved beside the PNGs (``sweep_<engine>.npz``) and reused when their
+configuration matches, resumed when they were interrupted.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from vibro.analysis import claims_report, classify, write_windows_csv
+from vibro.engines.base import Engine
+from vibro.errors import VibroError
+from vibro.plots.paper import (
+    ATTRACTOR_FIGURES,
+    AttractorPanel,
+    engine_label,
+    plot_attractors,
+    plot_bifurcation,
+    plot_lle,
+)
+from vibro.poincare import stroboscopic
+from vibro.simulate import RunConfig, make_engine
+from vibro.sweep import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
+
+PAPER_OMEGA = "0.5:7:0.02"  # the seed's grid, 326 values
+COARSE_DT = 2e-3  # s, MuJoCo free-flight step of the sweeps (validated in tests/test_sweep.py)
+SECTION_POINTS = 300  # points of the section panels in figs. 4-7
+DENSE_PERIODS = 12  # periods of trajectory drawn in the attractor panels
+
+
+def paper_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
+    """The sweep behind figs. 2-3 for one engine (quick: a coarse grid, for tests)."""
+    run = RunConfig(engine=engine, transient=60.0 if quick else 150.0, periods=32 if quick else 100)
+    omega = parse_range("0.5:7:0.25" if quick else PAPER_OMEGA, name="omega")
+    return SweepConfig(
+        run=run,
+        omega=tuple(omega),
+        lyapunov=True,
+        coarse_dt=COARSE_DT if engine == "mujoco" else None,
+    )
+
+
+def sweep_cached(config: SweepConfig, path: Path, *, progress: bool) -> SweepResult:
+    """Load ``path`` if it holds this finished sweep, resume it if unfinished, else run it."""
+    if path.exists():
+        try:
+            cached = load_sweep(path)
+        except VibroError:
+            cached = None
+        if cached is not None and cached.config.fingerprint() == config.fingerprint():
+            if (cached.status != "pending").all():
+                return cached
+            return run_sweep(config, out=path, resume=True, progress=progress)
+    return run_sweep(config, out=path, progress=progress)
+
+
+def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool) -> list[AttractorPanel]:
+    """Dense trajectories, section points and LLE at the figure frequencies, batched."""
+    run = RunConfig(engine=engine_name, transient=60.0 if quick else 150.0)
+    omega = np.array(omegas)
+    points = 40 if quick else SECTION_POINTS
+    coarse = engine_name == "mujoco"
+    engine: Engine = make_engine(run, omega, coarse_dt=COARSE_DT if coarse else None)
+    orbits = orbit_points(
+        engine, np.zeros(4), transient=run.transient, periods=points, lyapunov=True, early_stop=False
+    )
+    # the drawn stretch of trajectory: every 2 ms over DENSE_PERIODS periods after the transient
+    dense = make_engine(run, omega, samples_per_period=_dense_samples(omega))
+    section = stroboscopic(
+        dense,
+        np.zeros(4),
+        transient=run.transient,
+        periods=DENSE_PERIODS,
+        samples_per_period=_dense_samples(omega),
+    )
+    panels = []
+    for i, w in enumerate(omega):
+        panels.append(
+            AttractorPanel(
+                engine=engine_name,
+                label=engine_label(run) + (f"; section: free flight RK4 {COARSE_DT:.0e} s" if coarse else ""),
+                omega=float(w),
+                trajectory=section.trajectory.state[i],
+                section=orbits.points[i],
+                lle=float(orbits.lle[i]),
+                periods=DENSE_PERIODS,
+            )
+        )
+    return panels
+
+
+def _dense_samples(omega: np.ndarray) -> int:
+    """Samples per period, the same for all: about every 2 ms at the slowest frequency."""
+    return 4 * int(np.ceil(2 * np.pi / omega.min() / 2e-3 / 4))
+
+
+def reproduce(
+    out: Path, *, quick: bool = False, progress: bool = True, rrd: Path | None = None
+) -> list[Path]:
+    """Write figs. 2-7, the windows CSV and the claims report into ``out``; returns the files."""
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    written: list[Path] = []
+    results = {}
+    for engine in ("mujoco", "reference"):
+        _say(f"sweep: {engine} ...", progress)
+        results[engine] = sweep_cached(
+            paper_sweep(engine, quick=quick), out / f"sweep_{engine}.npz", progress=progress
+        )
+    sweeps = list(results.values())
+    written.append(plot_bifurcation(out / "fig2_bifurcation.png", sweeps))
+    written.append(plot_lle(out / "fig3_lle.png", sweeps))
+    for engine, result in results.items():
+        write_windows_csv(out / f"windows_{engine}.csv", result.omega, classify(result), engine)
+        written.append(out / f"windows_{engine}.csv")
+    claims = out / "claims.md"
+    claims.write_text(claims_report({engine_label(r): r for r in sweeps}))
+    written.append(claims)
+
+    omegas = tuple(w for ws in ATTRACTOR_FIGURES.values() for w in ws)
+    _say("attractors ...", progress)
+    panels = [p for engine in results for p in attractor_panels(engine, omegas, quick=quick)]
+    for number, ws in ATTRACTOR_FIGURES.items():
+        chosen = [p for p in panels if p.omega in ws]
+        written.append(plot_attractors(out / f"fig{number}_attractor.png", number, chosen))
+
+    from vibro.plots.quarter_car import quarter_car_figures
+
+    _say("quarter car ...", progress)
+    written += quarter_car_figures(out, quick=quick)
+    if rrd is not None:
+        log_sweeps(rrd, results)
+    _say(f"figures: {len(written)} files in {out} ({time.perf_counter() - start:.0f} s)", progress)
+    return written
+
+
+def log_sweeps(path: Path, results: dict) -> None:
+    """Write the bifurcation diagrams of several sweeps (prefix -> SweepResult) to one .rrd."""
+    from vibro.viz.rerun import close_recording, log_bifurcation, open_recording, send_blueprint
+
+    rec = open_recording(path)
+    try:
+        for prefix, r in results.items():
+            log_bifurcation(rec, r.omega, r.poincare, r.status, prefix=prefix)
+        send_blueprint(rec, bifurcations=list(results))
+    finally:
+        close_recording(rec)
+
+
+def _say(message: str, enabled: bool) -> None:
+    if enabled:
+        print(message, file=sys.stderr)

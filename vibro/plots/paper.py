@@ -1,0 +1,147 @@
+"""The seed's figures 2-7 for the vibro-impact oscillator (matplotlib, PNG).
+
+Fig. 2: x2 at the section against omega; Fig. 3: LLE against omega; Figs. 4-7:
+attractor projections on (x2, x2') with their Poincaré sections. Every figure
+names the engine, the obstacle, dt and the number of points it shows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from vibro.analysis import LLE_TOL
+from vibro.sweep import SweepResult
+
+COLORS = {"mujoco": "tab:blue", "reference": "tab:orange"}
+# the seed's attractor figures: figure number -> frequencies, rad/s
+ATTRACTOR_FIGURES = {4: (1.3,), 5: (3.64,), 6: (2.4, 3.14, 3.32), 7: (4.64, 5.36, 6.0)}
+
+
+def engine_label(result_or_run) -> str:
+    """'MuJoCo contact, Euler, dt = 1e-04 s' or 'reference (exact, offset force)'."""
+    run = getattr(result_or_run, "config", result_or_run)
+    run = getattr(run, "run", run)
+    if run.engine == "reference":
+        return f"reference (exact, {run.obstacle_force} force)"
+    return f"MuJoCo {run.model.obstacle}, {run.model.integrator}, dt = {run.model.timestep:.0e} s"
+
+
+def _stepping(result: SweepResult) -> str:
+    if result.config.run.engine == "mujoco" and result.config.coarse_dt:
+        return f", free flight RK4 at {result.config.coarse_dt:.0e} s"
+    return ""
+
+
+def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
+    """Fig. 2: x2 at the section against omega, one panel per engine; failed points marked."""
+    fig = Figure(figsize=(10, 3.4 * len(results)), layout="constrained")
+    axes = fig.subplots(len(results), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, result in zip(axes, results, strict=True):
+        ok = result.ok
+        w = np.repeat(result.omega[:, None], result.poincare.shape[1], axis=1)
+        x2 = result.poincare[..., 2]
+        shown = ok[:, None] & np.isfinite(x2)
+        color = COLORS[result.config.run.engine]
+        ax.plot(w[shown], x2[shown], ",", color=color, alpha=0.9)
+        ax.scatter(w[shown], x2[shown], s=0.6, color=color, linewidths=0)
+        failed = ~ok
+        if failed.any():
+            ax.plot(
+                result.omega[failed],
+                np.full(failed.sum(), np.nanmin(x2)),
+                "x",
+                color="red",
+                label=f"{failed.sum()} diverged (not plotted)",
+            )
+            ax.legend(loc="upper left", fontsize=8)
+        ax.axhline(result.config.run.params.B, color="0.6", lw=0.6, ls="--")
+        ax.set_ylabel("x2 at section (m)")
+        ax.set_title(
+            f"{engine_label(result)}{_stepping(result)}: {len(result.omega)} omegas, "
+            f"{int(shown.sum())} points (up to {result.poincare.shape[1]} per omega; "
+            "periodic orbits stop early)",
+            fontsize=9,
+        )
+    axes[-1].set_xlabel("omega (rad/s)")
+    fig.suptitle("Fig. 2: bifurcation diagram, section at the excitation maximum, dashed: B")
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def plot_lle(path: Path, results: list[SweepResult]) -> Path:
+    """Fig. 3: LLE against omega, engines overlaid."""
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax = fig.subplots()
+    for result in results:
+        ok = result.ok & np.isfinite(result.lle)
+        ax.plot(
+            result.omega[ok],
+            result.lle[ok],
+            ".-",
+            ms=3,
+            lw=0.7,
+            color=COLORS[result.config.run.engine],
+            label=f"{engine_label(result)}{_stepping(result)} ({ok.sum()} points)",
+        )
+    ax.axhline(0, color="k", lw=0.6)
+    ax.axhspan(-LLE_TOL, LLE_TOL, color="0.85", label=f"|LLE| <= {LLE_TOL} 1/s (spread)")
+    ax.set_xlabel("omega (rad/s)")
+    ax.set_ylabel("largest Lyapunov exponent (1/s)")
+    ax.legend(fontsize=8, loc="lower left")
+    fig.suptitle("Fig. 3: largest Lyapunov exponent against omega")
+    fig.savefig(path, dpi=150)
+    return path
+
+
+@dataclass(frozen=True)
+class AttractorPanel:
+    """One engine at one omega: a dense stretch of trajectory and many section points.
+
+    trajectory: (S, 4) states; section: (P, 4) section points; lle in 1/s.
+    """
+
+    engine: str
+    label: str
+    omega: float
+    trajectory: np.ndarray
+    section: np.ndarray
+    lle: float
+    periods: int
+
+
+def plot_attractors(path: Path, number: int, panels: list[AttractorPanel]) -> Path:
+    """Figs. 4-7: per omega a row; per engine (a) the attractor on (x2, x2'), (b) its section."""
+    omegas = sorted({p.omega for p in panels})
+    engines = list(dict.fromkeys(p.engine for p in panels))
+    fig = Figure(figsize=(4.2 * 2 * len(engines), 3.4 * len(omegas)), layout="constrained")
+    axes = fig.subplots(len(omegas), 2 * len(engines), squeeze=False)
+    for row, omega in enumerate(omegas):
+        for col, engine in enumerate(engines):
+            panel = next(p for p in panels if p.omega == omega and p.engine == engine)
+            color = COLORS[engine]
+            ax_a, ax_b = axes[row, 2 * col], axes[row, 2 * col + 1]
+            traj = panel.trajectory
+            ax_a.plot(traj[:, 2], traj[:, 3], lw=0.4, color=color)
+            ax_a.set_title(f"(a) {panel.label}\nomega = {omega:g}: {panel.periods} periods", fontsize=8)
+            sec = panel.section[np.isfinite(panel.section[:, 2])]
+            ax_b.plot(sec[:, 2], sec[:, 3], ".", ms=2.5, color=color)
+            ax_b.set_title(f"(b) Poincaré section: {len(sec)} points", fontsize=8)
+            for ax in (ax_a, ax_b):
+                ax.set_xlabel("x2 (m)")
+                ax.set_ylabel("x2' (m/s)")
+                ax.text(
+                    0.03,
+                    0.95,
+                    f"LLE = {panel.lle:+.3f} 1/s",
+                    transform=ax.transAxes,
+                    va="top",
+                    fontsize=8,
+                    bbox=dict(fc="white", ec="0.7", alpha=0.8),
+                )
+    fig.suptitle(f"Fig. {number}: attractor projections and Poincaré sections")
+    fig.savefig(path, dpi=130)
+    return path
