@@ -33,12 +33,20 @@ DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 
 @dataclass(frozen=True, kw_only=True)
 class ModelOptions:
-    """How MuJoCo integrates the model: obstacle variant, timestep (s), integrator."""
+    """How MuJoCo integrates the model: obstacle variant, timestep (s), integrator.
+
+    solref, solimp: MuJoCo solver parameters of the obstacle ("contact", "limit",
+    "mujoco-default"), replacing the variant's own. solref is (timeconst s, dampratio),
+    both > 0 (standard format), or (-stiffness 1/s^2, -damping 1/s), both <= 0 (direct
+    format); solimp is (dmin, dmax, width m, midpoint, power). None keeps the variant's.
+    """
 
     obstacle: str = "contact"
     timestep: float = 1e-4
     integrator: str = "Euler"
     contact_damping: float = 0.0  # direct-format solref damping, 1/s
+    solref: tuple[float, float] | None = None
+    solimp: tuple[float, float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.obstacle not in OBSTACLES:
@@ -49,6 +57,35 @@ class ModelOptions:
             raise VibroError(f"dt: must be a finite number > 0 s, got {self.timestep}")
         if not (math.isfinite(self.contact_damping) and self.contact_damping >= 0):
             raise VibroError(f"contact_damping: must be >= 0, got {self.contact_damping}")
+        if self.solref is not None:
+            solref = _numbers("solref", self.solref, 2)
+            if not (all(v > 0 for v in solref) or (solref[0] < 0 and solref[1] <= 0)):
+                raise VibroError(
+                    f"solref: expected timeconst,dampratio > 0 or -stiffness,-damping <= 0, got {self.solref}"
+                )
+            object.__setattr__(self, "solref", solref)
+        if self.solimp is not None:
+            solimp = _numbers("solimp", self.solimp, 5)
+            dmin, dmax, width, midpoint, power = solimp
+            if not (0 < dmin < 1 and 0 < dmax < 1 and width > 0 and 0 < midpoint < 1 and power >= 1):
+                raise VibroError(
+                    "solimp: expected dmin, dmax in (0, 1), width > 0, midpoint in (0, 1), power >= 1, "
+                    f"got {self.solimp}"
+                )
+            object.__setattr__(self, "solimp", solimp)
+        if self.obstacle == "spring" and (self.solref is not None or self.solimp is not None):
+            raise VibroError("solref/solimp: the 'spring' obstacle (a tendon spring) has no solver options")
+
+
+def _numbers(name: str, values, count: int) -> tuple[float, ...]:
+    """``values`` as a tuple of ``count`` finite floats, or a one-line VibroError."""
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise VibroError(f"{name}: expected {count} numbers, got {values!r}") from None
+    if len(out) != count or not all(map(math.isfinite, out)):
+        raise VibroError(f"{name}: expected {count} finite numbers, got {values!r}")
+    return out
 
 
 def load_spec(path: Path | str, required: Mapping[str, Sequence[str]] = {}) -> mujoco.MjSpec:
@@ -95,6 +132,16 @@ def direct_solref(stiffness: float, inverse_mass: float, options: ModelOptions) 
     return (-stiffness * inverse_mass, -options.contact_damping)
 
 
+def solver_params(options: ModelOptions, solref: tuple[float, float]) -> tuple[tuple, tuple]:
+    """The obstacle's (solref, solimp): the override in ``options``, else the variant's own.
+
+    The variant's own are MuJoCo's defaults for "mujoco-default", else the tuned
+    direct-format ``solref`` at minimal impedance.
+    """
+    own = (DEFAULT_SOLREF, DEFAULT_SOLIMP) if options.obstacle == "mujoco-default" else (solref, MIN_SOLIMP)
+    return options.solref or own[0], options.solimp or own[1]
+
+
 def write_obstacle(
     spec: mujoco.MjSpec,
     geoms: Sequence[str],
@@ -105,8 +152,8 @@ def write_obstacle(
 ) -> None:
     """Make ``geoms`` the normal-only contact pair of the obstacle variant in ``options``.
 
-    They collide for "contact" and "mujoco-default" (with MuJoCo's default solref and
-    solimp there, ``solref`` at minimal impedance otherwise), and only when ``enabled``.
+    They collide for "contact" and "mujoco-default", and only when ``enabled``; their
+    solver parameters are ``solver_params(options, solref)``.
     """
     collide = enabled and options.obstacle in ("contact", "mujoco-default")
     for name in geoms:
@@ -114,10 +161,7 @@ def write_obstacle(
         geom.contype = geom.conaffinity = int(collide)
         geom.condim = 1
         geom.margin = geom.gap = 0.0
-        if options.obstacle == "mujoco-default":
-            geom.solref, geom.solimp = DEFAULT_SOLREF, DEFAULT_SOLIMP
-        else:
-            geom.solref, geom.solimp = solref, MIN_SOLIMP
+        geom.solref, geom.solimp = solver_params(options, solref)
 
 
 def add_deadband_spring(

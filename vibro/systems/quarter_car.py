@@ -23,13 +23,13 @@ import numpy as np
 
 from vibro.errors import VibroError
 from vibro.models import (
-    MIN_SOLIMP,
     MJCF_DIR,
     ModelOptions,
     add_deadband_spring,
     compile_spec,
     direct_solref,
     load_spec,
+    solver_params,
     write_obstacle,
 )
 from vibro.params import QuarterCarParams
@@ -174,7 +174,7 @@ class QuarterCar:
         if options.obstacle == "limit":
             suspension.limited = mujoco.mjtLimited.mjLIMITED_TRUE
             suspension.range = [-p.clearance, 1e3]
-            suspension.solref_limit, suspension.solimp_limit = solref, MIN_SOLIMP
+            suspension.solref_limit, suspension.solimp_limit = solver_params(options, solref)
             suspension.margin = 0.0
         elif options.obstacle == "spring":
             # dead-band spring: no force for z2 - z1 in [-clearance, 1000]

@@ -15,13 +15,13 @@ import numpy as np
 
 from vibro.errors import VibroError
 from vibro.models import (
-    MIN_SOLIMP,
     MJCF_DIR,
     ModelOptions,
     add_deadband_spring,
     compile_spec,
     direct_solref,
     load_spec,
+    solver_params,
     write_obstacle,
 )
 from vibro.params import OBSTACLE_FORCES, VibroImpactParams
@@ -130,7 +130,7 @@ class VibroImpact:
         if options.obstacle == "limit":
             x2.limited = mujoco.mjtLimited.mjLIMITED_TRUE
             x2.range = [-1e3, p.B]
-            x2.solref_limit, x2.solimp_limit = solref, MIN_SOLIMP
+            x2.solref_limit, x2.solimp_limit = solver_params(options, solref)
             x2.margin = 0.0
         elif options.obstacle == "spring":
             # dead-band spring: no force for x2 in [-1000, B], c3 (x2 - B) beyond B
