@@ -64,6 +64,10 @@ class MujocoEngine:
         docstring); None steps at dt throughout.
       model_path: an MJCF file to use instead of the bundled model.
       nthread: threads for the batch, 0 for all cores.
+      ctrl_phase: where in each step of dt the held forcing is evaluated, as a fraction
+        of the step: 0 at its start (first order in dt whatever the integrator), 0.5 at
+        its midpoint (second order: what RK4 needs to gain over Euler). Coarse steps
+        always use the midpoint.
     """
 
     name = "mujoco"
@@ -78,6 +82,7 @@ class MujocoEngine:
         coarse_dt: float | None = None,
         model_path: Path | str | None = None,
         nthread: int = 0,
+        ctrl_phase: float = 0.0,
     ) -> None:
         options = options or ModelOptions()
         self.system = system
@@ -88,7 +93,11 @@ class MujocoEngine:
             coarse_dt=coarse_dt,
             model_path=model_path,
             nthread=nthread,
+            ctrl_phase=ctrl_phase,
         )
+        if not 0.0 <= ctrl_phase <= 1.0:
+            raise VibroError(f"ctrl-phase: must be in [0, 1] (a fraction of the step), got {ctrl_phase}")
+        self.ctrl_phase = ctrl_phase
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
         self.model = system.build_model(options, model_path)
         self.forcing = np.zeros(self.model.nu)
@@ -210,7 +219,7 @@ class MujocoEngine:
         """Roll ids out nstep steps of every * dt; record samples and failures. (m, nstep, 4) states."""
         j = (run.step0[ids] + run.done[ids])[:, None] + every * np.arange(nstep)
         # RK4 holds ctrl over its stages: the midpoint value makes the forcing second order
-        j = j + (0.5 * every if every > 1 and COARSE_INTEGRATOR == RK4 else 0.0)
+        j = j + (0.5 * every if every > 1 and COARSE_INTEGRATOR == RK4 else self.ctrl_phase)
         ctrl = np.sin(self.omega[ids, None] * j * self.dt[ids, None])
         try:
             rec = self.batch.rollout(
