@@ -3,10 +3,23 @@
 import numpy as np
 import pytest
 
+from vibro.cli import main
+from vibro.compare import (
+    Variant,
+    contact_time,
+    damped_restitution,
+    energy_balance,
+    impacts,
+    read_csv,
+    single_impact,
+    variants,
+)
 from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.errors import VibroError
 from vibro.models import DEFAULT_SOLIMP, MIN_SOLIMP, ModelOptions
+from vibro.params import VibroImpactParams
 from vibro.poincare import stroboscopic
+from vibro.simulate import RunConfig, simulate
 from vibro.systems import VibroImpact
 
 
@@ -57,7 +70,7 @@ def test_bad_solver_override_is_a_one_line_error(kw, message):
 @pytest.fixture(scope="module")
 def periodic_point():
     """The reference's period-1 section point at omega = 1.3 and its quarter-period index."""
-    sec = stroboscopic(ReferenceEngine(VibroImpact(), [1.3]), np.zeros(4), transient=150, periods=1)
+    sec = stroboscopic(ReferenceEngine(VibroImpact(), [1.3]), np.zeros(4), transient=60, periods=1)
     return sec.points[:, -1], sec.q0
 
 
@@ -72,3 +85,86 @@ def test_rk4_order_is_set_by_where_the_forcing_is_evaluated(periodic_point, ctrl
         errors.append(np.abs(engine.advance(point, q0, 4).last - point).max())
     measured = np.log2(errors[0] / errors[1])
     assert abs(measured - order) < 0.1, errors
+
+
+# -- per-impact measures ------------------------------------------------------------------
+def test_penalty_spring_impact_is_elastic_with_the_half_period_contact():
+    p = VibroImpactParams()
+    hit, *_ = single_impact(variants()["reference"])  # exact solution, sampled every 1e-4 s
+    omega_c = np.sqrt(p.c3 / p.m2)
+    assert len(hit) == 1
+    # Hermite interpolation across the force kink at x2 = B: x2' to ~(omega_c h)^3 / 12
+    assert abs(hit.restitution[0] - 1.0) < 1e-4
+    assert abs(hit.duration[0] - contact_time(p)) < 1e-6  # pi sqrt(m2 / c3) = 4.5145 ms
+    assert abs(hit.penetration[0] - 1.0 / omega_c) < 1e-8  # v / omega_c
+    assert abs(hit.peak_force[0] / (p.c3 / omega_c) - 1) < 1e-4
+
+
+def test_mujoco_spring_impact_matches_the_penalty_spring():
+    p = VibroImpactParams()
+    hit, *_ = single_impact(Variant(name="spring", model=ModelOptions(obstacle="spring", timestep=1e-5)))
+    assert abs(hit.restitution[0] - 1.0) < 1e-4
+    assert abs(hit.duration[0] - contact_time(p)) < 1e-5
+
+
+@pytest.mark.parametrize("zeta", [0.05, 0.2])
+def test_damped_direct_contact_restitution(zeta):
+    # direct solref (-c3 / m2, -b): m2 r'' = -c3 r - m2 b r', zeta = b / (2 omega_c)
+    p = VibroImpactParams()
+    damping = 2 * zeta * np.sqrt(p.c3 / p.m2)
+    model = ModelOptions(timestep=1e-5, contact_damping=damping)
+    hit, *_ = single_impact(Variant(name="damped", model=model))
+    kelvin_voigt, no_tension = damped_restitution(zeta)
+    # MuJoCo's contact cannot pull: it ends once its force is 0, before r = 0
+    assert abs(hit.restitution[0] - no_tension) < 1e-3
+    assert abs(hit.restitution[0] - kelvin_voigt) < 2 * zeta**2  # the two differ at O(zeta^2)
+
+
+def test_impacts_leave_out_contacts_cut_by_the_record():
+    t = np.linspace(0.1, 1.1, 101)
+    x2 = 0.03 + 0.01 * np.sin(2 * np.pi * 2 * t)  # in contact at both ends: those two are cut
+    v2 = 0.01 * 2 * np.pi * 2 * np.cos(2 * np.pi * 2 * t)
+    state = np.stack([0 * t, 0 * t, x2, v2], axis=1)
+    hit = impacts(t, state, np.clip(x2 - 0.03, 0, None), 0.03)
+    assert len(hit) == 1  # the contact in (0.5, 0.75) s
+    np.testing.assert_allclose([hit.t_in[0], hit.t_out[0]], [0.5, 0.75], atol=1e-6)
+    np.testing.assert_allclose(hit.restitution, 1.0, atol=1e-3)
+
+
+def test_energy_balance_closes_for_the_exact_solution():
+    config = RunConfig(engine="reference", omega=6.0, transient=5.0, periods=3, sample_dt=2e-4)
+    run = simulate(config)
+    spp = len(run.t) // len(run.poincare)
+    balance = energy_balance(config.params, 6.0, run.t, run.trajectory, spp)
+    assert len(balance.work) == 2 and (balance.work > 0).all()
+    assert np.all(np.abs(balance.residual) < 1e-5 * balance.work)
+
+
+# -- the command --------------------------------------------------------------------------
+def test_vibro_compare_writes_the_csv(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    argv = ["compare", "--omega", "1.3", "--out", str(out), "--variants", "contact,mujoco-default"]
+    code = main([*argv, "--transient", "10", "--periods", "1", "--lyapunov-time", "0"])
+    assert code == 0
+    rows = read_csv(out / "compare.csv")
+    assert [r.variant for r in rows] == ["contact", "mujoco-default"]
+    assert rows[0].section_err_x2_m < 1e-5  # tuned contact follows the reference
+    assert (out / "compare_omega1.3.png").is_file() and (out / "single_impact.csv").is_file()
+    table = capsys.readouterr().out
+    assert "mujoco-default" in table and "|dx2| m" in table
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--omega", "abc"], "omega: expected"),
+        (["--omega", "0"], "omega: every value must be > 0"),
+        (["--omega", "1.3", "--variants", "nope"], "variants: unknown 'nope'"),
+        (["--omega", "1.3", "--out", "/nonexistent/dir/x"], "out: cannot write into"),
+        (["--omega", "1.3", "--periods", "x"], "expected an integer"),
+    ],
+)
+def test_vibro_compare_bad_input_is_one_line_exit_2(argv, message, capsys):
+    assert main(["compare", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err

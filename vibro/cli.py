@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from vibro import cli_sweep
+from vibro import cli_compare, cli_sweep
 from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -136,6 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--rrd", type=Path, help="also write the run for the Rerun viewer (.rrd)")
     _add_replay_parser(sub)
     cli_sweep.add_parsers(sub, _number, _integer, _state)
+    cli_compare.add_parsers(sub, _number, _integer)
     return parser
 
 
@@ -341,6 +342,7 @@ COMMANDS = {
     "replay": run_replay,
     "sweep": cli_sweep.run_sweep_command,
     "figures": cli_sweep.run_figures,
+    "compare": cli_compare.run_compare,
 }
 
 

@@ -1,0 +1,106 @@
+"""``vibro compare``: MuJoCo's obstacle variants, solver settings and integrators against the reference.
+
+    vibro compare --omega LIST [--variants A,B,...] [--out DIR] [--rrd FILE]
+        [--transient S] [--periods N] [--lyapunov-time S] [--dt DT] [--param name=value ...]
+
+Prints the table of ``vibro.compare.format_table``; with --out writes DIR/compare.csv,
+DIR/single_impact.csv and the figures DIR/compare_omega<W>.png, DIR/single_impact.png;
+with --rrd, all runs in one Rerun recording (prefix <variant>@<omega>).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from vibro import compare
+from vibro.errors import VibroError
+from vibro.params import make_params, parse_overrides
+from vibro.sweep import parse_range
+
+
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of variants, got {text!r}")
+    return names
+
+
+def add_parsers(sub, number, integer) -> None:
+    """Register ``compare`` on the ``vibro`` subparsers (number, integer: the CLI's argument types)."""
+    cmp = sub.add_parser("compare", help="MuJoCo's obstacle variants and integrators against the reference")
+    cmp.add_argument("--omega", required=True, help="rad/s: a number, a list a,b,c or start:stop:step")
+    cmp.add_argument(
+        "--variants",
+        type=_names,
+        metavar="A,B",
+        help=f"variants to run (default: all): {', '.join(compare.variants())}",
+    )
+    cmp.add_argument("--out", type=Path, metavar="DIR", help="write compare.csv and the figures into DIR")
+    cmp.add_argument("--rrd", type=Path, metavar="FILE", help="write all runs to one Rerun recording (.rrd)")
+    cmp.add_argument("--transient", type=number, default=150.0, help="seconds discarded (default: 150)")
+    cmp.add_argument("--periods", type=integer, default=5, help="forcing periods measured (default: 5)")
+    cmp.add_argument(
+        "--lyapunov-time", type=number, default=100.0, help="LLE averaging time, s; 0: no LLE (default: 100)"
+    )
+    cmp.add_argument(
+        "--dt", type=number, default=compare.DEFAULT_DT, help="MuJoCo timestep, s (default: 1e-4)"
+    )
+    cmp.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a physical parameter (m1 m2 c1 c2 b1 b2 a1 a2 B stiffness_factor), repeatable",
+    )
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """The ``compare`` command; 1 if a run diverged, VibroError (exit 2) on bad input."""
+    omegas = [float(w) for w in parse_range(args.omega, name="omega")]
+    if min(omegas) <= 0:
+        raise VibroError(f"omega: every value must be > 0 rad/s, got {args.omega!r}")
+    if not args.dt > 0:
+        raise VibroError(f"dt: must be a finite number > 0 s, got {args.dt}")
+    available = compare.variants(dt=args.dt)
+    chosen = compare.select(args.variants or [n for n in available if n != "reference"], available)
+    out = args.out
+    if out is not None and (
+        out.exists() and not out.is_dir() or not out.expanduser().resolve().parent.is_dir()
+    ):
+        raise VibroError(f"out: cannot write into {str(args.out)!r}: not a directory, nor one to create")
+    if args.rrd is not None and not args.rrd.expanduser().resolve().parent.is_dir():
+        raise VibroError(f"rrd: cannot write {str(args.rrd)!r}: its directory does not exist")
+    params = make_params(parse_overrides(args.param))
+    rows, runs = compare.compare(
+        omegas,
+        chosen,
+        params=params,
+        transient=args.transient,
+        periods=args.periods,
+        lyapunov_time=args.lyapunov_time,
+    )
+    print(compare.format_table(rows))
+    if args.out is not None:
+        write_outputs(rows, runs, args.out, chosen, params)
+    if args.rrd is not None:
+        from vibro.viz.rerun import write_runs
+
+        write_runs({f"{name}@{w:g}": r for w, by in runs.items() for name, r in by.items()}, args.rrd)
+        print(f"wrote {args.rrd}")
+    return 1 if any(row.status != "ok" for row in rows) else 0
+
+
+def write_outputs(rows, runs, out: Path, chosen, params) -> None:
+    """compare.csv, per-omega figures, and the single-impact experiment (CSV and figure) into out."""
+    from vibro.plots.compare import plot_runs, plot_single_impacts
+
+    out.mkdir(exist_ok=True)
+    compare.write_csv(rows, out / "compare.csv")
+    for omega, by_name in runs.items():
+        plot_runs(by_name, out / f"compare_omega{omega:g}.png")
+    shots = {"reference": compare.single_impact(compare.variants()["reference"], params=params)}
+    shots.update({name: compare.single_impact(v, params=params) for name, v in chosen.items()})
+    compare.write_single_impacts(shots, out / "single_impact.csv")
+    plot_single_impacts(shots, out / "single_impact.png", speed=1.0, B=params.B)
+    print(f"wrote {out}/compare.csv, single_impact.csv and {len(runs) + 1} figures")

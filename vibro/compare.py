@@ -1,0 +1,561 @@
+"""Contact vs penalty: MuJoCo's obstacle models, solver settings and integrators against the reference.
+
+A *variant* is one way of integrating the vibro-impact oscillator: an engine, its
+``ModelOptions`` (obstacle, solref/solimp, integrator, dt) and the reference's
+obstacle force form. ``compare`` runs every variant with ``simulate`` from the same
+initial state and measures, from trajectories sampled at every MuJoCo step:
+
+- per impact (``impacts``): restitution -v_out / v_in, contact duration, peak
+  obstacle force, penetration, each contact's entry and exit located between
+  samples by cubic Hermite interpolation (x2 and x2' are both sampled);
+- energy balance per forcing period (``energy_balance``): what the contact law
+  and the integrator create, dE - (forcing work - damper dissipation);
+- the Poincaré section error and the LLE difference against the reference; wall time.
+
+``single_impact`` is the clean experiment: m2 alone (c2 ~ 0, no forcing) hits the
+wall at a given speed, so the restitution and contact time of each contact law can
+be compared with their analytic values. ``section_map_error`` is the convergence
+measure: one period of a MuJoCo engine from the reference's periodic point, whose
+image is the point itself, so the error is the integrator's alone.
+
+Units: SI (m, m/s, N, J, s), omega in rad/s, LLE in 1/s.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vibro.analysis import category, classify
+from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.errors import VibroError
+from vibro.models import ModelOptions
+from vibro.params import VibroImpactParams
+from vibro.poincare import detect_period, stroboscopic
+from vibro.simulate import RunConfig, RunResult, make_engine, simulate
+from vibro.sweep import SweepResult
+from vibro.systems import VibroImpact
+
+PERIOD_TOL = 1e-6  # m, m/s: section points repeating to this are periodic (as vibro.analysis)
+DEFAULT_DT = 1e-4  # s, MuJoCo timestep of the comparison
+REFERENCE_SAMPLE_DT = 2e-4  # s: the reference costs per sample; Hermite error in x2' ~ (700 rad/s h)^3 / 24
+STANDARD_SOLREFS = ((0.005, 1.0), (0.002, 1.0), (0.005, 0.2), (0.02, 0.2))  # (timeconst s, dampratio)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Variant:
+    """One way of integrating the oscillator.
+
+    engine: "mujoco" or "reference"; model: MuJoCo's options (ignored by the
+    reference); obstacle_force: the reference's "offset" c3 (x2 - B) or "literal" c3 x2.
+    """
+
+    name: str
+    engine: str = "mujoco"
+    model: ModelOptions = dataclasses.field(default_factory=ModelOptions)
+    obstacle_force: str = "offset"
+
+    def config(self, omega: float, params: VibroImpactParams, **run: float) -> RunConfig:
+        """The ``RunConfig`` of this variant at omega (rad/s); run: other RunConfig fields."""
+        return RunConfig(
+            engine=self.engine,
+            omega=omega,
+            params=params,
+            model=self.model,
+            obstacle_force=self.obstacle_force,
+            **run,
+        )
+
+
+def variants(*, dt: float = DEFAULT_DT) -> dict[str, Variant]:
+    """The study's variants by name, MuJoCo at timestep dt (s).
+
+    reference (exact penalty spring); contact, limit, spring (tuned to the penalty
+    spring; Euler), contact with implicitfast and RK4; mujoco-default (MuJoCo's default
+    solref and solimp); std-<timeconst>-<dampratio>: standard-format solref with
+    MuJoCo's default solimp, what a user writes by hand.
+    """
+    out = {"reference": Variant(name="reference", engine="reference")}
+    for obstacle in ("contact", "limit", "spring", "mujoco-default"):
+        out[obstacle] = Variant(name=obstacle, model=ModelOptions(obstacle=obstacle, timestep=dt))
+    for integrator in ("implicitfast", "RK4"):
+        name = f"contact-{integrator}"
+        out[name] = Variant(name=name, model=ModelOptions(timestep=dt, integrator=integrator))
+    for timeconst, dampratio in STANDARD_SOLREFS:
+        name = f"std-{timeconst:g}-{dampratio:g}"
+        model = ModelOptions(obstacle="mujoco-default", timestep=dt, solref=(timeconst, dampratio))
+        out[name] = Variant(name=name, model=model)
+    return out
+
+
+def select(names: Sequence[str], available: Mapping[str, Variant]) -> dict[str, Variant]:
+    """The named variants, in order; a one-line error for unknown names."""
+    unknown = [n for n in names if n not in available]
+    if unknown:
+        raise VibroError(f"variants: unknown {unknown[0]!r}; accepted: {', '.join(available)}")
+    return {n: available[n] for n in names}
+
+
+# -- per-impact measures ------------------------------------------------------------------
+@dataclass(frozen=True)
+class Impacts:
+    """The complete contacts (x2 > B) of one trajectory, shapes (m,).
+
+    t_in, t_out: entry and exit times, s; v_in, v_out: x2' there, m/s;
+    restitution: -v_out / v_in; duration: t_out - t_in, s;
+    peak_force: largest obstacle force in the contact (parabola through the top samples), N;
+    penetration: largest x2 - B, m.
+    """
+
+    t_in: np.ndarray
+    t_out: np.ndarray
+    v_in: np.ndarray
+    v_out: np.ndarray
+    peak_force: np.ndarray
+    penetration: np.ndarray
+
+    @property
+    def restitution(self) -> np.ndarray:
+        return -self.v_out / self.v_in
+
+    @property
+    def duration(self) -> np.ndarray:
+        return self.t_out - self.t_in
+
+    def __len__(self) -> int:
+        return len(self.t_in)
+
+
+def impacts(t: np.ndarray, state: np.ndarray, force: np.ndarray, B: float) -> Impacts:
+    """The complete contacts of a trajectory sampled at times t (S,), states (S, 4), force (S,) N.
+
+    A contact is a run of samples with x2 > B, m; one cut by either end of the
+    record is left out. Entry, exit and the deepest point are located by the cubic
+    Hermite interpolant of (x2, x2') between samples: the times to O(h^4) and
+    the velocities to O(h^3) in the sample spacing h.
+    """
+    x, v = state[:, 2] - B, state[:, 3]
+    inside = x > 0
+    edges = np.flatnonzero(np.diff(inside.astype(np.int8)))  # a crossing between k and k + 1
+    starts = edges[~inside[edges]]
+    ends = edges[inside[edges]]
+    ends = ends[ends > starts[0]] if starts.size else ends[:0]
+    starts = starts[: ends.size]
+    t_in, v_in = _crossing(t, x, v, starts)
+    t_out, v_out = _crossing(t, x, v, ends)
+    peak = np.array([_peak(force, a + 1, b) for a, b in zip(starts, ends, strict=True)])
+    depth = np.array([_deepest(t, x, v, a + 1, b) for a, b in zip(starts, ends, strict=True)])
+    return Impacts(t_in, t_out, v_in, v_out, peak.reshape(-1), depth.reshape(-1))
+
+
+def _hermite(t, x, v, k, s):
+    """Cubic Hermite value and slope at fraction s in [0, 1] of the interval [t_k, t_k+1]."""
+    h = t[k + 1] - t[k]
+    x0, x1, m0, m1 = x[k], x[k + 1], v[k] * h, v[k + 1] * h
+    value = (2 * s**3 - 3 * s**2 + 1) * x0 + (s**3 - 2 * s**2 + s) * m0
+    value += (-2 * s**3 + 3 * s**2) * x1 + (s**3 - s**2) * m1
+    slope = (6 * s**2 - 6 * s) * x0 + (3 * s**2 - 4 * s + 1) * m0
+    slope += (-6 * s**2 + 6 * s) * x1 + (3 * s**2 - 2 * s) * m1
+    return value, slope / h
+
+
+def _crossing(t, x, v, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Time and x2' where x changes sign in each interval [t_k, t_k+1] (bisection on the cubic)."""
+    lo, hi = np.zeros(ks.size), np.ones(ks.size)
+    sign = np.sign(x[ks + 1])
+    for _ in range(52):
+        mid = 0.5 * (lo + hi)
+        value, _ = _hermite(t, x, v, ks, mid)
+        past = np.sign(value) == sign
+        hi, lo = np.where(past, mid, hi), np.where(past, lo, mid)
+    s = 0.5 * (lo + hi)
+    _, slope = _hermite(t, x, v, ks, s)
+    return t[ks] + s * (t[ks + 1] - t[ks]), slope
+
+
+def _peak(force: np.ndarray, first: int, last: int) -> float:
+    """Largest force over samples first..last + 1, refined by the parabola through the top three."""
+    k = first + int(np.argmax(force[first : last + 2]))
+    if not first < k < last + 1:
+        return float(force[k])
+    f0, f1, f2 = force[k - 1], force[k], force[k + 1]
+    curvature = 2 * f1 - f0 - f2
+    smooth = min(f0, f2) > 0.9 * f1 and curvature > 0  # a rounded top, not a one-step spike
+    return float(f1 + (f2 - f0) ** 2 / (8 * curvature)) if smooth else float(f1)
+
+
+def _deepest(t, x, v, first: int, last: int) -> float:
+    """Largest x over samples first..last and the Hermite interpolants around the deepest one."""
+    k = first + int(np.argmax(x[first : last + 1]))
+    best = x[k]
+    for j in (k - 1, k):
+        if first - 1 <= j < last + 1 and v[j] > 0 >= v[j + 1]:
+            s = np.linspace(0.0, 1.0, 201)
+            best = max(best, float(_hermite(t, x, v, j, s)[0].max()))
+    return float(best)
+
+
+# -- energy -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class EnergyBalance:
+    """Energy flows per forcing period, J, shapes (P,).
+
+    work: forcing work; dissipated: by the dampers b1, b2; change: mechanical energy
+    at the period's end minus its start (obstacle spring c3 (x2 - B)^2 / 2 included);
+    residual: change - (work - dissipated), the energy the contact law and the
+    integrator create (0 for the exact penalty spring, < 0 for a dissipative contact).
+    """
+
+    work: np.ndarray
+    dissipated: np.ndarray
+    change: np.ndarray
+
+    @property
+    def residual(self) -> np.ndarray:
+        return self.change - (self.work - self.dissipated)
+
+
+def energy_balance(
+    params: VibroImpactParams, omega: float, t: np.ndarray, state: np.ndarray, samples_per_period: int
+) -> EnergyBalance:
+    """Energy flows over the periods between section points of an evenly sampled trajectory.
+
+    t: (S,) times, s, and state: (S, 4), S = P * samples_per_period, each period's last
+    sample at a section time (as ``simulate`` keeps them): P - 1 periods. Integrals by
+    the trapezoid rule.
+    """
+    p = params
+    x1, v1, x2, v2 = state.T
+    energy = 0.5 * (p.m1 * v1**2 + p.m2 * v2**2 + p.c1 * x1**2 + p.c2 * (x1 - x2) ** 2)
+    energy = energy + 0.5 * p.c3 * np.clip(x2 - p.B, 0, None) ** 2
+    power = np.sin(omega * t) * (p.a1 * v1 + p.a2 * v2)
+    loss = p.b1 * v1**2 + p.b2 * (v1 - v2) ** 2
+    ends = np.arange(samples_per_period - 1, len(t), samples_per_period)
+    work, dissipated, change = [], [], []
+    for a, b in zip(ends[:-1], ends[1:], strict=True):
+        span = slice(a, b + 1)
+        work.append(np.trapezoid(power[span], t[span]))
+        dissipated.append(np.trapezoid(loss[span], t[span]))
+        change.append(energy[b] - energy[a])
+    return EnergyBalance(np.array(work), np.array(dissipated), np.array(change))
+
+
+# -- the comparison -----------------------------------------------------------------------
+@dataclass(frozen=True, kw_only=True)
+class Row:
+    """One variant at one omega: the measures of ``compare`` (units in the field names)."""
+
+    omega: float
+    variant: str
+    engine: str
+    obstacle: str
+    integrator: str
+    dt: float
+    status: str
+    period: int
+    lle: float
+    lle_diff: float
+    section_err_x2_m: float
+    impacts_per_period: float
+    restitution_mean: float
+    restitution_min: float
+    duration_mean_ms: float
+    peak_force_max_kN: float
+    penetration_max_mm: float
+    energy_residual_J: float
+    energy_residual_rel: float
+    wall_time_s: float
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def measure(result: RunResult, reference: RunResult | None) -> Row:
+    """The ``Row`` of a finished run, the reference run (same omega) for the differences."""
+    c = result.config
+    params = c.params
+    nan = math.nan
+    if result.failed:
+        hits, balance = Impacts(*([np.zeros(0)] * 6)), EnergyBalance(np.zeros(1), np.zeros(1), np.zeros(1))
+    else:
+        hits = impacts(result.t, result.trajectory, result.force, params.B)
+        spp = len(result.t) // len(result.poincare)
+        balance = energy_balance(params, c.omega, result.t, result.trajectory, spp)
+    ref_ok = reference is not None and not reference.failed and not result.failed
+    residual = balance.residual
+    worst = int(np.argmax(np.abs(residual))) if residual.size else 0
+    return Row(
+        omega=c.omega,
+        variant="",
+        engine=c.engine,
+        obstacle=c.model.obstacle if c.engine == "mujoco" else f"penalty-{c.obstacle_force}",
+        integrator=c.model.integrator if c.engine == "mujoco" else "exact",
+        dt=result.dt,
+        status="diverged" if result.failed else "ok",
+        period=detect_period(result.poincare, tol=PERIOD_TOL) if not result.failed else 0,
+        lle=nan if result.lle is None else result.lle,
+        lle_diff=(result.lle - reference.lle) if ref_ok and None not in (result.lle, reference.lle) else nan,
+        section_err_x2_m=float(np.abs(result.poincare[:, 2] - reference.poincare[:, 2]).max())
+        if ref_ok
+        else nan,
+        impacts_per_period=len(hits) / c.periods,
+        restitution_mean=float(hits.restitution.mean()) if len(hits) else nan,
+        restitution_min=float(hits.restitution.min()) if len(hits) else nan,
+        duration_mean_ms=1e3 * float(hits.duration.mean()) if len(hits) else nan,
+        peak_force_max_kN=1e-3 * float(hits.peak_force.max()) if len(hits) else nan,
+        penetration_max_mm=1e3 * float(hits.penetration.max()) if len(hits) else nan,
+        energy_residual_J=float(residual[worst]) if residual.size else nan,
+        energy_residual_rel=float(residual[worst] / balance.work[worst]) if residual.size else nan,
+        wall_time_s=result.wall_time,
+    )
+
+
+def compare(
+    omegas: Sequence[float],
+    chosen: Mapping[str, Variant],
+    *,
+    params: VibroImpactParams | None = None,
+    transient: float = 150.0,
+    periods: int = 5,
+    lyapunov_time: float = 100.0,
+    initial_state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+    on_run=None,
+) -> tuple[list[Row], dict[float, dict[str, RunResult]]]:
+    """Run every variant at every omega (rad/s) from ``initial_state`` and measure it.
+
+    Trajectories are sampled at every MuJoCo step (every REFERENCE_SAMPLE_DT s for
+    the reference); ``lyapunov_time`` s of LLE averaging, 0 for none. The reference
+    runs whether chosen or not (the differences need it). on_run(row) is called after
+    each run. Returns the rows and the runs, by omega then variant name.
+    """
+    params = params or VibroImpactParams()
+    everything = {"reference": variants()["reference"], **chosen}
+    rows, runs = [], {}
+    for omega in omegas:
+        runs[omega] = {}
+        for name, variant in everything.items():
+            sample_dt = variant.model.timestep if variant.engine == "mujoco" else REFERENCE_SAMPLE_DT
+            config = variant.config(
+                omega,
+                params,
+                transient=transient,
+                periods=periods,
+                sample_dt=sample_dt,
+                lyapunov_time=lyapunov_time,
+                initial_state=initial_state,
+            )
+            runs[omega][name] = result = simulate(config)
+            if name not in chosen:
+                continue
+            row = dataclasses.replace(measure(result, runs[omega]["reference"]), variant=name)
+            rows.append(row)
+            if on_run is not None:
+                on_run(row)
+    return rows, runs
+
+
+# -- single impact ------------------------------------------------------------------------
+SINGLE_IMPACT_TIME = 0.25  # s, simulated: 5 ms of approach, the contact (up to ~0.1 s), the rebound
+
+
+def single_impact(
+    variant: Variant, *, speed: float = 1.0, params: VibroImpactParams | None = None
+) -> tuple[Impacts, np.ndarray, np.ndarray, np.ndarray]:
+    """m2 alone (c2 = 1e-9 N/m, no forcing) hits the wall at ``speed`` m/s, 5 ms after the start.
+
+    Returns the impact, and the samples t (S,) s, state (S, 4), force (S,) N over
+    SINGLE_IMPACT_TIME, one per MuJoCo step (every DEFAULT_DT s for the reference).
+    """
+    p = (params or VibroImpactParams()).replace(c2=1e-9, a1=0.0, a2=0.0)
+    omega = 2 * np.pi / SINGLE_IMPACT_TIME  # a dummy excitation: one "period" is the experiment
+    config = variant.config(omega, p)
+    dt = variant.model.timestep if variant.engine == "mujoco" else DEFAULT_DT
+    samples = 4 * math.ceil(SINGLE_IMPACT_TIME / (4 * dt))
+    engine = make_engine(config, np.array([omega]), samples_per_period=samples)
+    state = np.array([[0.0, 0.0, p.B - 0.005 * speed, speed]])
+    seg = engine.advance(state, np.zeros(1, dtype=np.int64), 4, samples=samples)
+    if seg.failed[0]:
+        raise VibroError(f"single impact, {variant.name}: {seg.reason[0]}")
+    t = np.concatenate([[0.0], seg.t[0]])
+    traj = np.concatenate([state, seg.state[0]])
+    force = np.concatenate([[0.0], seg.force[0]])
+    return impacts(t, traj, force, p.B), t, traj, force
+
+
+def damped_restitution(zeta: float) -> tuple[float, float]:
+    """Restitution of a linear spring-damper contact with damping ratio zeta < 1.
+
+    Returns (Kelvin-Voigt exp(-zeta pi / sqrt(1 - zeta^2)), the contact ending at
+    r = 0 and pulling before it; no-tension, the contact ending once its force is 0,
+    as MuJoCo's constraint force >= 0 does). They agree to O(zeta^2).
+    """
+    wd = math.sqrt(1 - zeta**2)  # damped frequency / natural frequency
+    phase = math.pi - math.atan2(2 * zeta * wd, wd**2 - zeta**2)  # where stiffness r + damping v = 0
+    v_out = math.exp(-zeta * phase / wd) * (math.cos(phase) - zeta / wd * math.sin(phase))
+    return math.exp(-zeta * math.pi / wd), -v_out
+
+
+def contact_time(params: VibroImpactParams) -> float:
+    """Half period pi sqrt(m2 / c3) of m2 on the obstacle spring, s."""
+    return math.pi * math.sqrt(params.m2 / params.c3)
+
+
+# -- convergence --------------------------------------------------------------------------
+def periodic_point(omega: float, *, params: VibroImpactParams | None = None, transient: float = 150.0):
+    """The reference's section point (1, 4) after ``transient`` s and its quarter-period index (1,).
+
+    Raises VibroError unless the orbit there is period-1 to 1e-10.
+    """
+    engine = ReferenceEngine(VibroImpact(params or VibroImpactParams()), [omega])
+    sec = stroboscopic(engine, np.zeros(4), transient=transient, periods=2)
+    if np.abs(sec.points[0, 1] - sec.points[0, 0]).max() > 1e-10:
+        raise VibroError(f"omega={omega:g}: the reference orbit is not period-1 after {transient:g} s")
+    return sec.points[:, -1], sec.q0 + 4
+
+
+def section_map_error(
+    omega: float,
+    point: np.ndarray,
+    q0: np.ndarray,
+    *,
+    model: ModelOptions,
+    params: VibroImpactParams | None = None,
+    ctrl_phase: float = 0.0,
+) -> float:
+    """max |P(p) - p| (m, m/s) of one period of MuJoCo from the exact period-1 point p (1, 4)."""
+    system = VibroImpact(params or VibroImpactParams())
+    engine = MujocoEngine(system, [omega], options=model, ctrl_phase=ctrl_phase)
+    image = engine.advance(point, q0, 4)
+    if image.failed[0]:
+        return math.nan
+    return float(np.abs(image.last - point).max())
+
+
+def order(dts: np.ndarray, errors: np.ndarray, *, floor: float = 1e-12) -> float:
+    """Least-squares slope of log(error) against log(dt) over the errors above ``floor``."""
+    dts, errors = np.asarray(dts, dtype=float), np.asarray(errors, dtype=float)
+    keep = np.isfinite(errors) & (errors > floor)
+    if keep.sum() < 2:
+        return math.nan
+    return float(np.polyfit(np.log(dts[keep]), np.log(errors[keep]), 1)[0])
+
+
+# -- classifications ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Agreement:
+    """A sweep's coarse categories against the reference's, over the same omegas (n,).
+
+    spurious_chaos: omegas (rad/s) chaotic in the sweep, periodic in the reference;
+    lost_chaos: the other way round; same: share of omegas in the same category.
+    """
+
+    name: str
+    same: float
+    spurious_chaos: np.ndarray
+    lost_chaos: np.ndarray
+    chaotic: int
+    failed: int
+
+
+def agreement(name: str, result: SweepResult, reference: SweepResult) -> Agreement:
+    """How ``result``'s classification (``vibro.analysis``) differs from ``reference``'s."""
+    if not np.allclose(result.omega, reference.omega):
+        raise VibroError(f"{name}: the sweeps have different omega grids")
+    mine, ref = category(classify(result)), category(classify(reference))
+    omega = result.omega
+    return Agreement(
+        name=name,
+        same=float((mine == ref).mean()),
+        spurious_chaos=omega[(mine == "chaotic") & (ref == "periodic")],
+        lost_chaos=omega[(mine == "periodic") & (ref == "chaotic")],
+        chaotic=int((mine == "chaotic").sum()),
+        failed=int((mine == "failed").sum()),
+    )
+
+
+# -- output -------------------------------------------------------------------------------
+TABLE_COLUMNS = (  # (field, header, format)
+    ("omega", "omega", "{:.2f}"),
+    ("variant", "variant", "{}"),
+    ("period", "per", "{}"),
+    ("lle", "LLE", "{:+.3f}"),
+    ("lle_diff", "dLLE", "{:+.3f}"),
+    ("section_err_x2_m", "|dx2| m", "{:.1e}"),
+    ("impacts_per_period", "imp/T", "{:.1f}"),
+    ("restitution_mean", "e", "{:.4f}"),
+    ("duration_mean_ms", "dur ms", "{:.2f}"),
+    ("peak_force_max_kN", "Fmax kN", "{:.2f}"),
+    ("penetration_max_mm", "pen mm", "{:.3f}"),
+    ("energy_residual_rel", "dE/W", "{:+.1e}"),
+    ("wall_time_s", "wall s", "{:.1f}"),
+)
+
+
+def format_table(rows: Sequence[Row], *, markdown: bool = False) -> str:
+    """The rows as an aligned text table (or a markdown table); NaN as '-'."""
+    cells = [[h for _, h, _ in TABLE_COLUMNS]]
+    for row in rows:
+        d = row.to_dict()
+        cells.append([_cell(d[f], fmt) for f, _, fmt in TABLE_COLUMNS])
+    if markdown:
+        lines = ["| " + " | ".join(c) + " |" for c in cells]
+        lines.insert(1, "|" + "---|" * len(TABLE_COLUMNS))
+        return "\n".join(lines)
+    widths = [max(len(r[i]) for r in cells) for i in range(len(TABLE_COLUMNS))]
+    return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in cells)
+
+
+def _cell(value, fmt: str) -> str:
+    if isinstance(value, float) and not math.isfinite(value):
+        return "-"
+    return fmt.format(value)
+
+
+def write_csv(rows: Sequence[Row], path: Path | str) -> None:
+    """All fields of the rows, one line each."""
+    fields = [f.name for f in dataclasses.fields(Row)]
+    try:
+        with Path(path).open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=fields)
+            writer.writeheader()
+            for row in rows:
+                writer.writerow(row.to_dict())
+    except OSError as exc:
+        raise VibroError(f"out: cannot write {str(path)!r}: {exc.strerror}") from None
+
+
+def read_csv(path: Path | str) -> list[Row]:
+    """Rows written by ``write_csv``."""
+    types = {f.name: f.type for f in dataclasses.fields(Row)}
+    with Path(path).open(newline="") as f:
+        return [
+            Row(
+                **{
+                    k: (v if types[k] == "str" else int(v) if types[k] == "int" else float(v))
+                    for k, v in d.items()
+                }
+            )
+            for d in csv.DictReader(f)
+        ]
+
+
+def write_single_impacts(shots: Mapping[str, tuple], path: Path | str) -> None:
+    """CSV of ``single_impact`` results (name -> (Impacts, t, state, force)): one line per variant."""
+    try:
+        with Path(path).open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["variant", "restitution", "duration_ms", "peak_force_kN", "penetration_mm"])
+            for name, (hit, *_) in shots.items():
+                if not len(hit):
+                    writer.writerow([name, "", "", "", ""])
+                    continue
+                values = (hit.restitution[0], 1e3 * hit.duration[0], 1e-3 * hit.peak_force[0])
+                writer.writerow([name, *(f"{v:.6g}" for v in values), f"{1e3 * hit.penetration[0]:.6g}"])
+    except OSError as exc:
+        raise VibroError(f"out: cannot write {str(path)!r}: {exc.strerror}") from None
