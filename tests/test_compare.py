@@ -93,8 +93,8 @@ def test_penalty_spring_impact_is_elastic_with_the_half_period_contact():
     hit, *_ = single_impact(variants()["reference"])  # exact solution, sampled every 1e-4 s
     omega_c = np.sqrt(p.c3 / p.m2)
     assert len(hit) == 1
-    # Hermite interpolation across the force kink at x2 = B: x2' to ~(omega_c h)^3 / 12
-    assert abs(hit.restitution[0] - 1.0) < 1e-4
+    assert abs(hit.restitution[0] - 1.0) < 1e-9  # free-flight velocities before and after
+    # entry and exit by Hermite interpolation of (x2, x2') between samples h = 1e-4 s apart
     assert abs(hit.duration[0] - contact_time(p)) < 1e-6  # pi sqrt(m2 / c3) = 4.5145 ms
     assert abs(hit.penetration[0] - 1.0 / omega_c) < 1e-8  # v / omega_c
     assert abs(hit.peak_force[0] / (p.c3 / omega_c) - 1) < 1e-4

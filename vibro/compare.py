@@ -365,12 +365,14 @@ SINGLE_IMPACT_TIME = 0.25  # s, simulated: 5 ms of approach, the contact (up to 
 
 
 def single_impact(
-    variant: Variant, *, speed: float = 1.0, params: VibroImpactParams | None = None
+    variant: Variant, *, speed: float = 1.0, gap: float = 0.005, params: VibroImpactParams | None = None
 ) -> tuple[Impacts, np.ndarray, np.ndarray, np.ndarray]:
-    """m2 alone (c2 = 1e-9 N/m, no forcing) hits the wall at ``speed`` m/s, 5 ms after the start.
+    """m2 alone (c2 = 1e-9 N/m, no forcing) starts ``gap`` m from the wall at ``speed`` m/s.
 
     Returns the impact, and the samples t (S,) s, state (S, 4), force (S,) N over
     SINGLE_IMPACT_TIME, one per MuJoCo step (every DEFAULT_DT s for the reference).
+    m2 is free outside the contact, so v_in and v_out are the sampled velocities at
+    the start and the end, exact whatever the sample spacing.
     """
     p = (params or VibroImpactParams()).replace(c2=1e-9, a1=0.0, a2=0.0)
     omega = 2 * np.pi / SINGLE_IMPACT_TIME  # a dummy excitation: one "period" is the experiment
@@ -378,14 +380,17 @@ def single_impact(
     dt = variant.model.timestep if variant.engine == "mujoco" else DEFAULT_DT
     samples = 4 * math.ceil(SINGLE_IMPACT_TIME / (4 * dt))
     engine = make_engine(config, np.array([omega]), samples_per_period=samples)
-    state = np.array([[0.0, 0.0, p.B - 0.005 * speed, speed]])
+    state = np.array([[0.0, 0.0, p.B - gap, speed]])
     seg = engine.advance(state, np.zeros(1, dtype=np.int64), 4, samples=samples)
     if seg.failed[0]:
         raise VibroError(f"single impact, {variant.name}: {seg.reason[0]}")
     t = np.concatenate([[0.0], seg.t[0]])
     traj = np.concatenate([state, seg.state[0]])
     force = np.concatenate([[0.0], seg.force[0]])
-    return impacts(t, traj, force, p.B), t, traj, force
+    hit = impacts(t, traj, force, p.B)
+    if len(hit) == 1:
+        hit = dataclasses.replace(hit, v_in=np.array([speed]), v_out=traj[-1:, 3].copy())
+    return hit, t, traj, force
 
 
 def damped_restitution(zeta: float) -> tuple[float, float]:
