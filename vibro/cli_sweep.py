@@ -37,7 +37,7 @@ DEFAULTS: dict[str, Any] = {
     "lyapunov": False,
     "early_stop": True,
     "tol": 1e-9,
-    "min_points": 16,
+    "min_points": 32,
     "chunk": 64,
     "threads": 0,
     "initial_state": [0.0, 0.0, 0.0, 0.0],
@@ -81,7 +81,7 @@ def add_parsers(sub, number, integer, state) -> None:
         help="stop runs whose section points have become periodic (default: on)",
     )
     sw.add_argument("--tol", type=number, help="early-stop periodicity tolerance, m and m/s (default: 1e-9)")
-    sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 16)")
+    sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 32)")
     sw.add_argument("--chunk", type=integer, help="frequencies per batch (default: 64)")
     sw.add_argument("--threads", type=integer, help="MuJoCo threads, 0 for all cores (default: 0)")
     sw.add_argument("--initial-state", type=state, metavar="X1,V1,X2,V2", help="state at t = 0")

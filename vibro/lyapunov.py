@@ -53,7 +53,7 @@ def benettin(
     The twin runs in the same engine batch: omega is doubled, not the Python loop.
     """
     n = len(engine.omega)
-    pair = engine.with_omega(np.concatenate([engine.omega, engine.omega]))
+    pair = engine.twins()
     direction = np.ones(4) / 2.0
     base = np.asarray(state, dtype=float).reshape(n, 4)
     states = np.concatenate([base, base + d0 * direction])

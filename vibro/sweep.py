@@ -39,6 +39,7 @@ from vibro.simulate import RunConfig, make_engine
 
 MAX_POINTS_WITHOUT_YES = 10**6
 ALIGN_PERIODS = 2  # kept periods skipped in the LLE average
+CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
 STATUS = ("pending", "ok", "diverged", "error")
 
 
@@ -82,7 +83,7 @@ class SweepConfig:
     lyapunov: bool = True
     early_stop: bool = True
     tol: float = 1e-9
-    min_points: int = 16
+    min_points: int = 32
     coarse_dt: float | None = None
     chunk: int = 64
     nthread: int = 0
@@ -201,7 +202,7 @@ def orbit_points(
     lyapunov: bool,
     early_stop: bool = True,
     tol: float = 1e-9,
-    min_points: int = 16,
+    min_points: int = 32,
     d0: float = DEFAULT_D0,
     on_finish=None,
 ) -> _Orbits:
@@ -217,7 +218,7 @@ def orbit_points(
     omega = engine.omega
     n = len(omega)
     T = period(omega)
-    pair = engine.with_omega(np.concatenate([omega, omega])) if lyapunov else engine
+    pair = engine.twins() if lyapunov else engine
     width = 2 * n if lyapunov else n
     state = np.zeros((width, 4))
     state[:n] = np.broadcast_to(state0, (n, 4))
@@ -339,8 +340,8 @@ def run_sweep(
             run = config.run
             if value is not None:
                 run = dataclasses.replace(run, params=run.params.replace(**{config.param: float(value)}))
-            for begin in range(0, row_todo.size, config.chunk):
-                cols = row_todo[begin : begin + config.chunk]
+            for cols in balanced_chunks(np.asarray(config.omega)[row_todo], config.chunk):
+                cols = row_todo[cols]
                 _run_chunk(config, run, result, row if config.param else None, cols, bar)
                 result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
                 if out is not None:
@@ -348,6 +349,25 @@ def run_sweep(
     finally:
         bar.close()
     return result
+
+
+def balanced_chunks(omega: np.ndarray, size: int, *, spread: float = CHUNK_SPREAD) -> list[np.ndarray]:
+    """Split indices of omega (n,) into chunks of <= size with max/min omega <= spread.
+
+    Every simulation of a chunk advances one period per engine call, so the
+    chunk moves at the pace of its slowest period; similar periods keep all
+    simulations busy. Chunks hold consecutive frequencies in sorted order.
+    """
+    order = np.argsort(omega, kind="stable")
+    chunks, current = [], []
+    for i in order:
+        if current and (len(current) == size or omega[i] > spread * omega[current[0]]):
+            chunks.append(np.array(current))
+            current = []
+        current.append(i)
+    if current:
+        chunks.append(np.array(current))
+    return chunks
 
 
 def _run_chunk(config, run, result, row, cols, bar) -> None:

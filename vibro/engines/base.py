@@ -67,6 +67,10 @@ class Engine(Protocol):
         """The same engine and settings for other frequencies (n',)."""
         ...
 
+    def twins(self) -> Engine:
+        """Each frequency twice, (2n,): simulation n + i is the twin of i and takes the same steps."""
+        ...
+
 
 def period(omega: np.ndarray) -> np.ndarray:
     """(n,) excitation periods 2 pi / omega, s."""

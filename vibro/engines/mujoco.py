@@ -114,6 +114,7 @@ class MujocoEngine:
         self.dt = T / self.steps_per_period
         self.batch = Batch(self.model, nsim=len(self.omega), nthread=nthread)
         self.batch.expand("opt.timestep")[:] = self.dt
+        self.partner: np.ndarray | None = None  # (n,) twin of each simulation (``twins``)
 
     @property
     def nthread(self) -> int:
@@ -122,6 +123,14 @@ class MujocoEngine:
     def with_omega(self, omega: np.ndarray) -> MujocoEngine:
         """The same engine and settings for other frequencies (n',)."""
         return MujocoEngine(self.system, omega, **self._settings)
+
+    def twins(self) -> MujocoEngine:
+        """Each frequency twice, (2n,): simulations i and n + i always take the same steps,
+        so that their separation measures the dynamics, not a difference in timestep."""
+        pair = self.with_omega(np.concatenate([self.omega, self.omega]))
+        n = len(self.omega)
+        pair.partner = np.concatenate([np.arange(n, 2 * n), np.arange(n)])
+        return pair
 
     def advance(
         self,
@@ -186,6 +195,7 @@ class MujocoEngine:
                     # stay fine while the impact surface is within reach of the next window
                     reach = np.abs(traj[:, -1, 1::2]).max(axis=1) * 2 * window * self.dt[refined] + GAP_SLACK
                     fine[refined] = self.system.impact_gap(traj[:, -1]) < reach
+                    fine[refined] |= self._tied(refined, fine[refined])
         run.out[run.failed] = np.nan
         run.force[run.failed] = np.nan
         t = (run.step0[:, None] + stride[:, None] * np.arange(1, samples + 1)) * self.dt[:, None]
@@ -209,11 +219,21 @@ class MujocoEngine:
         motion = np.abs(traj[..., 1::2]).max(axis=(1, 2)) * self.coarse_factor * self.dt[ids] + GAP_SLACK
         near = self.system.impact_gap(traj).min(axis=1) <= motion
         near |= run.failed[ids]
+        near |= self._tied(ids, near)
         self.batch.state[ids[near]] = saved[near]
         run.failed[ids[near]] = False
         run.reason[ids[near]] = ""
         self._commit(run, ids[~near], traj[~near], force[~near], self.coarse_factor)
         return ids[near]
+
+    def _tied(self, ids: np.ndarray, flag: np.ndarray) -> np.ndarray:
+        """flag (m,) of each of ids' twins that is among ids, else False."""
+        if self.partner is None:
+            return np.zeros_like(flag)
+        pos = np.full(len(self.omega), -1)
+        pos[ids] = np.arange(ids.size)
+        twin = pos[self.partner[ids]]
+        return np.where(twin >= 0, flag[np.maximum(twin, 0)], False)
 
     def _step(self, run: _Run, ids: np.ndarray, nstep: int, every: int, *, commit: bool = True):
         """Roll ids out nstep steps of every * dt; record samples and failures. (m, nstep, 4) states."""

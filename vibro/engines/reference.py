@@ -65,6 +65,10 @@ class ReferenceEngine:
         """The same engine and settings for other frequencies (n',)."""
         return ReferenceEngine(self.system, omega, resolution=self.resolution)
 
+    def twins(self) -> ReferenceEngine:
+        """Each frequency twice, (2n,), for two-trajectory methods (the solution is exact)."""
+        return self.with_omega(np.concatenate([self.omega, self.omega]))
+
     # -- stepping interface --------------------------------------------------------------
     def advance(
         self,
