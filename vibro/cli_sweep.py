@@ -31,7 +31,7 @@ DEFAULTS: dict[str, Any] = {
     "obstacle_force": "offset",
     "transient": 150.0,
     "periods": 100,
-    "dt": 1e-4,
+    "dt": "auto",
     "coarse_dt": "auto",
     "integrator": "Euler",
     "lyapunov": False,
@@ -43,7 +43,10 @@ DEFAULTS: dict[str, Any] = {
     "initial_state": [0.0, 0.0, 0.0, 0.0],
     "out": "sweep.npz",
 }
-AUTO_COARSE_DT = {"vibro-impact": 2e-3}  # s; see vibro.figures.COARSE_DT
+# s; MuJoCo steps for vibro-impact sweeps: Euler at 2.5e-5 around impacts, RK4 at 2e-3 in free
+# flight (see vibro.figures and scripts/bench_sweep.py); other systems step at 1e-4 throughout
+AUTO_DT = {"vibro-impact": 2.5e-5}
+AUTO_COARSE_DT = {"vibro-impact": 2e-3}
 
 
 def add_parsers(sub, number, integer, state) -> None:
@@ -67,7 +70,9 @@ def add_parsers(sub, number, integer, state) -> None:
     )
     sw.add_argument("--transient", type=number, help="seconds discarded at most (default: 150)")
     sw.add_argument("--periods", type=integer, help="section points kept at most (default: 100)")
-    sw.add_argument("--dt", type=number, help="MuJoCo timestep, s (default: 1e-4)")
+    sw.add_argument(
+        "--dt", type=number, help="MuJoCo timestep, s (default: 2.5e-5 for vibro-impact, 1e-4 otherwise)"
+    )
     sw.add_argument(
         "--coarse-dt",
         help="MuJoCo free-flight timestep for impact-refined stepping, s, or 'none' "
@@ -153,6 +158,9 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
     else:
         raise VibroError("omega: give --omega start:stop:step (or --speed for the quarter car)")
 
+    dt = merged["dt"]
+    if dt == "auto":
+        dt = AUTO_DT.get(system, 1e-4)
     coarse = merged["coarse_dt"]
     if coarse == "auto":
         coarse = AUTO_COARSE_DT.get(system) if merged["engine"] == "mujoco" else None
@@ -166,9 +174,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         engine=merged["engine"],
         omega=1.0,  # unused: the sweep's frequencies are SweepConfig.omega
         params=base,
-        model=ModelOptions(
-            obstacle=merged["obstacle"], timestep=float(merged["dt"]), integrator=merged["integrator"]
-        ),
+        model=ModelOptions(obstacle=merged["obstacle"], timestep=float(dt), integrator=merged["integrator"]),
         obstacle_force=merged["obstacle_force"],
         transient=float(merged["transient"]),
         periods=merged["periods"],

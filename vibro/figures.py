@@ -15,6 +15,7 @@ import numpy as np
 from vibro.analysis import claims_report, classify, write_windows_csv
 from vibro.engines.base import Engine
 from vibro.errors import VibroError
+from vibro.models import ModelOptions
 from vibro.plots.paper import (
     ATTRACTOR_FIGURES,
     AttractorPanel,
@@ -23,19 +24,28 @@ from vibro.plots.paper import (
     plot_bifurcation,
     plot_lle,
 )
-from vibro.poincare import stroboscopic
+from vibro.poincare import first_section
 from vibro.simulate import RunConfig, make_engine
 from vibro.sweep import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
 
 PAPER_OMEGA = "0.5:7:0.02"  # the seed's grid, 326 values
-COARSE_DT = 2e-3  # s, MuJoCo free-flight step of the sweeps (validated in tests/test_sweep.py)
+# MuJoCo steps of the sweeps: Euler at FINE_DT around impacts, RK4 at COARSE_DT in free flight.
+# FINE_DT: at 1e-4 the LLE of orbits with a grazing impact (omega ~ 6) depends on the step
+# (-0.13 at 1e-4, +0.72 at 9.7e-5 1/s); from 2.5e-5 down it is negative, as in the exact solution.
+FINE_DT = 2.5e-5
+COARSE_DT = 2e-3
 SECTION_POINTS = 300  # points of the section panels in figs. 4-7
 DENSE_PERIODS = 12  # periods of trajectory drawn in the attractor panels
 
 
 def paper_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
     """The sweep behind figs. 2-3 for one engine (quick: a coarse grid, for tests)."""
-    run = RunConfig(engine=engine, transient=60.0 if quick else 150.0, periods=32 if quick else 100)
+    run = RunConfig(
+        engine=engine,
+        model=ModelOptions(timestep=FINE_DT),
+        transient=60.0 if quick else 150.0,
+        periods=32 if quick else 100,
+    )
     omega = parse_range("0.5:7:0.25" if quick else PAPER_OMEGA, name="omega")
     return SweepConfig(
         run=run,
@@ -61,7 +71,9 @@ def sweep_cached(config: SweepConfig, path: Path, *, progress: bool) -> SweepRes
 
 def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool) -> list[AttractorPanel]:
     """Dense trajectories, section points and LLE at the figure frequencies, batched."""
-    run = RunConfig(engine=engine_name, transient=60.0 if quick else 150.0)
+    run = RunConfig(
+        engine=engine_name, model=ModelOptions(timestep=FINE_DT), transient=60.0 if quick else 150.0
+    )
     omega = np.array(omegas)
     points = 40 if quick else SECTION_POINTS
     coarse = engine_name == "mujoco"
@@ -69,23 +81,19 @@ def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool
     orbits = orbit_points(
         engine, np.zeros(4), transient=run.transient, periods=points, lyapunov=True, early_stop=False
     )
-    # the drawn stretch of trajectory: every 2 ms over DENSE_PERIODS periods after the transient
-    dense = make_engine(run, omega, samples_per_period=_dense_samples(omega))
-    section = stroboscopic(
-        dense,
-        np.zeros(4),
-        transient=run.transient,
-        periods=DENSE_PERIODS,
-        samples_per_period=_dense_samples(omega),
-    )
+    # the drawn stretch: DENSE_PERIODS periods on from the last section point, at dt throughout
+    spp = _dense_samples(omega)
+    dense = make_engine(run, omega, samples_per_period=spp)
+    q_end = first_section(omega, run.transient) + 4 * points
+    stretch = dense.advance(orbits.points[:, -1], q_end, 4 * DENSE_PERIODS, samples=DENSE_PERIODS * spp)
     panels = []
     for i, w in enumerate(omega):
         panels.append(
             AttractorPanel(
                 engine=engine_name,
-                label=engine_label(run) + (f"; section: free flight RK4 {COARSE_DT:.0e} s" if coarse else ""),
+                label=engine_label(run) + (f"; free flight RK4 {COARSE_DT:.0e} s in (b)" if coarse else ""),
                 omega=float(w),
-                trajectory=section.trajectory.state[i],
+                trajectory=stretch.state[i],
                 section=orbits.points[i],
                 lle=float(orbits.lle[i]),
                 periods=DENSE_PERIODS,

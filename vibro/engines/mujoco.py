@@ -106,9 +106,10 @@ class MujocoEngine:
         if coarse_dt is not None and not (math.isfinite(coarse_dt) and coarse_dt >= options.timestep):
             raise VibroError(f"coarse-dt: must be >= dt = {options.timestep:g} s, got {coarse_dt}")
         self.coarse_factor = 1 if coarse_dt is None else max(1, round(coarse_dt / options.timestep))
-        # window: fine steps per rollout; with a coarse step, whole windows fill every quarter period
+        # window: fine steps per rollout call
         self.window = COARSE_STEPS * self.coarse_factor if self.coarse_factor > 1 else CHUNK
-        grain = math.lcm(4 * (self.window if self.coarse_factor > 1 else 1), samples_per_period)
+        # whole coarse steps fill every quarter period (the last window of one may be shorter)
+        grain = math.lcm(4 * self.coarse_factor, samples_per_period)
         T = period(self.omega)
         self.steps_per_period = grain * np.ceil(T / (grain * options.timestep)).astype(np.int64)
         self.dt = T / self.steps_per_period
@@ -145,7 +146,7 @@ class MujocoEngine:
 
         ``force`` is the obstacle force MuJoCo applied over the step that ends at
         each sample (computed at its start, as mj_step does). With a coarse factor
-        K > 1, samples must fall on window boundaries (every WINDOW * K steps).
+        K > 1, samples must fall on coarse steps (every K steps).
         """
         n = len(self.omega)
         state = np.asarray(state, dtype=float).reshape(n, 4)
@@ -155,8 +156,8 @@ class MujocoEngine:
         if np.any(steps % samples):
             raise VibroError(f"samples={samples}: must divide the {int(steps.min())} steps of the advance")
         stride = np.broadcast_to(steps // samples, (n,))
-        if self.coarse_factor > 1 and np.any(stride % self.window):
-            raise VibroError(f"samples={samples}: with a coarse timestep, samples must be whole windows")
+        if np.any(stride % self.coarse_factor):
+            raise VibroError(f"samples={samples}: with a coarse timestep, samples must be whole coarse steps")
 
         batch = self.batch
         batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)

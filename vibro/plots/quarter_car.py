@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
 from vibro import lyapunov
@@ -298,25 +299,31 @@ def plot_bump_stop_map(
     orbit_period: np.ndarray | None = None,
     spots: np.ndarray | None = None,
 ) -> Path:
-    """LLE map over speed (n,) m/s x a second parameter (m,), lle (m, n) 1/s, 0 contoured.
+    """LLE map over speed (n,) m/s x a second parameter (m,), lle (m, n) 1/s; cells > 0 outlined.
 
     orbit_period: (m, n) periods of the section points, written in the cells that are
-      not period-1 ("?" where no period <= 32 was found).
+      not period-1 ("?" where none was found).
     spots: (k, 2) (speed, value) points re-checked with MuJoCo, marked on the map.
     """
-    fig = Figure(figsize=(8.0, 5.0), layout="constrained")
-    ax = fig.subplots()
-    bound = max(0.5, float(np.nanmax(np.abs(lle))))
-    mesh = ax.pcolormesh(speeds, values, lle, shading="nearest", cmap="RdBu_r", vmin=-bound, vmax=bound)
+    fig = Figure(figsize=(8.0, 5.6), layout="constrained")
+    ax, caption = fig.subplots(2, 1, height_ratios=[1.0, 0.09])
+    norm = TwoSlopeNorm(
+        vcenter=0.0, vmin=min(-1.0, float(np.nanmin(lle))), vmax=max(0.5, float(np.nanmax(lle)))
+    )
+    mesh = ax.pcolormesh(speeds, values, lle, shading="nearest", cmap="RdBu_r", norm=norm)
     fig.colorbar(mesh, ax=ax, label="LLE (1/s); > 0: chaos")
-    if np.nanmax(lle) > 0 > np.nanmin(lle):
-        ax.contour(speeds, values, lle, levels=[0.0], colors="k", linewidths=1.0)
+    positive = np.argwhere(lle > 0)
+    if len(positive):
+        ax.plot(speeds[positive[:, 1]], values[positive[:, 0]], "ks", ms=11, mfc="none", label="LLE > 0")
     if orbit_period is not None:
         for i, j in zip(*np.nonzero(orbit_period != 1), strict=True):
             text = str(orbit_period[i, j]) if orbit_period[i, j] else "?"
             ax.text(speeds[j], values[i], text, ha="center", va="center", fontsize=6)
     if spots is not None and len(spots):
-        ax.plot(spots[:, 0], spots[:, 1], "k*", ms=10, mfc="none", label="MuJoCo spot checks")
+        ax.plot(
+            spots[:, 0], spots[:, 1], "k*", ms=12, mfc="none", label="spot checks (MuJoCo, long reference)"
+        )
+    if len(positive) or (spots is not None and len(spots)):
         ax.legend(loc="upper right", fontsize=8)
     highest = np.unravel_index(np.nanargmax(lle), lle.shape)
     ax.set_title(
@@ -325,16 +332,16 @@ def plot_bump_stop_map(
     )
     ax.set_xlabel("vehicle speed v (m/s)")
     ax.set_ylabel(value_label)
-    ax.text(
-        0.01,
-        0.01,
+    caption.axis("off")
+    caption.text(
+        0.0,
+        0.5,
         f"reference (exact), tangent + saltation; {road_label(params)}\n"
         f"{len(speeds)} speeds x {len(values)} values = {lle.size} points; numbers: period of the"
-        f" section points (? none <= 32){notes}",
-        transform=ax.transAxes,
+        f" section points{notes}",
+        transform=caption.transAxes,
         fontsize=7,
-        va="bottom",
-        bbox=dict(facecolor="white", alpha=0.8, lw=0),
+        va="center",
     )
     fig.savefig(path, dpi=150)
     return path
