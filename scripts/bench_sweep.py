@@ -1,0 +1,136 @@
+"""Sweep speed, measured against the raw engine and a naive loop in the same process.
+
+    python scripts/bench_sweep.py            # everything, including the full paper sweeps
+    python scripts/bench_sweep.py --quick    # engine figures and a 32-omega sweep only
+
+Prints, for the vibro-impact contact model:
+  1. raw engine throughput: Batch.step(nstep) on 64 simulations, 1 and 2 threads;
+  2. a naive Python loop of mj_step per omega (one MjData, ctrl set every step);
+  3. the sweep driver at uniform dt (batched rollouts, forcing, section sampling);
+  4. the full paper sweeps (326 omegas, section points + LLE): MuJoCo with its defaults
+     (Euler 2.5e-5 around impacts, RK4 2e-3 in free flight) and the exact reference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch
+
+from vibro.cli_sweep import AUTO_COARSE_DT, AUTO_DT
+from vibro.engines import MujocoEngine
+from vibro.figures import paper_sweep
+from vibro.models import ModelOptions
+from vibro.sweep import orbit_points, run_sweep
+from vibro.systems import VibroImpact
+
+
+def cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def raw_engine(nthread: int, *, nsim: int = 64, nstep: int = 20000) -> float:
+    """sim-steps/s of Batch.step on the contact model, impacting (Euler, dt = 1e-4)."""
+    model = VibroImpact().build_model(ModelOptions(timestep=1e-4))
+    batch = Batch(model, nsim=nsim, nthread=nthread)
+    batch.qvel[:, 1] = np.linspace(0.1, 1.0, nsim)  # m2 towards the wall: impacts in the run
+    batch.ctrl[:] = 1.0
+    batch.step(nstep=100)
+    start = time.perf_counter()
+    batch.step(nstep=nstep)
+    return nsim * nstep / (time.perf_counter() - start)
+
+
+def naive_loop(omega: np.ndarray, *, seconds: float = 5.0) -> float:
+    """sim-steps/s of a Python mj_step loop, one omega after another."""
+    model = VibroImpact().build_model(ModelOptions(timestep=1e-4))
+    data = mujoco.MjData(model)
+    steps = int(seconds / model.opt.timestep)
+    start = time.perf_counter()
+    for w in omega:
+        mujoco.mj_resetData(model, data)
+        for _ in range(steps):
+            data.ctrl[:] = np.sin(w * data.time)
+            mujoco.mj_step(model, data)
+    return len(omega) * steps / (time.perf_counter() - start)
+
+
+def sweep_driver(
+    omega: np.ndarray, *, nthread: int, coarse_dt: float | None, dt: float
+) -> tuple[float, float]:
+    """(wall s, equivalent uniform-dt sim-steps/s) of orbit_points with LLE."""
+    engine = MujocoEngine(
+        VibroImpact(), omega, options=ModelOptions(timestep=dt), coarse_dt=coarse_dt, nthread=nthread
+    )
+    start = time.perf_counter()
+    orbits = orbit_points(engine, np.zeros(4), transient=30.0, periods=20, lyapunov=True, early_stop=False)
+    wall = time.perf_counter() - start
+    kept = orbits.count * 2 * np.pi / omega  # the twin runs over the kept part
+    steps = (orbits.sim_time + kept).sum() / dt
+    return wall, steps / wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the full paper sweeps")
+    args = parser.parse_args()
+    print(f"machine: {os.cpu_count()} cores, {cpu_name()}; mujoco {mujoco.__version__}")
+
+    raw = {t: raw_engine(t) for t in (1, 2)}
+    print(
+        f"1. raw Batch.step, 64 sims:   1 thread {raw[1] / 1e6:.2f} M steps/s, "
+        f"2 threads {raw[2] / 1e6:.2f} M steps/s, speed-up {raw[2] / raw[1]:.2f}x"
+    )
+    naive = naive_loop(np.array([1.3, 4.64]))
+    print(
+        f"2. naive mj_step loop:        {naive / 1e6:.2f} M steps/s "
+        f"({raw[2] / naive:.1f}x slower than the 2-thread batch)"
+    )
+
+    omega = np.linspace(4.0, 4.96, 32)
+    for t in (1, 2):
+        wall, rate = sweep_driver(omega, nthread=t, coarse_dt=None, dt=1e-4)
+        print(
+            f"3. sweep driver, uniform dt=1e-4, {len(omega)} omegas, {t} thread(s): {wall:.1f} s, "
+            f"{rate / 1e6:.2f} M steps/s ({rate / raw[t]:.0%} of raw)"
+        )
+        if t == 1:
+            single = wall
+    print(f"   driver thread speed-up: {single / wall:.2f}x")
+    wall, rate = sweep_driver(
+        omega, nthread=0, coarse_dt=AUTO_COARSE_DT["vibro-impact"], dt=AUTO_DT["vibro-impact"]
+    )
+    print(
+        f"   impact-refined (dt=2.5e-5 at impacts, RK4 2e-3 free): {wall:.1f} s, "
+        f"{rate / 1e6:.2f} M equivalent dt=2.5e-5 steps/s ({rate / raw[2]:.1f}x raw)"
+    )
+
+    if args.quick:
+        return
+    for engine in ("mujoco", "reference"):
+        config = paper_sweep(engine)
+        start = time.perf_counter()
+        result = run_sweep(config, progress=False)
+        wall = time.perf_counter() - start
+        stopped = (result.count < config.run.periods).sum()
+        print(
+            f"4. full paper sweep, {engine}: {len(config.omega)} omegas, LLE, up to "
+            f"{config.run.periods} points: {wall:.1f} s ({stopped} stopped early as periodic, "
+            f"{(result.status != 'ok').sum()} failed)"
+        )
+
+
+if __name__ == "__main__":
+    main()
