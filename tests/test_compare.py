@@ -11,14 +11,14 @@ from vibro.compare import (
     energy_balance,
     impacts,
     read_csv,
+    section_map_error,
+    section_point,
     single_impact,
     variants,
 )
-from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.errors import VibroError
 from vibro.models import DEFAULT_SOLIMP, MIN_SOLIMP, ModelOptions
 from vibro.params import VibroImpactParams
-from vibro.poincare import stroboscopic
 from vibro.simulate import RunConfig, simulate
 from vibro.systems import VibroImpact
 
@@ -68,21 +68,21 @@ def test_bad_solver_override_is_a_one_line_error(kw, message):
 
 
 @pytest.fixture(scope="module")
-def periodic_point():
-    """The reference's period-1 section point at omega = 1.3 and its quarter-period index."""
-    sec = stroboscopic(ReferenceEngine(VibroImpact(), [1.3]), np.zeros(4), transient=60, periods=1)
-    return sec.points[:, -1], sec.q0
+def orbit_point():
+    """A section point of the period-1 orbit at omega = 1.3 and its quarter-period index."""
+    return section_point(1.3, transient=60.0)
 
 
 @pytest.mark.parametrize("ctrl_phase, order", [(0.0, 1), (0.5, 2)])
-def test_rk4_order_is_set_by_where_the_forcing_is_evaluated(periodic_point, ctrl_phase, order):
-    # one period of RK4 from the exact fixed point: the error of the section map alone
-    point, q0 = periodic_point
-    errors = []
-    for dt in (2e-3, 1e-3):
-        options = ModelOptions(timestep=dt, integrator="RK4")
-        engine = MujocoEngine(VibroImpact(), [1.3], options=options, ctrl_phase=ctrl_phase)
-        errors.append(np.abs(engine.advance(point, q0, 4).last - point).max())
+def test_rk4_order_is_set_by_where_the_forcing_is_evaluated(orbit_point, ctrl_phase, order):
+    # one period of RK4 from a point of the period-1 orbit against its exact image
+    point, q0 = orbit_point
+    errors = [
+        section_map_error(
+            1.3, point, q0, model=ModelOptions(timestep=dt, integrator="RK4"), ctrl_phase=ctrl_phase
+        )
+        for dt in (2e-3, 1e-3)
+    ]
     measured = np.log2(errors[0] / errors[1])
     assert abs(measured - order) < 0.1, errors
 

@@ -15,8 +15,8 @@ initial state and measures, from trajectories sampled at every MuJoCo step:
 ``single_impact`` is the clean experiment: m2 alone (c2 ~ 0, no forcing) hits the
 wall at a given speed, so the restitution and contact time of each contact law can
 be compared with their analytic values. ``section_map_error`` is the convergence
-measure: one period of a MuJoCo engine from the reference's periodic point, whose
-image is the point itself, so the error is the integrator's alone.
+measure: one period of a MuJoCo engine from a point on the attractor against the
+exact image of that point, the error of the integrator alone.
 
 Units: SI (m, m/s, N, J, s), omega in rad/s, LLE in 1/s.
 """
@@ -412,15 +412,10 @@ def contact_time(params: VibroImpactParams) -> float:
 
 
 # -- convergence --------------------------------------------------------------------------
-def periodic_point(omega: float, *, params: VibroImpactParams | None = None, transient: float = 150.0):
-    """The reference's section point (1, 4) after ``transient`` s and its quarter-period index (1,).
-
-    Raises VibroError unless the orbit there is period-1 to 1e-10.
-    """
+def section_point(omega: float, *, params: VibroImpactParams | None = None, transient: float = 150.0):
+    """The reference's section point (1, 4) after ``transient`` s from rest, and its quarter period (1,)."""
     engine = ReferenceEngine(VibroImpact(params or VibroImpactParams()), [omega])
-    sec = stroboscopic(engine, np.zeros(4), transient=transient, periods=2)
-    if np.abs(sec.points[0, 1] - sec.points[0, 0]).max() > 1e-10:
-        raise VibroError(f"omega={omega:g}: the reference orbit is not period-1 after {transient:g} s")
+    sec = stroboscopic(engine, np.zeros(4), transient=transient, periods=1)
     return sec.points[:, -1], sec.q0 + 4
 
 
@@ -433,13 +428,17 @@ def section_map_error(
     params: VibroImpactParams | None = None,
     ctrl_phase: float = 0.0,
 ) -> float:
-    """max |P(p) - p| (m, m/s) of one period of MuJoCo from the exact period-1 point p (1, 4)."""
+    """max |P_mujoco(p) - P(p)| (m, m/s) over one forcing period from the point p (1, 4) at q0 (1,).
+
+    P is the exact section map (the reference): the error of one period of the
+    integrator alone, from a state on the attractor.
+    """
     system = VibroImpact(params or VibroImpactParams())
-    engine = MujocoEngine(system, [omega], options=model, ctrl_phase=ctrl_phase)
-    image = engine.advance(point, q0, 4)
+    exact = ReferenceEngine(system, [omega]).advance(point, q0, 4).last
+    image = MujocoEngine(system, [omega], options=model, ctrl_phase=ctrl_phase).advance(point, q0, 4)
     if image.failed[0]:
         return math.nan
-    return float(np.abs(image.last - point).max())
+    return float(np.abs(image.last - exact).max())
 
 
 def order(dts: np.ndarray, errors: np.ndarray, *, floor: float = 1e-12) -> float:
