@@ -31,13 +31,13 @@ def test_parse_range_includes_stop():
 
 @pytest.fixture(scope="module")
 def reference():
-    return run_sweep(config(lyapunov=True, periods=40, min_points=16), progress=False)
+    return run_sweep(config(lyapunov=True, periods=40, min_points=16, min_time=0), progress=False)
 
 
 @pytest.fixture(scope="module")
 def mujoco():
     return run_sweep(
-        config("mujoco", lyapunov=True, periods=40, min_points=16, coarse_dt=2e-3), progress=False
+        config("mujoco", lyapunov=True, periods=40, min_points=16, min_time=0, coarse_dt=2e-3), progress=False
     )
 
 

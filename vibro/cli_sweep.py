@@ -37,7 +37,8 @@ DEFAULTS: dict[str, Any] = {
     "lyapunov": False,
     "early_stop": True,
     "tol": 1e-9,
-    "min_points": 32,
+    "min_points": 8,
+    "min_time": 30.0,
     "chunk": 64,
     "threads": 0,
     "initial_state": [0.0, 0.0, 0.0, 0.0],
@@ -86,7 +87,8 @@ def add_parsers(sub, number, integer, state) -> None:
         help="stop runs whose section points have become periodic (default: on)",
     )
     sw.add_argument("--tol", type=number, help="early-stop periodicity tolerance, m and m/s (default: 1e-9)")
-    sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 32)")
+    sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 8)")
+    sw.add_argument("--min-time", type=number, help="seconds kept before an early stop (default: 30)")
     sw.add_argument("--chunk", type=integer, help="frequencies per batch (default: 64)")
     sw.add_argument("--threads", type=integer, help="MuJoCo threads, 0 for all cores (default: 0)")
     sw.add_argument("--initial-state", type=state, metavar="X1,V1,X2,V2", help="state at t = 0")
@@ -189,6 +191,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         early_stop=bool(merged["early_stop"]),
         tol=float(merged["tol"]),
         min_points=merged["min_points"],
+        min_time=float(merged["min_time"]),
         coarse_dt=coarse,
         chunk=merged["chunk"],
         nthread=merged["threads"],

@@ -39,6 +39,7 @@ KEYS: dict[str, tuple[type, ...]] = {
     "early_stop": (bool,),
     "tol": NUMBER,
     "min_points": (int,),
+    "min_time": NUMBER,
     "chunk": (int,),
     "threads": (int,),
     "initial_state": (list,),

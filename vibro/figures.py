@@ -44,7 +44,7 @@ def paper_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
         engine=engine,
         model=ModelOptions(timestep=FINE_DT),
         transient=60.0 if quick else 150.0,
-        periods=32 if quick else 100,
+        periods=32 if quick else 64,
     )
     omega = parse_range("0.5:7:0.25" if quick else PAPER_OMEGA, name="omega")
     return SweepConfig(

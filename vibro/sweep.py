@@ -7,7 +7,8 @@ call, so the driver can stop it early:
 - transient: at most ``transient`` s; it ends early once the section points
   repeat with some period k <= 8 to ``tol`` (m and m/s) over 3k points;
 - kept part: at most ``periods`` points; a point that is periodic to ``tol``
-  over 3k points and has kept at least ``min_points`` stops there, its
+  over 3k points and has kept at least ``min_points`` points and ``min_time``
+  seconds (so that its LLE is averaged over both) stops there, its
   remaining points NaN (a period-k orbit has k distinct points).
 
 The LLE (Benettin, twin in the same batch) is averaged over the kept part,
@@ -25,7 +26,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +72,7 @@ class SweepConfig:
     run: everything else about each run (system, engine, parameters, model,
       transient s, periods = the most points kept); its omega is ignored.
     lyapunov: compute the LLE at every point.
-    early_stop, tol, min_points: the periodic early stop (module docstring).
+    early_stop, tol, min_points, min_time (s): the periodic early stop (module docstring).
     coarse_dt: MuJoCo free-flight timestep, s, for impact-refined stepping; None: dt throughout.
     chunk: frequencies per batch; nthread: MuJoCo threads (0: all cores). Neither changes results.
     """
@@ -83,7 +84,8 @@ class SweepConfig:
     lyapunov: bool = True
     early_stop: bool = True
     tol: float = 1e-9
-    min_points: int = 32
+    min_points: int = 8
+    min_time: float = 30.0
     coarse_dt: float | None = None
     chunk: int = 64
     nthread: int = 0
@@ -107,6 +109,8 @@ class SweepConfig:
             raise VibroError(f"tol: must be > 0, got {self.tol}")
         if self.min_points < 1:
             raise VibroError(f"min-points: must be >= 1, got {self.min_points}")
+        if not (math.isfinite(self.min_time) and self.min_time >= 0):
+            raise VibroError(f"min-time: must be >= 0 s, got {self.min_time}")
         if self.chunk < 1:
             raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
         if self.nthread < 0:
@@ -182,7 +186,8 @@ class SweepResult:
 
 @dataclass
 class _Orbits:
-    """Per-chunk output of ``orbit_points``, shapes (n, ...)."""
+    """Output of ``orbit_points``: points (n, periods, 4) NaN-padded, count, lle (1/s), failed,
+    reason, sim_time (s of the base run), stopped (early, as periodic); all (n, ...)."""
 
     points: np.ndarray
     count: np.ndarray
@@ -190,7 +195,7 @@ class _Orbits:
     failed: np.ndarray
     reason: np.ndarray
     sim_time: np.ndarray
-    stopped: np.ndarray = field(default=None)
+    stopped: np.ndarray
 
 
 def orbit_points(
@@ -202,7 +207,8 @@ def orbit_points(
     lyapunov: bool,
     early_stop: bool = True,
     tol: float = 1e-9,
-    min_points: int = 32,
+    min_points: int = 8,
+    min_time: float = 30.0,
     d0: float = DEFAULT_D0,
     on_finish=None,
 ) -> _Orbits:
@@ -212,7 +218,7 @@ def orbit_points(
       engine: any engine with n frequencies; with ``lyapunov`` a twin engine of 2n
         simulations is made from it (``with_omega``), so the pair steps in one batch.
       state0: (4,) or (n, 4) states at t = 0.
-      transient, periods, early_stop, tol, min_points: see the module docstring.
+      transient, periods, early_stop, tol, min_points, min_time: see the module docstring.
       on_finish: called with the number of runs that finished after each call.
     """
     omega = engine.omega
@@ -274,7 +280,8 @@ def orbit_points(
 
         done_now = live & (bad | (count >= periods))
         if early_stop:
-            candidates = rows[live & ~done_now & (count >= min_points)]
+            long_enough = (count >= min_points) & (count * T >= min_time)
+            candidates = rows[live & ~done_now & long_enough]
             periodic = candidates[[_periodic(history[i], tol) for i in candidates]]
             stopped[periodic] = True
             done_now[periodic] = True
@@ -389,6 +396,7 @@ def _run_chunk(config, run, result, row, cols, bar) -> None:
         early_stop=config.early_stop,
         tol=config.tol,
         min_points=config.min_points,
+        min_time=config.min_time,
         d0=config.d0,
         on_finish=bar.update,
     )
