@@ -26,19 +26,27 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
+from vibro.engines import ReferenceEngine
 from vibro.params import QuarterCarParams
 from vibro.plots.quarter_car import plot_bump_stop_map, speed_sweep
-from vibro.poincare import detect_period
+from vibro.poincare import detect_period, stroboscopic
+from vibro.systems.quarter_car import QuarterCar, speed_to_omega
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
 C2 = QuarterCarParams().c2
 STIFFNESS = {"soft": 100 * C2, "stiff": 1000 * C2}  # N/m: 2.4e6 (10 ms contacts), 2.4e7 (3 ms)
 PERIOD_TOL = 1e-7  # m, m/s: section points repeating to this are periodic
 LLE_TIME = 10.0  # s, map (second half averaged: 5-10 s)
-CHECK_LLE_TIME = 60.0  # s, spot checks
-SPOT_DTS = (1e-4, 1e-3)  # s, MuJoCo spot-check timesteps
-SPOTS_PER_MAP = 3
+CHECK_LLE_TIME = 60.0  # s, spot checks (60-120 s, second half averaged)
+LONG_LLE_TIME = 240.0  # s, the reference's long re-check at the spots
+SPOT_DTS = (1e-3, 1e-4, 1e-5)  # s, MuJoCo spot-check timesteps
+SPOTS_PER_MAP = 3  # the highest LLE of each map, at least SPOT_SPACING m/s apart
+SPOT_SPACING = 2.0
+# (stiffness N/m, clearance m, speed m/s) of the scaling check: a period-2 orbit on the stop (a chaotic
+# one would amplify the rounding differences between the two runs)
+SCALING_POINT = (STIFFNESS["soft"], 0.005, 20.0)
 
 
 def row(stiffness: float, clearance: float, speeds: np.ndarray, periods: int) -> dict:
@@ -54,12 +62,14 @@ def row(stiffness: float, clearance: float, speeds: np.ndarray, periods: int) ->
 
 
 def spot_check(stiffness: float, clearance: float, speed: float) -> dict:
-    """The reference over CHECK_LLE_TIME and MuJoCo at each SPOT_DTS at one point."""
+    """The reference over CHECK_LLE_TIME and LONG_LLE_TIME, MuJoCo at each SPOT_DTS, at one point."""
     params = QuarterCarParams(bump_stiffness=stiffness, clearance=clearance)
     out = {"speed": speed, "clearance": clearance, "stiffness": stiffness}
     ref = speed_sweep("reference", [speed], params=params, periods=16, lle_time=CHECK_LLE_TIME)
+    long = speed_sweep("reference", [speed], params=params, periods=16, lle_time=LONG_LLE_TIME)
     out["reference"] = {
         "lle": float(ref.lle[0]),
+        "lle_long": float(long.lle[0]),
         "period": detect_period(ref.points[0], tol=PERIOD_TOL),
         "period1_spread": float(np.abs(np.diff(ref.points[0], axis=0)).max()),  # m, m/s
     }
@@ -97,21 +107,156 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="coarse grid, to try the script")
     parser.add_argument("--out", type=Path, default=OUT, help=f"output folder (default {OUT})")
+    parser.add_argument(
+        "--reuse", action="store_true", help="keep the parts already in OUT/bump_stop_study.json, do the rest"
+    )
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     a = QuarterCarParams().a
-    if args.quick:
+    cache = args.out / "bump_stop_study.json"
+    study = json.loads(cache.read_text()) if args.reuse and cache.is_file() else {}
+    if "maps" not in study:
+        study = compute_maps(args.quick, a)
+        study["map_wall_time"] = time.perf_counter() - start
+    speeds = np.array(study["speeds"])
+    if "spots" not in study:
+        t = time.perf_counter()
+        study["spots"] = find_spots(study, speeds)
+        study["spot_wall_time"] = time.perf_counter() - t
+    if "scaling" not in study:
+        study["scaling"] = scaling_check(*SCALING_POINT)
+    cache.write_text(json.dumps(study, indent=1))
+    best = max(study["spots"], key=lambda s: s["reference"]["lle"])
+    if "zoom" not in study and not args.quick:
+        t = time.perf_counter()
+        study["zoom"] = zoom_map(best, study["points"])
+        study["zoom_wall_time"] = time.perf_counter() - t
+        cache.write_text(json.dumps(study, indent=1))
+    if "sections" not in study:
+        study["sections"] = [
+            section_points(best_of(study["spots"], m["stiffness"])) for m in study["maps"].values()
+        ]
+        cache.write_text(json.dumps(study, indent=1))
+
+    notes = (
+        f"; ? = no period <= {study['points'] // 2} in {study['points']} points;"
+        f" LLE over {LLE_TIME:g}-{2 * LLE_TIME:g} s (second half)"
+    )
+    maps = dict(study["maps"])
+    if "zoom" in study:
+        maps["zoom"] = study["zoom"]
+    for name, m in maps.items():
+        mine = [[s["speed"], s["clearance"] / a] for s in study["spots"] if s["stiffness"] == m["stiffness"]]
+        plot_bump_stop_map(
+            args.out / f"bump_stop_map_{name}.png",
+            np.array(m.get("speeds", speeds)),
+            np.array(m["clearances"]) / a,
+            np.array(m["lle"]),
+            params=QuarterCarParams(bump_stiffness=m["stiffness"], clearance=0.0),
+            value_label=f"clearance / a (a = {a:g} m)",
+            notes=notes,
+            orbit_period=np.array(m["period"]),
+            spots=None if name == "zoom" else np.array(mine).reshape(-1, 2),
+        )
+    plot_section_points(args.out / "bump_stop_sections.png", study["sections"])
+    cache.write_text(json.dumps(study, indent=1))
+    print(f"done in {time.perf_counter() - start:.0f} s -> {args.out}")
+
+
+def best_of(spots: list[dict], stiffness: float) -> dict:
+    """The spot with the highest reference LLE at this stiffness."""
+    return max((s for s in spots if s["stiffness"] == stiffness), key=lambda s: s["reference"]["lle"])
+
+
+def find_spots(study: dict, speeds: np.ndarray) -> list[dict]:
+    """Spot checks at the SPOTS_PER_MAP highest LLE of each map, SPOT_SPACING m/s apart."""
+    spots = []
+    for m in study["maps"].values():
+        lle = np.nan_to_num(np.array(m["lle"]), nan=-np.inf)
+        chosen: list[tuple[int, int]] = []
+        for flat in np.argsort(lle, axis=None)[::-1]:
+            i, j = np.unravel_index(flat, lle.shape)
+            if all(abs(speeds[j] - speeds[jj]) >= SPOT_SPACING for _, jj in chosen):
+                chosen.append((i, j))
+            if len(chosen) == SPOTS_PER_MAP:
+                break
+        for i, j in chosen:
+            spots.append(spot_check(m["stiffness"], m["clearances"][i], float(speeds[j])))
+            print(f"spot {spots[-1]}", flush=True)
+    return spots
+
+
+def zoom_map(spot: dict, periods: int) -> dict:
+    """A finer map (+-2 m/s, +-1 mm, steps 0.25) around the most chaotic spot."""
+    speeds = spot["speed"] + np.arange(-2.0, 2.01, 0.25)
+    clearances = np.clip(spot["clearance"] + np.arange(-1.0, 1.01, 0.25) * 1e-3, 0.0, None)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        n = len(clearances)
+        rows = list(pool.map(row, [spot["stiffness"]] * n, clearances, [speeds] * n, [periods] * n))
+    return {
+        "stiffness": spot["stiffness"],
+        "speeds": speeds.tolist(),
+        "clearances": clearances.tolist(),
+        **{key: [r[key] for r in rows] for key in rows[0]},
+    }
+
+
+def section_points(spot: dict, *, transient: float = 100.0, count: int = 400) -> dict:
+    """``count`` section points (z2, z2') of the reference after ``transient`` s at a spot."""
+    params = QuarterCarParams(bump_stiffness=spot["stiffness"], clearance=spot["clearance"])
+    omega = speed_to_omega(np.array([spot["speed"]]), params.L)
+    sec = stroboscopic(
+        ReferenceEngine(QuarterCar(params), omega), np.zeros(4), transient=transient, periods=count
+    )
+    return {
+        **{k: spot[k] for k in ("speed", "clearance", "stiffness")},
+        "lle": spot["reference"]["lle_long"],
+        "transient": transient,
+        "z2": sec.points[0, :, 2].tolist(),
+        "v2": sec.points[0, :, 3].tolist(),
+    }
+
+
+def plot_section_points(path: Path, sections: list[dict]) -> Path:
+    """The Poincaré sections (z2, z2') of the least stable spot of each map, side by side."""
+    fig = Figure(figsize=(5.0 * len(sections), 4.4), layout="constrained")
+    for ax, sec in zip(np.atleast_1d(fig.subplots(1, len(sections))), sections, strict=True):
+        ax.plot(np.array(sec["z2"]) * 1e3, sec["v2"], ".", ms=2.5)
+        ax.set_title(
+            f"v = {sec['speed']:g} m/s, clearance = {sec['clearance'] * 1e3:g} mm,"
+            f" k = {sec['stiffness']:.3g} N/m\n"
+            f"LLE = {sec['lle']:+.3f} 1/s (reference, 120-240 s)",
+            fontsize=9,
+        )
+        ax.set_xlabel("z2 at the section (mm)")
+        ax.set_ylabel("z2' at the section (m/s)")
+        ax.text(
+            0.02,
+            0.02,
+            f"reference (exact); {len(sec['z2'])} points after {sec['transient']:g} s; a = 0.01 m, L = 5 m",
+            transform=ax.transAxes,
+            fontsize=7,
+        )
+        ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def compute_maps(quick: bool, a: float) -> dict:
+    """The LLE maps (reference engine, two worker processes), as a JSON-ready dict."""
+    if quick:
         speeds, grids, periods = np.arange(4.0, 40.1, 6.0), {"soft": np.array([0.0, 5e-3])}, 8
     else:
         speeds, periods = np.arange(2.0, 40.1, 1.0), 16
         grids = {"soft": np.arange(0, 12.1, 1.0) * 1e-3, "stiff": np.arange(0, 12.1, 2.0) * 1e-3}
-
+    start = time.perf_counter()
     study: dict = {
         "road": {"a": a, "L": QuarterCarParams().L},
         "speeds": speeds.tolist(),
         "lle_time": LLE_TIME,
         "period_tol": PERIOD_TOL,
+        "points": periods,
         "maps": {},
     }
     with ProcessPoolExecutor(max_workers=2) as pool:
@@ -132,35 +277,7 @@ def main() -> None:
                 **{key: [r[key] for r in rows] for key in rows[0]},
             }
             print(f"{name} map: {time.perf_counter() - start:.0f} s", flush=True)
-
-    spots = []
-    for m in study["maps"].values():
-        lle = np.array(m["lle"])
-        for flat in np.argsort(np.nan_to_num(lle, nan=-np.inf), axis=None)[::-1][:SPOTS_PER_MAP]:
-            i, j = np.unravel_index(flat, lle.shape)
-            spots.append(spot_check(m["stiffness"], m["clearances"][i], float(speeds[j])))
-            print(f"spot {spots[-1]}", flush=True)
-    study["spots"] = spots
-    best = spots[0]
-    study["scaling"] = scaling_check(best["stiffness"], max(best["clearance"], 2e-3), best["speed"])
-    study["wall_time"] = time.perf_counter() - start
-
-    for name, m in study["maps"].items():
-        lle = np.array(m["lle"])
-        mine = np.array([[s["speed"], s["clearance"] / a] for s in spots if s["stiffness"] == m["stiffness"]])
-        plot_bump_stop_map(
-            args.out / f"bump_stop_map_{name}.png",
-            speeds,
-            np.array(m["clearances"]) / a,
-            lle,
-            params=QuarterCarParams(bump_stiffness=m["stiffness"], clearance=0.0),
-            value_label=f"clearance / a (a = {a:g} m)",
-            notes=f"; LLE over {LLE_TIME:g}-{2 * LLE_TIME:g} s (second half)",
-            orbit_period=np.array(m["period"]),
-            spots=mine,
-        )
-    (args.out / "bump_stop_study.json").write_text(json.dumps(study, indent=1))
-    print(f"done in {study['wall_time']:.0f} s -> {args.out}")
+    return study
 
 
 if __name__ == "__main__":
