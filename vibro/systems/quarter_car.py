@@ -77,7 +77,6 @@ class QuarterCar:
     name = "quarter-car"
     state_labels = ("z1", "z1'", "z2", "z2'")
     forcing_actuators = ("road",)
-    params_type = QuarterCarParams
 
     @property
     def has_bump_stop(self) -> bool:

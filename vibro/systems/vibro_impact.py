@@ -48,7 +48,6 @@ class VibroImpact:
     name = "vibro-impact"
     state_labels = ("x1", "x1'", "x2", "x2'")
     forcing_actuators = ("F1", "F2")
-    params_type = VibroImpactParams
 
     def __post_init__(self) -> None:
         if self.obstacle_force not in OBSTACLE_FORCES:
