@@ -138,7 +138,8 @@ def plot_sweeps(sweeps: Mapping[str, SweepResult], path: Path | str) -> None:
         ax.set_title(name, fontsize=9, loc="left")
         bx.axhline(0, color="grey", lw=0.8)
         bx.set_ylabel("LLE (1/s)")
-        bx.set_ylim(-1.0, 1.0)
+        top = np.nanmax(sw.lle) if np.isfinite(sw.lle).any() else 1.0
+        bx.set_ylim(-1.0, max(1.0, 1.1 * top))
         bx.legend(fontsize=6, loc="lower right", ncol=4)
     axes[-1, 0].set_xlabel("omega (rad/s)")
     axes[-1, 1].set_xlabel("omega (rad/s)")
