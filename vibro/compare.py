@@ -26,7 +26,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -249,7 +249,14 @@ def energy_balance(
 # -- the comparison -----------------------------------------------------------------------
 @dataclass(frozen=True, kw_only=True)
 class Row:
-    """One variant at one omega: the measures of ``compare`` (units in the field names)."""
+    """One variant at one omega: the measures of ``compare`` (units in the field names).
+
+    period: detected period of the kept section points (0: none); lle_diff: lle minus the
+    reference's, 1/s; section_err_x2_m: largest |x2 - x2_ref| over the kept section points;
+    restitution, duration, peak force, penetration: over the complete contacts of the kept
+    part; energy_residual_*: the period with the largest |residual| (``EnergyBalance``), in J
+    and over that period's forcing work. NaN where not defined (no contact, no LLE, failed).
+    """
 
     omega: float
     variant: str
@@ -276,13 +283,13 @@ class Row:
         return dataclasses.asdict(self)
 
 
-def measure(result: RunResult, reference: RunResult | None) -> Row:
-    """The ``Row`` of a finished run, the reference run (same omega) for the differences."""
+def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
+    """The ``Row`` of the finished run of variant ``name``; reference: the reference run at its omega."""
     c = result.config
     params = c.params
     nan = math.nan
     if result.failed:
-        hits, balance = Impacts(*([np.zeros(0)] * 6)), EnergyBalance(np.zeros(1), np.zeros(1), np.zeros(1))
+        hits, balance = Impacts(*([np.zeros(0)] * 6)), EnergyBalance(*([np.zeros(0)] * 3))
     else:
         hits = impacts(result.t, result.trajectory, result.force, params.B)
         spp = len(result.t) // len(result.poincare)
@@ -292,7 +299,7 @@ def measure(result: RunResult, reference: RunResult | None) -> Row:
     worst = int(np.argmax(np.abs(residual))) if residual.size else 0
     return Row(
         omega=c.omega,
-        variant="",
+        variant=name,
         engine=c.engine,
         obstacle=c.model.obstacle if c.engine == "mujoco" else f"penalty-{c.obstacle_force}",
         integrator=c.model.integrator if c.engine == "mujoco" else "exact",
@@ -325,7 +332,7 @@ def compare(
     periods: int = 5,
     lyapunov_time: float = 100.0,
     initial_state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
-    on_run=None,
+    on_run: Callable[[Row], None] | None = None,
 ) -> tuple[list[Row], dict[float, dict[str, RunResult]]]:
     """Run every variant at every omega (rad/s) from ``initial_state`` and measure it.
 
@@ -353,7 +360,7 @@ def compare(
             runs[omega][name] = result = simulate(config)
             if name not in chosen:
                 continue
-            row = dataclasses.replace(measure(result, runs[omega]["reference"]), variant=name)
+            row = measure(name, result, runs[omega]["reference"])
             rows.append(row)
             if on_run is not None:
                 on_run(row)
