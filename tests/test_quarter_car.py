@@ -143,7 +143,7 @@ def at_20():
         ("mujoco", MujocoEngine(QuarterCar(), omega), lyapunov.benettin),
     ]:
         sec = stroboscopic(engine, np.zeros(4), transient=20, periods=6)
-        out[name] = sec, method(engine, sec.points[:, -1], sec.q0 + 24, 40)
+        out[name] = sec, method(engine, sec.points[:, -1], sec.q0 + 24, 160)
     return out
 
 
@@ -157,11 +157,21 @@ def test_period_one_at_20_mps_mujoco_against_reference(at_20):
 
 
 def test_negative_lle_at_20_mps(at_20):
-    ref, mj = at_20["reference"][1], at_20["mujoco"][1]
-    # measured -2.4454 1/s with both; over 10 s the estimate of a period-1 orbit is
-    # settled to ~1e-3 (the decay of the slowest Floquet mode is almost uniform)
-    assert ref.lle[0] < -2.0 and mj.lle[0] < -2.0
-    assert abs(ref.lle[0] - mj.lle[0]) < 0.01
+    sec, ref = at_20["reference"]
+    mj = at_20["mujoco"][1]
+    # the exact LLE of a period-1 orbit: its largest Floquet exponent, from the monodromy
+    # matrix (the tangent flow of the four unit vectors over one period)
+    omega = sec.omega[0]
+    engine = ReferenceEngine(QuarterCar(), [omega] * 4)
+    _, monodromy = engine.advance_tangent(
+        np.repeat(sec.points[:, -1], 4, axis=0), np.repeat(sec.q0 + 20, 4), 4, np.eye(4)
+    )
+    floquet = np.log(np.abs(np.linalg.eigvals(monodromy)).max()) * omega / (2 * np.pi)
+    assert floquet == pytest.approx(-2.6173, abs=1e-4)  # measured; a complex pair of multipliers
+    # over 40 s the complex pair makes the norm oscillate: measured -2.6096 (tangent) and
+    # -2.6057 (Benettin, MuJoCo), biased by O(1) / 40 s
+    assert abs(ref.lle[0] - floquet) < 0.02
+    assert abs(mj.lle[0] - ref.lle[0]) < 0.01
 
 
 # -- the bump stop -------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from vibro.systems.quarter_car import QuarterCar, speed_to_omega
 
 TRANSIENT = 20.0  # s: the slowest free mode decays at ~2 1/s, so e^-40 is left
 FIG9_SPEED = 20.0  # m/s, the paper's Fig. 9
+FIG9_LLE_PERIODS = 160  # 40 s at 20 m/s, the second half averaged
 SAMPLES = 64  # trajectory samples per kept period, for the peak loads
 GRAVITY = 9.81  # m/s^2, only to compare the tyre force with the static wheel load
 ENGINE_STYLE = {"reference": dict(color="C0", marker="o"), "mujoco": dict(color="C3", marker="x")}
@@ -163,7 +164,7 @@ def plot_attractor(path: Path, *, params: QuarterCarParams | None = None, speed:
         eng = make_car_engine(engine, params, omega, dt=dt, samples_per_period=samples)
         sec = stroboscopic(eng, np.zeros(4), transient=TRANSIENT, periods=periods, samples_per_period=samples)
         method = lyapunov.tangent if engine == "reference" else lyapunov.benettin
-        lle = settled_lle(method(eng, sec.points[:, -1], sec.q0 + 4 * periods, 40), omega)[0]
+        lle = settled_lle(method(eng, sec.points[:, -1], sec.q0 + 4 * periods, FIG9_LLE_PERIODS), omega)[0]
         traj = sec.trajectory.state[0]
         color = ENGINE_STYLE[engine]["color"]
         label = engine_label(engine, np.nan if engine == "reference" else dt)
