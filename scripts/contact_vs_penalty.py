@@ -290,10 +290,6 @@ def main() -> None:
         print(f"stage {name}: {time.perf_counter() - start:.0f} s", flush=True)
 
 
-if __name__ == "__main__":
-    main()
-
-
 # -- the report ---------------------------------------------------------------------------
 def _rows(numbers: dict, omega: float) -> list[cv.Row]:
     return [cv.Row(**r) for r in numbers["compare"] if math.isclose(r["omega"], omega)]
@@ -301,6 +297,10 @@ def _rows(numbers: dict, omega: float) -> list[cv.Row]:
 
 def _row(numbers: dict, omega: float, variant: str) -> dict:
     return next(r for r in numbers["compare"] if math.isclose(r["omega"], omega) and r["variant"] == variant)
+
+
+def _num(value: float, fmt: str) -> str:
+    return format(value, fmt) if math.isfinite(value) else "-"
 
 
 def _fmt_windows(ws) -> str:
@@ -408,7 +408,10 @@ def render(numbers: dict) -> str:
         "",
         "One forcing period of MuJoCo (tuned contact) from the reference's section point p after 150 s "
         "(on the period-1 orbit) against the exact image P(p): the integrator's error alone (max over "
-        "x1, x1', x2, x2' in m and m/s). Order: least-squares slope over errors above 1e-12.",
+        "x1, x1', x2, x2' in m and m/s). Order: least-squares slope over errors above 1e-12. Euler and "
+        "implicitfast give the same numbers (their curves overlap). At omega = 1.3 the orbit stays clear "
+        "of the wall; at 6 it hits it twice a period, and the error then depends on where each contact "
+        "falls in the step grid.",
         "",
         "| omega | " + " | ".join(next(iter(conv.values()))) + " |",
         "|---|" + "---|" * len(next(iter(conv.values()))),
@@ -469,8 +472,8 @@ def render(numbers: dict) -> str:
             ref, mj = pick["reference"], pick["contact"]
             lines.append(
                 f"| {factor:g} | {omega:g} | {ref['period']} | {ref['lle']:+.3f} | {mj['period']} | "
-                f"{mj['lle']:+.3f} | {mj['section_err_x2_m']:.1e} | {ref['duration_mean_ms']:.2f} | "
-                f"{ref['peak_force_max_kN']:.1f} |"
+                f"{mj['lle']:+.3f} | {mj['section_err_x2_m']:.1e} | {_num(ref['duration_mean_ms'], '.2f')} | "
+                f"{_num(ref['peak_force_max_kN'], '.1f')} |"
             )
     lines += [
         "",
@@ -517,8 +520,16 @@ def _answers(numbers: dict) -> list[str]:
         f"{c364['section_err_x2_m']:.1e} m (omega = 3.64) and {c6['section_err_x2_m']:.1e} m (omega = 6) "
         f"at the section, with the same period, impacts per period, contact time and peak force "
         f"({c6['peak_force_max_kN']:.2f} kN against the spring variant's {r6['peak_force_max_kN']:.2f}); "
-        "at the chaotic omega = 4.64 every faithful variant is chaotic too (positive LLE; the values differ "
-        "by the LLE's statistical spread over 100 s).",
+        "at the chaotic omega = 4.64 every faithful variant is chaotic too, with LLEs that differ by the "
+        "spread of a 100 s average (the contact's own LLE is "
+        f"{_row(numbers, 4.64, 'contact')['lle']:+.3f} over one 100 s window and "
+        f"{numbers['lle']['omega = 4.64']['lle'][LLE_DTS.index(1e-4)]:+.3f} over one four periods earlier; "
+        f"the reference's {numbers['lle']['omega = 4.64']['reference']:+.3f}). The periodic LLEs agree to "
+        f"{max(abs(_row(numbers, w, 'contact')['lle_diff']) for w in (1.3, 3.64, 6.0)):.3f} 1/s (Benettin "
+        "from an unaligned direction over 100 s). The energy the tuned contact and Euler create is "
+        f"{_row(numbers, 6.0, 'contact')['energy_residual_rel']:+.1e} of the forcing work per period at "
+        f"omega = 6, and {_row(numbers, 1.3, 'contact')['energy_residual_rel']:+.1e} at 1.3 without any "
+        "impact: the O(dt) phase error of the forcing held over the step, not the contact.",
         f"- The step matters: Euler's restitution over contact entries spread across a step is "
         f"{dt_rows[1e-4]['min']:.4f}-{dt_rows[1e-4]['max']:.4f} at dt = 1e-4, "
         f"{dt_rows[5e-4]['min']:.4f}-{dt_rows[5e-4]['max']:.4f} at 5e-4, "
@@ -570,14 +581,46 @@ def _answers(numbers: dict) -> list[str]:
         )
         + "; chaotic where the reference is periodic at "
         + ", ".join(f"{len(s['spurious_chaos'])} (dt = {k.split('-', 1)[1]})" for k, s in coarse.items())
-        + " of 326 frequencies. At omega = 6 the LLE turns positive from dt = "
+        + " of 326 frequencies. At omega = 6 the LLE is positive for dt >= "
         + (f"{min(first_chaotic_dt):g} s" if first_chaotic_dt else "(never, in the tested range)")
-        + f" (reference {lle6['reference']:+.3f}). The step that is safe is the one that resolves the "
-        "contact: at dt = 1e-4 s the faithful variants reproduce the reference's periods and LLE signs.",
+        + f" (reference {lle6['reference']:+.3f}; at 1e-4 s {lle6['lle'][lle6['dt'].index(1e-4)]:+.3f}); "
+        "a step can also destroy chaos: at 5e-4 s the chaotic omega = 4.64 and 5.36 give "
+        + ", ".join(
+            f"{numbers['lle'][f'omega = {w:g}']['lle'][LLE_DTS.index(5e-4)]:+.3f}" for w in (4.64, 5.36)
+        )
+        + " 1/s. The step that is safe is the one that resolves the contact with some 45 steps: at "
+        "dt = 1e-4 s the faithful variants reproduce the reference's periods and LLE signs.",
         "- Neither the contact stiffness nor the force form moves the conclusion: the reference at c3 = 100, "
         "10000 x c1 and with the literal c3 x2 agrees with the offset form at "
         + ", ".join(f"{100 * s['same_category']:.0f} % ({k.split('-', 1)[1]})" for k, s in ref_forms.items())
         + " of the frequencies, its chaotic windows shift by a few 0.02 rad/s steps, and all keep "
-        "omega = 6 periodic.",
+        "omega = 6 periodic. For MuJoCo the stiffness sets the step it needs: at dt = 1e-4 s "
+        + "; ".join(_stiffness_verdict(numbers["stiffness"], f) for f in FACTORS)
+        + ".",
     ]
     return lines
+
+
+def _stiffness_verdict(rows: list[dict], factor: float) -> str:
+    """'c3 = F c1 (contact T ms, N steps): spurious chaos at ...' for the stiffness table."""
+    pick = [r for r in rows if r["stiffness_factor"] == factor]
+    contact_ms = 1e3 * cv.contact_time(VibroImpactParams(stiffness_factor=factor))
+    spurious = [
+        mj["omega"]
+        for mj in pick
+        if mj["variant"] == "contact" and mj["period"] == 0 and mj["lle"] > 0.02
+        for ref in pick
+        if ref["variant"] == "reference" and ref["omega"] == mj["omega"] and ref["period"] > 0
+    ]
+    lles = ", ".join(f"{r['lle']:+.2f}" for r in pick if r["variant"] == "contact" and r["omega"] in spurious)
+    verdict = (
+        f"chaotic at omega = {', '.join(f'{w:g}' for w in spurious)} (LLE {lles} 1/s) where the "
+        "reference is periodic"
+        if spurious
+        else "the same periods as the reference"
+    )
+    return f"c3 = {factor:g} c1 (contact {contact_ms:.1f} ms, {contact_ms / 0.1:.0f} steps): {verdict}"
+
+
+if __name__ == "__main__":
+    main()
