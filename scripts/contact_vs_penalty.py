@@ -14,7 +14,7 @@ that an interrupted run continues and the report can be regenerated alone:
 
     .venv/bin/python scripts/contact_vs_penalty.py [--stage NAME ...] [--cache DIR]
 
-All stages take about 1.5 h on 2 shared cores (the sweeps most of it); `--stage report`
+All stages take about an hour on 2 shared cores (sweeps 28 min, compare 20 min); `--stage report`
 takes seconds once the cache is filled.
 """
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from rerun.chunk import RrdReader
 
 from vibro.cli import main
 from vibro.compare import (
@@ -144,8 +145,11 @@ def test_energy_balance_closes_for_the_exact_solution():
 def test_vibro_compare_writes_the_csv(tmp_path, capsys):
     out = tmp_path / "cmp"
     argv = ["compare", "--omega", "1.3", "--out", str(out), "--variants", "contact,mujoco-default"]
-    code = main([*argv, "--transient", "10", "--periods", "1", "--lyapunov-time", "0"])
+    rrd = tmp_path / "all.rrd"
+    code = main([*argv, "--transient", "10", "--periods", "1", "--lyapunov-time", "0", "--rrd", str(rrd)])
     assert code == 0
+    paths = {chunk.entity_path for chunk in RrdReader(rrd).stream().to_chunks()}
+    assert {f"/{name}/series/x2" for name in ("reference", "contact", "mujoco-default")} <= paths
     rows = read_csv(out / "compare.csv")
     assert [r.variant for r in rows] == ["contact", "mujoco-default"]
     assert rows[0].section_err_x2_m < 1e-5  # tuned contact follows the reference

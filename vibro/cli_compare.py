@@ -5,7 +5,8 @@
 
 Prints the table of ``vibro.compare.format_table``; with --out writes DIR/compare.csv,
 DIR/single_impact.csv and the figures DIR/compare_omega<W>.png, DIR/single_impact.png;
-with --rrd, all runs in one Rerun recording (prefix <variant>@<omega>).
+with --rrd, all runs in one Rerun recording (prefix <variant>, or <variant>_w<omega> for
+several omegas).
 """
 
 from __future__ import annotations
@@ -86,7 +87,11 @@ def run_compare(args: argparse.Namespace) -> int:
     if args.rrd is not None:
         from vibro.viz.rerun import write_runs
 
-        write_runs({f"{name}@{w:g}": r for w, by in runs.items() for name, r in by.items()}, args.rrd)
+        one = len(runs) == 1  # entity prefix: the variant, with its omega when there are several
+        write_runs(
+            {name if one else f"{name}_w{w:g}": r for w, by in runs.items() for name, r in by.items()},
+            args.rrd,
+        )
         print(f"wrote {args.rrd}")
     return 1 if any(row.status != "ok" for row in rows) else 0
 
