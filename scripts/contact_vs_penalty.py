@@ -44,7 +44,7 @@ FIGURES = DOCS / "figures" / "contact-vs-penalty"
 OMEGAS = (1.3, 3.64, 4.64, 6.0)
 SWEEP_OMEGA = tuple(float(w) for w in np.round(0.5 + 0.02 * np.arange(326), 10))
 SWEEP_TRANSIENT, SWEEP_PERIODS = 150.0, 48
-SWEEP_MIN_POINTS = 16  # periodic early stop after 16 kept points (the cached sweeps were made so)
+SWEEP_MIN_POINTS = 16  # periodic early stop after 16 kept points, whatever their time (as the cached sweeps)
 COARSE_DTS = {"euler-2e-3": 2e-3, "euler-1e-3": 1e-3, "euler-5e-4": 5e-4}  # name -> s
 CONVERGENCE_DTS = (1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6)
 LLE_DTS = (2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 3e-5)
@@ -194,7 +194,7 @@ def sweep_configs() -> dict[str, SweepConfig]:
             transient=SWEEP_TRANSIENT,
             periods=SWEEP_PERIODS,
         )
-        return SweepConfig(run=run, omega=SWEEP_OMEGA, min_points=SWEEP_MIN_POINTS)
+        return SweepConfig(run=run, omega=SWEEP_OMEGA, min_points=SWEEP_MIN_POINTS, min_time=0.0)
 
     out = {
         "reference": config(),
@@ -209,6 +209,9 @@ def sweep_configs() -> dict[str, SweepConfig]:
 def stage_sweeps(cache: Path) -> None:
     for name, config in sweep_configs().items():
         path = cache / f"sweep-{name}.npz"
+        if path.exists() and not (load_sweep(path).status == "pending").any():
+            print(f"  sweep {name}: cached in {path} (delete it to recompute)", flush=True)
+            continue
         start = time.perf_counter()
         run_sweep(config, out=path, resume=path.exists(), progress=False)
         print(f"  sweep {name}: {time.perf_counter() - start:.0f} s", flush=True)
