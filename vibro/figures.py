@@ -91,7 +91,7 @@ def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool
         panels.append(
             AttractorPanel(
                 engine=engine_name,
-                label=engine_label(run) + (f"; free flight RK4 {COARSE_DT:.0e} s in (b)" if coarse else ""),
+                label=engine_label(run) + (f"; free flight RK4 {COARSE_DT:g} s in (b)" if coarse else ""),
                 omega=float(w),
                 trajectory=stretch.state[i],
                 section=orbits.points[i],

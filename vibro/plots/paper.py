@@ -27,12 +27,12 @@ def engine_label(result_or_run) -> str:
     run = getattr(run, "run", run)
     if run.engine == "reference":
         return f"reference (exact, {run.obstacle_force} force)"
-    return f"MuJoCo {run.model.obstacle}, {run.model.integrator}, dt = {run.model.timestep:.0e} s"
+    return f"MuJoCo {run.model.obstacle}, {run.model.integrator}, dt = {run.model.timestep:g} s"
 
 
 def _stepping(result: SweepResult) -> str:
     if result.config.run.engine == "mujoco" and result.config.coarse_dt:
-        return f", free flight RK4 at {result.config.coarse_dt:.0e} s"
+        return f" around impacts, free flight RK4 at {result.config.coarse_dt:g} s"
     return ""
 
 
@@ -91,7 +91,7 @@ def plot_lle(path: Path, results: list[SweepResult]) -> Path:
     ax.axhspan(-LLE_TOL, LLE_TOL, color="0.85", label=f"|LLE| <= {LLE_TOL} 1/s (spread)")
     ax.set_xlabel("omega (rad/s)")
     ax.set_ylabel("largest Lyapunov exponent (1/s)")
-    ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=8, loc="upper left")
     fig.suptitle("Fig. 3: largest Lyapunov exponent against omega")
     fig.savefig(path, dpi=150)
     return path
