@@ -24,7 +24,6 @@ from vibro.plots.paper import (
     plot_bifurcation,
     plot_lle,
 )
-from vibro.poincare import first_section
 from vibro.simulate import RunConfig, make_engine
 from vibro.sweep import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
 
@@ -34,7 +33,7 @@ PAPER_OMEGA = "0.5:7:0.02"  # the seed's grid, 326 values
 # (-0.13 at 1e-4, +0.72 at 9.7e-5 1/s); from 2.5e-5 down it is negative, as in the exact solution.
 FINE_DT = 2.5e-5
 COARSE_DT = 2e-3
-SECTION_POINTS = 300  # points of the section panels in figs. 4-7
+SECTION_POINTS = 200  # points of the section panels in figs. 4-7 (periodic orbits stop at 32)
 DENSE_PERIODS = 12  # periods of trajectory drawn in the attractor panels
 
 
@@ -43,7 +42,7 @@ def paper_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
     run = RunConfig(
         engine=engine,
         model=ModelOptions(timestep=FINE_DT),
-        transient=60.0 if quick else 150.0,
+        transient=60.0 if quick else 100.0,
         periods=32 if quick else 64,
     )
     omega = parse_range("0.5:7:0.25" if quick else PAPER_OMEGA, name="omega")
@@ -79,13 +78,13 @@ def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool
     coarse = engine_name == "mujoco"
     engine: Engine = make_engine(run, omega, coarse_dt=COARSE_DT if coarse else None)
     orbits = orbit_points(
-        engine, np.zeros(4), transient=run.transient, periods=points, lyapunov=True, early_stop=False
+        engine, np.zeros(4), transient=run.transient, periods=points, lyapunov=True, min_points=32
     )
     # the drawn stretch: DENSE_PERIODS periods on from the last section point, at dt throughout
     spp = _dense_samples(omega)
     dense = make_engine(run, omega, samples_per_period=spp)
-    q_end = first_section(omega, run.transient) + 4 * points
-    stretch = dense.advance(orbits.points[:, -1], q_end, 4 * DENSE_PERIODS, samples=DENSE_PERIODS * spp)
+    last = orbits.points[np.arange(len(omega)), np.maximum(orbits.count - 1, 0)]
+    stretch = dense.advance(last, orbits.q, 4 * DENSE_PERIODS, samples=DENSE_PERIODS * spp)
     panels = []
     for i, w in enumerate(omega):
         panels.append(

@@ -187,7 +187,8 @@ class SweepResult:
 @dataclass
 class _Orbits:
     """Output of ``orbit_points``: points (n, periods, 4) NaN-padded, count, lle (1/s), failed,
-    reason, sim_time (s of the base run), stopped (early, as periodic); all (n, ...)."""
+    reason, sim_time (s of the base run), stopped (early, as periodic), q (quarter-period index
+    of the last point); all (n, ...)."""
 
     points: np.ndarray
     count: np.ndarray
@@ -196,6 +197,7 @@ class _Orbits:
     reason: np.ndarray
     sim_time: np.ndarray
     stopped: np.ndarray
+    q: np.ndarray
 
 
 def orbit_points(
@@ -299,7 +301,7 @@ def orbit_points(
         failed |= bad_lle
     points[failed] = np.nan
     sim_time = q[:n] * T / 4
-    return _Orbits(points, count, lle, failed, reason.astype(str), sim_time, stopped)
+    return _Orbits(points, count, lle, failed, reason.astype(str), sim_time, stopped, q[:n].copy())
 
 
 def _periodic(history: np.ndarray, tol: float) -> bool:
