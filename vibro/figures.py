@@ -71,7 +71,7 @@ def sweep_cached(config: SweepConfig, path: Path, *, progress: bool) -> SweepRes
 def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool) -> list[AttractorPanel]:
     """Dense trajectories, section points and LLE at the figure frequencies, batched."""
     run = RunConfig(
-        engine=engine_name, model=ModelOptions(timestep=FINE_DT), transient=60.0 if quick else 150.0
+        engine=engine_name, model=ModelOptions(timestep=FINE_DT), transient=60.0 if quick else 100.0
     )
     omega = np.array(omegas)
     points = 40 if quick else SECTION_POINTS
