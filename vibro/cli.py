@@ -54,6 +54,38 @@ def _state(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"expected x1,x1',x2,x2', got {text!r}") from None
 
 
+def _add_obstacle_args(parser: argparse.ArgumentParser) -> None:
+    """--obstacle (MuJoCo) and --obstacle-force (reference), shared by simulate and replay."""
+    parser.add_argument(
+        "--obstacle", default="contact", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)"
+    )
+    parser.add_argument(
+        "--obstacle-force",
+        default="offset",
+        choices=OBSTACLE_FORCES,
+        help="reference obstacle force: c3 (x2 - B) or c3 x2 (default: offset)",
+    )
+
+
+def _add_state_args(parser: argparse.ArgumentParser) -> None:
+    """--initial-state and --param, shared by simulate and replay."""
+    parser.add_argument(
+        "--initial-state",
+        type=_state,
+        default=(0.0, 0.0, 0.0, 0.0),
+        metavar="X1,V1,X2,V2",
+        help="state at t = 0 of every engine run (default: at rest)",
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a physical parameter, repeatable: vibro-impact m1 m2 c1 c2 b1 b2 a1 a2 B "
+        "stiffness_factor; quarter-car m1 m2 c1 c2 b_rebound b_compression a L bump_stiffness clearance",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="vibro", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -61,15 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="one run at one excitation frequency")
     sim.add_argument("--system", default="vibro-impact", choices=SYSTEMS)
     sim.add_argument("--engine", default="mujoco", choices=ENGINES, help="default: mujoco")
-    sim.add_argument(
-        "--obstacle", default="contact", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)"
-    )
-    sim.add_argument(
-        "--obstacle-force",
-        default="offset",
-        choices=OBSTACLE_FORCES,
-        help="reference obstacle force: c3 (x2 - B) or c3 x2 (default: offset)",
-    )
+    _add_obstacle_args(sim)
     drive = sim.add_mutually_exclusive_group(required=True)
     drive.add_argument("--omega", type=_number, help="excitation frequency, rad/s")
     drive.add_argument(
@@ -115,21 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["", *LYAPUNOV_METHODS],
         help="default: tangent for the reference, benettin for MuJoCo",
     )
-    sim.add_argument(
-        "--initial-state",
-        type=_state,
-        default=(0.0, 0.0, 0.0, 0.0),
-        metavar="X1,V1,X2,V2",
-        help="state at t = 0 (default: at rest)",
-    )
-    sim.add_argument(
-        "--param",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a physical parameter, repeatable: vibro-impact m1 m2 c1 c2 b1 b2 a1 a2 B "
-        "stiffness_factor; quarter-car m1 m2 c1 c2 b_rebound b_compression a L bump_stiffness clearance",
-    )
+    _add_state_args(sim)
     sim.add_argument("--model", type=Path, help="an MJCF file to use instead of the bundled one")
     sim.add_argument("--out", type=Path, help="save trajectory, section points and config (.npz)")
     sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
@@ -233,34 +243,13 @@ def _add_replay_parser(sub) -> None:
         metavar="NAME,NAME",
         help=f"engines to run, comma-separated (default: {','.join(ENGINES)})",
     )
-    rep.add_argument(
-        "--obstacle", default="contact", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)"
-    )
-    rep.add_argument(
-        "--obstacle-force",
-        default="offset",
-        choices=OBSTACLE_FORCES,
-        help="reference obstacle force: c3 (x2 - B) or c3 x2 (default: offset)",
-    )
+    _add_obstacle_args(rep)
     rep.add_argument(
         "--transient", type=_number, default=150.0, help="seconds discarded before the replay (default: 150)"
     )
     rep.add_argument("--periods", type=_integer, default=20, help="forcing periods replayed (default: 20)")
     rep.add_argument("--dt", type=_number, default=1e-4, help="MuJoCo target timestep, s (default: 1e-4)")
-    rep.add_argument(
-        "--initial-state",
-        type=_state,
-        default=(0.0, 0.0, 0.0, 0.0),
-        metavar="X1,V1,X2,V2",
-        help="state at t = 0 of every engine (default: at rest)",
-    )
-    rep.add_argument(
-        "--param",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a physical parameter (m1 m2 c1 c2 b1 b2 a1 a2 B stiffness_factor), repeatable",
-    )
+    _add_state_args(rep)
     rep.add_argument("--rrd", type=Path, metavar="FILE", help="write the recording to this .rrd file")
     rep.add_argument(
         "--spawn",
