@@ -2,11 +2,12 @@
 
 Classification rule, per frequency (section points in m and m/s, LLE in 1/s):
   - "failed" if the run diverged or errored;
-  - "period-k" if the kept points repeat with period k <= 32 to PERIOD_TOL;
+  - "period-k" if the sweep found period k (``vibro.sweep``: points that repeat to the label
+    tolerance, at least PERIOD_RTOL of the state scale and never below the engine's own error);
   - else "chaotic" if LLE > LLE_TOL;
   - else "quasi-periodic" if |LLE| <= LLE_TOL (no period, no exponential divergence);
-  - else "periodic-slow" (LLE < -LLE_TOL: contracting, but not converged to PERIOD_TOL
-    within the kept points, or a period above 32);
+  - else "periodic-slow" (LLE < -LLE_TOL: contracting, but not converged within the kept
+    points, or a period above 32);
   - "aperiodic" when no period was found and no LLE was computed.
 LLE_TOL is the statistical spread of the LLE over ~100 periods (measured 0.02 1/s).
 """
@@ -20,10 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.poincare import detect_period
+from vibro.poincare import PERIOD_RTOL
 from vibro.sweep import SweepResult
 
-PERIOD_TOL = 1e-6
 LLE_TOL = 0.02
 CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
 
@@ -31,13 +31,10 @@ CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": 
 def classify(result: SweepResult) -> np.ndarray:
     """(n,) labels of a 1-D sweep (module docstring)."""
     labels = []
-    for points, count, lle, status in zip(
-        result.poincare, result.count, result.lle, result.status, strict=True
-    ):
+    for k, lle, status in zip(result.period, result.lle, result.status, strict=True):
         if status != "ok":
             labels.append("failed")
             continue
-        k = detect_period(points[:count], tol=PERIOD_TOL, max_period=32)
         if k:
             labels.append(f"period-{k}")
         elif not np.isfinite(lle):
@@ -93,7 +90,8 @@ def claims_report(results: dict[str, SweepResult]) -> str:
     lines = [
         "# The seed's claims against the sweeps",
         "",
-        f"Classification: `vibro.analysis` (period to {PERIOD_TOL:g}, LLE threshold {LLE_TOL:g} 1/s).",
+        f"Classification: `vibro.analysis` (period to {PERIOD_RTOL:g} of the state scale or the "
+        f"engine's own error, LLE threshold {LLE_TOL:g} 1/s).",
         "",
     ]
     for name, result in results.items():

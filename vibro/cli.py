@@ -19,7 +19,6 @@ from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES, make_params, parse_overrides
-from vibro.poincare import detect_period
 from vibro.simulate import LYAPUNOV_METHODS, SYSTEM_TYPES, SYSTEMS, RunConfig, save_run, simulate
 from vibro.systems.quarter_car import speed_to_omega
 
@@ -202,7 +201,7 @@ def _print_summary(result, summary: dict) -> None:
     if result.failed:
         print(f"status: diverged: {result.reason}")
         return
-    k = detect_period(result.poincare)
+    k = result.period
     kind = f"period-{k}" if k else "no period found (chaotic or quasi-periodic?)"
     print(f"section points: {len(result.poincare)} kept after {c.transient:g} s; {kind}")
     labels = SYSTEM_TYPES[c.system][1](c).state_labels
@@ -287,7 +286,7 @@ def run_replay(args: argparse.Namespace) -> int:
     runs = {}
     for engine, config in configs.items():
         runs[engine] = result = simulate(config)
-        status = f"diverged: {result.reason}" if result.failed else _period(result.poincare)
+        status = f"diverged: {result.reason}" if result.failed else _period(result.period)
         print(f"{engine}: omega={args.omega:g} rad/s, {status}, {result.wall_time:.2f} s")
     saved = []
     if args.out is not None:
@@ -299,8 +298,7 @@ def run_replay(args: argparse.Namespace) -> int:
     return 1 if any(r.failed for r in runs.values()) else 0
 
 
-def _period(points) -> str:
-    k = detect_period(points)
+def _period(k: int) -> str:
     return f"period-{k}" if k else "no period found"
 
 

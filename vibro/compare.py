@@ -37,12 +37,11 @@ from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.params import VibroImpactParams
-from vibro.poincare import detect_period, stroboscopic
+from vibro.poincare import stroboscopic
 from vibro.simulate import RunConfig, RunResult, make_engine, simulate
 from vibro.sweep import SweepResult
 from vibro.systems import VibroImpact
 
-PERIOD_TOL = 1e-6  # m, m/s: section points repeating to this are periodic (as vibro.analysis)
 DEFAULT_DT = 1e-4  # s, MuJoCo timestep of the comparison
 REFERENCE_SAMPLE_DT = 2e-4  # s: the reference costs per sample; Hermite error in x2' ~ (700 rad/s h)^3 / 24
 STANDARD_SOLREFS = ((0.005, 1.0), (0.002, 1.0), (0.005, 0.2), (0.02, 0.2))  # (timeconst s, dampratio)
@@ -305,7 +304,7 @@ def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
         integrator=c.model.integrator if c.engine == "mujoco" else "exact",
         dt=result.dt,
         status="diverged" if result.failed else "ok",
-        period=detect_period(result.poincare, tol=PERIOD_TOL) if not result.failed else 0,
+        period=result.period,
         lle=nan if result.lle is None else result.lle,
         lle_diff=(result.lle - reference.lle) if ref_ok and None not in (result.lle, reference.lle) else nan,
         section_err_x2_m=float(np.abs(result.poincare[:, 2] - reference.poincare[:, 2]).max())

@@ -11,6 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from vibro.engines.base import Engine, Segment, period
+from vibro.systems.base import state_scale
+
+MAX_PERIOD = 32  # longest period a label names
+# period labels: points that repeat to this fraction of the state scale (1e-6 m for the paper's
+# oscillator) are one periodic orbit
+PERIOD_RTOL = 3.4e-5
 
 
 def first_section(omega: np.ndarray, transient: float) -> np.ndarray:
@@ -78,16 +84,37 @@ def stroboscopic(
     )
 
 
-def detect_period(points: np.ndarray, *, tol: float = 1e-6, max_period: int = 32) -> int:
-    """Smallest k <= max_period with |p[j + k] - p[j]| < tol (m, m/s) for all j, else 0.
+def detect_period(
+    points: np.ndarray,
+    *,
+    tol: float | np.ndarray,
+    max_period: int = MAX_PERIOD,
+    repeats: int | None = None,
+) -> np.ndarray:
+    """Smallest period k <= max_period of consecutive section points, else 0: the one periodicity test.
 
-    points: (P, 4) consecutive section points. 0 means no period was found
-    (chaotic, quasi-periodic or not yet converged). NaN points give 0.
+    points: (..., P, 4) consecutive section points, the latest last.
+    tol: m and m/s, a number or per component (..., 4): |p[j + k] - p[j]| < tol.
+    repeats: k qualifies when the last (repeats + 1) k points repeat with period k; None: all
+      P points, with each of the k points seen twice at least (k <= P / 2).
+    Returns (...) periods; 0 means none (chaotic, quasi-periodic, not converged, or NaN points).
     """
-    points = np.asarray(points, dtype=float)
-    if not np.isfinite(points).all():
-        return 0
-    for k in range(1, min(max_period, len(points) // 2) + 1):
-        if np.max(np.abs(points[k:] - points[:-k])) < tol:
-            return k
-    return 0
+    p = np.asarray(points, dtype=float)
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), p.shape[:-2] + (4,))[..., None, :]
+    found = np.zeros(p.shape[:-2], dtype=np.int64)
+    count = p.shape[-2]
+    for k in range(max_period, 0, -1):  # the smallest qualifying k is written last
+        span = count - k if repeats is None else repeats * k
+        if span < k or span + k > count:
+            continue
+        recent = p[..., count - span - k :, :]
+        with np.errstate(invalid="ignore"):
+            same = (np.abs(recent[..., k:, :] - recent[..., :-k, :]) < tol).all(axis=(-2, -1))
+        found[same] = k
+    return found
+
+
+def label_tolerance(engine: Engine) -> np.ndarray:
+    """(n, 4) tolerance of period labels, m and m/s: ``PERIOD_RTOL`` of the state scale, or the
+    engine's own section error where that is larger, so that no stepping error is called a period."""
+    return np.maximum(PERIOD_RTOL * state_scale(engine.system), engine.section_tolerance)

@@ -22,7 +22,7 @@ from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.params import OBSTACLE_FORCES, QuarterCarParams, VibroImpactParams
-from vibro.poincare import stroboscopic
+from vibro.poincare import detect_period, label_tolerance, stroboscopic
 from vibro.systems import QuarterCar, System, VibroImpact
 from vibro.systems.quarter_car import omega_to_speed
 
@@ -124,7 +124,9 @@ class RunResult:
 
     t: (S,) kept trajectory times, s; trajectory: (S, 4); force: (S,) obstacle force, N.
     section_t: (P,) section times, s; poincare: (P, 4) section points (x1, x1', x2, x2').
-    lle: 1/s or None; lle_running: (m,) running estimate, or empty.
+    lle: 1/s or None; lle_running: (m,) running estimate after each period, or empty.
+    period: period of the section points (``vibro.poincare.detect_period`` at the engine's label
+      tolerance), 0 for none.
     dt: timestep the engine used, s (the reference is exact: NaN).
     """
 
@@ -136,6 +138,7 @@ class RunResult:
     poincare: np.ndarray
     lle: float | None
     lle_running: np.ndarray
+    period: int
     dt: float
     failed: bool
     reason: str
@@ -210,14 +213,14 @@ def simulate(config: RunConfig) -> RunResult:
     if config.lyapunov_time > 0 and not failed:
         periods = max(1, math.ceil(config.lyapunov_time / T))
         q_end = sec.q0 + 4 * config.periods
-        fn = lyapunov.tangent if config.method == "tangent" else lyapunov.benettin
-        result = fn(engine, sec.points[:, -1], q_end, periods)
+        method = config.lyapunov_method or None
+        result = lyapunov.lyapunov(engine, sec.points[:, -1], q_end, periods, method=method)
         running = result.running[0]
         if result.failed[0]:
             failed, reason = True, str(result.reason[0])
         else:
             lle = float(result.lle[0])
-    dt = float(engine.dt[0]) if isinstance(engine, MujocoEngine) else math.nan
+    period_found = int(detect_period(sec.points[0], tol=label_tolerance(engine)[0])) if not failed else 0
     return RunResult(
         config=config,
         t=traj.t[0],
@@ -227,7 +230,8 @@ def simulate(config: RunConfig) -> RunResult:
         poincare=sec.points[0],
         lle=lle,
         lle_running=running,
-        dt=dt,
+        period=period_found,
+        dt=float(engine.dt[0]),
         failed=failed,
         reason=reason,
         wall_time=time.perf_counter() - start,

@@ -4,17 +4,22 @@ A sweep runs in chunks of frequencies, each chunk one batched engine (all
 cores for MuJoCo). Each simulation advances one forcing period per engine
 call, so the driver can stop it early:
 
-- transient: at most ``transient`` s; it ends early once the section points
-  repeat with some period k <= 8 to ``tol`` (m and m/s) over 3k points;
-- kept part: at most ``periods`` points; a point that is periodic to ``tol``
-  over 3k points and has kept at least ``min_points`` points and ``min_time``
-  seconds (so that its LLE is averaged over both) stops there, its
-  remaining points NaN (a period-k orbit has k distinct points).
+- transient: at most ``transient`` s; it ends early once the last 4k section
+  points repeat with some period k <= 8 to ``tol`` (a fraction of the system's
+  state scale, ``vibro.systems.base.state_scale``);
+- kept part: at most ``periods`` points; a run whose points repeat so and that has
+  kept at least ``min_points`` points and ``min_time`` seconds (so that its LLE
+  is averaged over both) stops there, its remaining points NaN.
 
-The LLE (Benettin, twin in the same batch) is averaged over the kept part,
-skipping the first ``ALIGN_PERIODS`` periods (alignment with the leading
-direction). Results are written to the output file after every chunk, so an
-interrupted sweep keeps what it finished and ``resume`` continues it.
+The period label is the smallest k whose points repeat to the label tolerance
+(``vibro.poincare.label_tolerance``: never below the engine's own error), over all
+kept points, or, for a run that stopped early, over the points that stopped it
+(so a period found by the early stop is never lost). The LLE is the engine's
+default method (``vibro.lyapunov``) averaged over the kept part. A run's result
+depends only on its own configuration: not on the other runs of its chunk, the
+chunk size or the thread count. Results are written to the output file after
+every chunk, so an interrupted sweep keeps what it finished and ``resume``
+continues it.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,12 +40,16 @@ import numpy as np
 from vibro import __version__
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
-from vibro.lyapunov import DEFAULT_D0
-from vibro.poincare import detect_period, first_section
+from vibro.lyapunov import DEFAULT_D0, average, perturbations
+from vibro.poincare import detect_period, first_section, label_tolerance
 from vibro.simulate import RunConfig, make_engine
+from vibro.systems.base import state_scale
 
 MAX_POINTS_WITHOUT_YES = 10**6
-ALIGN_PERIODS = 2  # kept periods skipped in the LLE average
+EARLY_STOP_PERIOD = 8  # longest period that stops a run early
+EARLY_STOP_REPEATS = 3  # ... once its last 4k points repeat with period k
+# ... to this fraction of the state scale (1e-9 m for the paper's oscillator)
+EARLY_STOP_RTOL = 3.4e-8
 CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
 STATUS = ("pending", "ok", "diverged", "error")
 
@@ -72,9 +82,11 @@ class SweepConfig:
     run: everything else about each run (system, engine, parameters, model,
       transient s, periods = the most points kept); its omega is ignored.
     lyapunov: compute the LLE at every point.
-    early_stop, tol, min_points, min_time (s): the periodic early stop (module docstring).
+    early_stop, tol (a fraction of the state scale), min_points, min_time (s): the periodic early
+      stop (module docstring).
     coarse_dt: MuJoCo free-flight timestep, s, for impact-refined stepping; None: dt throughout.
-    chunk: frequencies per batch; nthread: MuJoCo threads (0: all cores). Neither changes results.
+    chunk: frequencies per batch; nthread: MuJoCo threads (0: all cores). Neither changes results,
+      and neither is part of the ``fingerprint``.
     """
 
     run: RunConfig
@@ -83,7 +95,7 @@ class SweepConfig:
     values: tuple[float, ...] = ()
     lyapunov: bool = True
     early_stop: bool = True
-    tol: float = 1e-9
+    tol: float = EARLY_STOP_RTOL
     min_points: int = 8
     min_time: float = 30.0
     coarse_dt: float | None = None
@@ -186,12 +198,13 @@ class SweepResult:
 
 @dataclass
 class _Orbits:
-    """Output of ``orbit_points``: points (n, periods, 4) NaN-padded, count, lle (1/s), failed,
-    reason, sim_time (s of the base run), stopped (early, as periodic), q (quarter-period index
-    of the last point); all (n, ...)."""
+    """Output of ``orbit_points``, all (n, ...): points (n, periods, 4) NaN-padded, count, period
+    (the label's period, 0: none), lle (1/s), failed, reason, sim_time (s of the run), stopped
+    (early, as periodic), q (quarter-period index of the last point)."""
 
     points: np.ndarray
     count: np.ndarray
+    period: np.ndarray
     lle: np.ndarray
     failed: np.ndarray
     reason: np.ndarray
@@ -208,109 +221,106 @@ def orbit_points(
     periods: int,
     lyapunov: bool,
     early_stop: bool = True,
-    tol: float = 1e-9,
+    tol: float = EARLY_STOP_RTOL,
     min_points: int = 8,
     min_time: float = 30.0,
     d0: float = DEFAULT_D0,
-    on_finish=None,
+    method: str | None = None,
+    on_finish: Callable[[int], object] | None = None,
 ) -> _Orbits:
-    """Section points and LLE of n runs, one forcing period per engine call.
+    """Section points, period label and LLE of n runs, one forcing period per engine call.
+
+    Each run's calls depend on nothing but its own trajectory, so its result is the same
+    alone or in any batch.
 
     Args:
-      engine: any engine with n frequencies; with ``lyapunov`` a twin engine of 2n
-        simulations is made from it (``with_omega``), so the pair steps in one batch.
+      engine: any engine with n frequencies.
       state0: (4,) or (n, 4) states at t = 0.
       transient, periods, early_stop, tol, min_points, min_time: see the module docstring.
+      lyapunov, method, d0: the LLE over the kept part (``vibro.lyapunov``; method None: the
+        engine's default).
       on_finish: called with the number of runs that finished after each call.
     """
     omega = engine.omega
     n = len(omega)
     T = period(omega)
-    pair = engine.twins() if lyapunov else engine
-    width = 2 * n if lyapunov else n
-    state = np.zeros((width, 4))
-    state[:n] = np.broadcast_to(state0, (n, 4))
-    q = np.zeros(width, dtype=np.int64)
+    tracker = perturbations(engine, method, d0=d0) if lyapunov else None
+    stop_tol = tol * state_scale(engine.system)
+    state = np.array(np.broadcast_to(state0, (n, 4)), dtype=float)
+    q = np.zeros(n, dtype=np.int64)
     q_keep = first_section(omega, transient)
     points = np.full((n, periods, 4), np.nan)
+    logs = np.full((n, periods), np.nan)
     count = np.zeros(n, dtype=np.int64)
-    history = np.full((n, 24, 4), np.nan)  # last section points, for early stops
-    logs = np.zeros((n, periods))
+    history = np.full((n, 4 * EARLY_STOP_PERIOD, 4), np.nan)  # the latest section points
+    stop_period = np.zeros(n, dtype=np.int64)
     failed = np.zeros(n, dtype=bool)
     reason = np.full(n, "", dtype=object)
     finished = np.zeros(n, dtype=bool)
-    stopped = np.zeros(n, dtype=bool)
-    direction = np.ones(4) / 2.0
     rows = np.arange(n)
 
-    # the first call lands every run on its first section, q = 1
-    nq = np.ones(width, dtype=np.int64)
     while not finished.all():
         live = ~finished
-        keeping = live & (q[:n] >= q_keep)
-        active = np.concatenate([live, keeping & lyapunov]) if lyapunov else live
-        seg = pair.advance(state, q, nq if q.max() == 0 else 4, active=active)
-        end = seg.last
-        bad = live & (seg.failed[:n] | (seg.failed[n:] if lyapunov else False))
-        reason[bad] = np.where(seg.failed[:n], seg.reason[:n], seg.reason[n:] if lyapunov else "")[bad]
+        keeping = live & (q >= q_keep)
+        nq = np.where(q == 0, 1, 4)  # the first call lands every run on its first section, q = 1
+        if tracker is None:
+            seg, growth = engine.advance(state, q, nq, active=live), np.full(n, np.nan)
+        else:
+            seg, growth = tracker.advance(state, q, nq, live)
+        bad = live & seg.failed
+        reason[bad] = seg.reason[bad]
         failed |= bad
-        q = q + np.where(active, np.where(q == 0, 1, 4), 0)
-        state = end.copy()
+        q = np.where(live, q + nq, q)
+        state = np.where(live[:, None], seg.last, state)
 
-        # record kept points (and the twin's growth) for runs that were keeping
         rec = rows[keeping & ~bad]
-        points[rec, count[rec]] = end[rec]
-        if lyapunov and rec.size:
-            sep = end[n + rec] - end[rec]
-            dist = np.linalg.norm(sep, axis=1)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                logs[rec, count[rec]] = np.log(dist / d0)
-                state[n + rec] = end[rec] + sep * (d0 / dist)[:, None]
+        points[rec, count[rec]] = state[rec]
+        logs[rec, count[rec]] = growth[rec]
         count[rec] += 1
-        history = np.roll(history, -1, axis=1)
-        history[:, -1] = end[:n]
+        history[live] = np.roll(history[live], -1, axis=1)
+        history[live, -1] = state[live]
 
-        # runs entering the kept part start their twin d0 away
-        entering = rows[live & ~bad & (q[:n] == q_keep)]
-        if early_stop:
-            settled = rows[live & ~bad & ~keeping & (q[:n] < q_keep)]
-            settled = settled[[_periodic(history[i], tol) for i in settled]]
+        ok = live & ~bad
+        entering = ok & (q == q_keep)
+        if early_stop:  # a transient that has settled ends at once
+            settled = ok & (q < q_keep)
+            settled[settled] = _stop_period(history[settled], stop_tol) > 0
             q_keep[settled] = q[settled]
-            entering = np.union1d(entering, settled)
-        if lyapunov:
-            state[n + entering] = state[entering] + d0 * direction
+            entering |= settled
+        if tracker is not None:
+            tracker.start(entering, state)
 
         done_now = live & (bad | (count >= periods))
         if early_stop:
-            long_enough = (count >= min_points) & (count * T >= min_time)
-            candidates = rows[live & ~done_now & long_enough]
-            periodic = candidates[[_periodic(history[i], tol) for i in candidates]]
-            stopped[periodic] = True
-            done_now[periodic] = True
+            candidates = ok & ~done_now & (count >= min_points) & (count * T >= min_time)
+            stop_period[candidates] = _stop_period(history[candidates], stop_tol)
+            done_now |= candidates & (stop_period > 0)
         finished |= done_now
         if on_finish is not None and done_now.any():
             on_finish(int(done_now.sum()))
 
-    lle = np.full(n, np.nan)
-    if lyapunov:
-        for i in rows[~failed]:
-            used = logs[i, min(ALIGN_PERIODS, count[i] - 1) : count[i]]
-            lle[i] = used.sum() / (len(used) * T[i])
-        bad_lle = ~failed & ~np.isfinite(lle)
-        reason[bad_lle] = "Lyapunov: twin trajectories coincided"
-        failed |= bad_lle
+    lle = average(logs, count, omega) if lyapunov else np.full(n, np.nan)
+    bad_lle = lyapunov & ~failed & ~np.isfinite(lle)
+    reason[bad_lle] = "Lyapunov: no finite growth over the kept part"
+    failed |= bad_lle
     points[failed] = np.nan
-    sim_time = q[:n] * T / 4
-    return _Orbits(points, count, lle, failed, reason.astype(str), sim_time, stopped, q[:n].copy())
+    label_tol = label_tolerance(engine)
+    stopped = stop_period > 0
+    found = np.zeros(n, dtype=np.int64)
+    for i in rows[~failed]:
+        if stopped[i]:  # the orbit that stopped the run, or a shorter one within the engine's error
+            found[i] = detect_period(
+                history[i], tol=label_tol[i], max_period=stop_period[i], repeats=EARLY_STOP_REPEATS
+            )
+        else:
+            found[i] = detect_period(points[i, : count[i]], tol=label_tol[i])
+    sim_time = q * T / 4
+    return _Orbits(points, count, found, lle, failed, reason.astype(str), sim_time, stopped, q.copy())
 
 
-def _periodic(history: np.ndarray, tol: float) -> bool:
-    """Whether the recent section points (24, 4) repeat with some k <= 8 over 3k points."""
-    for k in range(1, 9):
-        recent = history[-3 * k - k :]
-        if np.isfinite(recent).all() and np.max(np.abs(recent[k:] - recent[:-k])) < tol:
-            return True
-    return False
+def _stop_period(history: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """(m,) period <= EARLY_STOP_PERIOD to which the latest points (m, H, 4) have converged, or 0."""
+    return detect_period(history, tol=tol, max_period=EARLY_STOP_PERIOD, repeats=EARLY_STOP_REPEATS)
 
 
 def run_sweep(
@@ -407,8 +417,8 @@ def _run_chunk(config, run, result, row, cols, bar) -> None:
     result.lle[index] = orbits.lle
     result.status[index] = np.where(orbits.failed, "diverged", "ok")
     result.message[index] = orbits.reason
-    result.period[index] = [detect_period(p[:c]) for p, c in zip(orbits.points, orbits.count, strict=True)]
-    result.dt[index] = getattr(engine, "dt", np.full(len(omega), np.nan))
+    result.period[index] = orbits.period
+    result.dt[index] = engine.dt
     result.sim_time[index] = orbits.sim_time
 
 

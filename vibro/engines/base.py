@@ -12,6 +12,8 @@ from typing import Protocol
 
 import numpy as np
 
+from vibro.systems.base import System
+
 
 @dataclass(frozen=True)
 class Segment:
@@ -19,7 +21,9 @@ class Segment:
 
     t: (n, s) sample times, s.
     state: (n, s, 4) states (x1, x1', x2, x2') at t; NaN after a failure.
-    force: (n, s) obstacle force on m2 at t, N, >= 0 (it pushes m2 back towards x2 < B).
+    force: (n, s) impact force, N, >= 0, of the step that ends at t, evaluated at that
+      step's start (as a stepping engine applies it); an exact engine, whose step is 0,
+      gives the force at t.
     failed: (n,) True where the run diverged or the engine reported an error.
     reason: (n,) why it failed, '' where it did not.
     """
@@ -37,10 +41,24 @@ class Segment:
 
 
 class Engine(Protocol):
-    """n simulations of one system, one excitation frequency each."""
+    """n simulations of one system, one excitation frequency each.
+
+    name: the engine's registry name.
+    system: the simulated system.
+    omega: (n,) rad/s.
+    dt: (n,) timestep of each simulation, s; NaN for an exact engine.
+    lyapunov_methods: the LLE methods it supports (``vibro.lyapunov``), the default first.
+    section_tolerance: (n, 4) the engine's own error bound on a section point, per state
+      component (m, m/s): two points closer than this are one state as far as this engine can
+      tell, so a period or a bifurcation below it is not reported as dynamics.
+    """
 
     name: str
-    omega: np.ndarray  # (n,) rad/s
+    system: System
+    omega: np.ndarray
+    dt: np.ndarray
+    lyapunov_methods: tuple[str, ...]
+    section_tolerance: np.ndarray
 
     def advance(
         self,
@@ -69,6 +87,22 @@ class Engine(Protocol):
 
     def twins(self) -> Engine:
         """Each frequency twice, (2n,): simulation n + i is the twin of i and takes the same steps."""
+        ...
+
+
+class TangentEngine(Engine, Protocol):
+    """An engine that also carries tangent (variational) vectors: ``"tangent" in lyapunov_methods``."""
+
+    def advance_tangent(
+        self,
+        state: np.ndarray,
+        q0: np.ndarray,
+        nq: int | np.ndarray,
+        tangent: np.ndarray,
+        *,
+        active: np.ndarray | None = None,
+    ) -> tuple[Segment, np.ndarray]:
+        """As ``advance`` with one sample, also mapping tangent vectors (n, 4) by the flow's Jacobian."""
         ...
 
 

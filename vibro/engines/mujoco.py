@@ -8,11 +8,14 @@ start of step j (their gears are the amplitudes), held over the step, and is
 passed to ``Batch.rollout`` in chunks, so that no Python code runs per step.
 
 Impact-refined stepping (``coarse_dt``): time is cut into windows of
-COARSE_STEPS coarse steps K dt. A window is first tried at K dt; if any of its
-states comes within one step's motion of the impact surface
-(``System.impact_gap``), it is undone and redone at dt, and the following
-windows stay at dt until the surface is out of reach. So every contact is
-integrated at dt, and free flight at K dt.
+COARSE_STEPS coarse steps K dt, counted from t = 0, and every quarter period is a
+whole number of windows. Each window starts at dt if the impact surface
+(``System.impact_gap``) is within reach of it; otherwise it is tried at K dt,
+and undone and redone at dt if any of its states came within one coarse step's
+motion of the surface. So every contact is integrated at dt, free flight at K dt,
+and a simulation's steps depend on nothing but its own trajectory: not on the
+other simulations of the batch, nor on how its time is split into ``advance``
+calls.
 """
 
 from __future__ import annotations
@@ -28,11 +31,15 @@ from mujoco.batch import Batch
 from vibro.engines.base import Segment, failure_mask, period
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
-from vibro.systems.base import System
+from vibro.systems.base import System, free_rate, state_scale
 
 CHUNK = 2048  # steps per rollout call without a coarse timestep: bounds the recording buffers
 COARSE_STEPS = 10  # coarse steps per window
-GAP_SLACK = 1e-5  # m, added to the motion bound of the impact-gap checks
+GAP_SLACK = 3e-4  # added to the motion bound of the impact-gap checks, in units of the state scale
+# Section-point error, per unit of free_rate * dt and of the state scale: the spread of the
+# period-1 section points that the stepping error alone creates (measured on the paper's grid,
+# see tests/test_sweep.py) stays below it
+SECTION_ERROR = 1.0
 RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 COARSE_INTEGRATOR = RK4
 
@@ -71,6 +78,7 @@ class MujocoEngine:
     """
 
     name = "mujoco"
+    lyapunov_methods = ("benettin",)
 
     def __init__(
         self,
@@ -106,10 +114,10 @@ class MujocoEngine:
         if coarse_dt is not None and not (math.isfinite(coarse_dt) and coarse_dt >= options.timestep):
             raise VibroError(f"coarse-dt: must be >= dt = {options.timestep:g} s, got {coarse_dt}")
         self.coarse_factor = 1 if coarse_dt is None else max(1, round(coarse_dt / options.timestep))
-        # window: fine steps per rollout call
+        self.scale = state_scale(system)
+        # window: fine steps per rollout call; with a coarse step, whole windows fill every quarter
         self.window = COARSE_STEPS * self.coarse_factor if self.coarse_factor > 1 else CHUNK
-        # whole coarse steps fill every quarter period (the last window of one may be shorter)
-        grain = math.lcm(4 * self.coarse_factor, samples_per_period)
+        grain = math.lcm(4 * self.window if self.coarse_factor > 1 else 4, samples_per_period)
         T = period(self.omega)
         self.steps_per_period = grain * np.ceil(T / (grain * options.timestep)).astype(np.int64)
         self.dt = T / self.steps_per_period
@@ -120,6 +128,11 @@ class MujocoEngine:
     @property
     def nthread(self) -> int:
         return self.batch.nthread
+
+    @property
+    def section_tolerance(self) -> np.ndarray:
+        """(n, 4) error bound of a section point from the stepping, m and m/s (``Engine``)."""
+        return SECTION_ERROR * free_rate(self.system) * self.dt[:, None] * self.scale
 
     def with_omega(self, omega: np.ndarray) -> MujocoEngine:
         """The same engine and settings for other frequencies (n',)."""
@@ -144,9 +157,7 @@ class MujocoEngine:
     ) -> Segment:
         """Advance from t = q0 T/4 by nq quarter periods; see ``Engine.advance``.
 
-        ``force`` is the obstacle force MuJoCo applied over the step that ends at
-        each sample (computed at its start, as mj_step does). With a coarse factor
-        K > 1, samples must fall on coarse steps (every K steps).
+        With a coarse factor K > 1, samples must fall on coarse steps (every K steps).
         """
         n = len(self.omega)
         state = np.asarray(state, dtype=float).reshape(n, 4)
@@ -177,33 +188,37 @@ class MujocoEngine:
         )
         idle = np.zeros(n, dtype=bool) if active is None else ~np.asarray(active, dtype=bool)
         run.out[idle] = state[idle, None]
-        fine = np.full(n, self.coarse_factor == 1)  # the mode of each simulation's next window
         rows = np.arange(n)
         while True:
             act = rows[(run.done < steps) & ~run.failed & ~idle]
             if act.size == 0:
                 break
-            window = int(min(self.window, (steps[act] - run.done[act]).min()))
-            speculative = act[~fine[act]]
-            if speculative.size:
-                rejected = self._coarse_window(run, speculative, window)
-                fine[rejected] = True
-            refined = act[fine[act]]
-            if refined.size:
-                stepped = self._step(run, refined, window, 1)
-                if self.coarse_factor > 1 and stepped is not None:
-                    traj = stepped[0]
-                    # stay fine while the impact surface is within reach of the next window
-                    reach = np.abs(traj[:, -1, 1::2]).max(axis=1) * 2 * window * self.dt[refined] + GAP_SLACK
-                    fine[refined] = self.system.impact_gap(traj[:, -1]) < reach
-                    fine[refined] |= self._tied(refined, fine[refined])
+            # each simulation's window ends at its own window boundary or at its own end
+            length = np.minimum(self.window, steps[act] - run.done[act])
+            for nstep in np.unique(length):
+                self._window(run, act[length == nstep], int(nstep))
         run.out[run.failed] = np.nan
         run.force[run.failed] = np.nan
         t = (run.step0[:, None] + stride[:, None] * np.arange(1, samples + 1)) * self.dt[:, None]
         return Segment(t=t, state=run.out, force=run.force, failed=run.failed, reason=run.reason.astype(str))
 
+    def _window(self, run: _Run, ids: np.ndarray, nstep: int) -> None:
+        """Advance ids by nstep fine steps' time: at dt, or (impact-refined) tried at K dt first."""
+        if self.coarse_factor == 1:
+            self._step(run, ids, nstep, 1)
+            return
+        state = np.empty((ids.size, 4))
+        state[:, 0::2], state[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
+        reach = np.abs(state[:, 1::2]).max(axis=1) * 2 * nstep * self.dt[ids] + GAP_SLACK * self.scale[0]
+        fine = self.system.impact_gap(state) < reach
+        fine |= self._tied(ids, fine)
+        rejected = self._coarse_window(run, ids[~fine], nstep)
+        self._step(run, np.sort(np.concatenate([ids[fine], rejected])), nstep, 1)
+
     def _coarse_window(self, run: _Run, ids: np.ndarray, window: int) -> np.ndarray:
         """Step ids by window steps at K dt; undo and return those that came near an impact."""
+        if ids.size == 0:
+            return ids
         saved = self.batch.state[ids].copy()
         timestep, integrator = self.batch.expand("opt.timestep"), self.batch.expand("opt.integrator")
         timestep[ids] = self.coarse_factor * self.dt[ids]
@@ -213,11 +228,10 @@ class MujocoEngine:
         finally:
             timestep[ids] = self.dt[ids]
             integrator[ids] = self.model.opt.integrator
-        if stepped is None:
-            return ids[:0]
         traj, force = stepped
         # free flight only: every coarse state clear of the surface by more than one step's motion
-        motion = np.abs(traj[..., 1::2]).max(axis=(1, 2)) * self.coarse_factor * self.dt[ids] + GAP_SLACK
+        motion = np.abs(traj[..., 1::2]).max(axis=(1, 2)) * self.coarse_factor * self.dt[ids]
+        motion += GAP_SLACK * self.scale[0]
         near = self.system.impact_gap(traj).min(axis=1) <= motion
         near |= run.failed[ids]
         near |= self._tied(ids, near)
@@ -238,32 +252,42 @@ class MujocoEngine:
 
     def _step(self, run: _Run, ids: np.ndarray, nstep: int, every: int, *, commit: bool = True):
         """Roll ids out nstep steps of every * dt; record samples and failures. (m, nstep, 4) states."""
+        if ids.size == 0:
+            return np.empty((0, nstep, 4)), np.empty((0, nstep))
         j = (run.step0[ids] + run.done[ids])[:, None] + every * np.arange(nstep)
         # RK4 holds ctrl over its stages: the midpoint value makes the forcing second order
         j = j + (0.5 * every if every > 1 and COARSE_INTEGRATOR == RK4 else self.ctrl_phase)
         ctrl = np.sin(self.omega[ids, None] * j * self.dt[ids, None])
+        start = np.empty((ids.size, 4))
+        start[:, 0::2], start[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
+        rec = {
+            "qpos": np.empty((ids.size, nstep, self.model.nq)),
+            "qvel": np.empty((ids.size, nstep, self.model.nv)),
+            "qfrc_constraint": np.empty((ids.size, nstep, self.model.nv)),
+        }
+        # a simulation that MuJoCo raises in keeps its state; the others ran their steps, and count
+        errored = np.zeros(ids.size, dtype=bool)
         try:
-            rec = self.batch.rollout(
-                nstep,
-                control=ctrl[:, :, None] * self.forcing,
-                record=("qpos", "qvel", "qfrc_constraint"),
-                ids=ids,
+            self.batch.rollout(
+                nstep, control=ctrl[:, :, None] * self.forcing, record=tuple(rec), ids=ids, out=rec
             )
         except mujoco.batch.SimulationError as exc:
-            bad = np.isin(ids, exc.ids)
-            run.failed[ids[bad]] = True
-            run.reason[ids[bad]] = "MuJoCo error: " + " ".join(str(exc).split())
-            return None
+            errored = np.isin(ids, exc.ids)
+            for i in ids[errored]:
+                run.failed[i] = True
+                run.reason[i] = "MuJoCo error: " + " ".join(self.batch.error(int(i)).split())
         traj = np.empty((ids.size, nstep, 4))
         traj[..., 0::2], traj[..., 1::2] = rec["qpos"], rec["qvel"]
-        force = self.system.mujoco_impact_force(self.options, traj, rec["qfrc_constraint"])
+        step_start = np.concatenate([start[:, None], traj[:, :-1]], axis=1)
+        force = self.system.mujoco_impact_force(self.options, step_start, rec["qfrc_constraint"])
         warned = self.batch.warning[ids, :, 1].any(axis=1)
         runaway = failure_mask(traj, position_limit=self.limits[0], velocity_limit=self.limits[1])
-        for i in ids[warned | runaway]:
+        for i in ids[(warned | runaway) & ~errored]:
             run.failed[i] = True
             run.reason[i] = self._warning_text(i) or "diverged: non-finite or runaway state"
+        traj[errored] = np.nan
         if commit:
-            self._commit(run, ids, traj, force, every)
+            self._commit(run, ids[~errored], traj[~errored], force[~errored], every)
         return traj, force
 
     def _commit(self, run: _Run, ids, traj: np.ndarray, force: np.ndarray, every: int) -> None:

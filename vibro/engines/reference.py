@@ -23,10 +23,13 @@ import numpy as np
 
 from vibro.engines.base import Segment, failure_mask, period
 from vibro.errors import VibroError
-from vibro.systems.base import System
+from vibro.systems.base import System, state_scale
 
 # phase advanced per check step, rad, at the region's fastest rate
 DEFAULT_RESOLUTION = 0.1
+# error bound of a section point in units of the state scale: rounding, amplified by the
+# eigenvector conditioning, and event location (points move < 1e-8 m when checks are 5x denser)
+SECTION_ERROR = 1e-9
 
 
 class ReferenceEngine:
@@ -39,6 +42,7 @@ class ReferenceEngine:
     """
 
     name = "reference"
+    lyapunov_methods = ("tangent", "benettin")
 
     def __init__(self, system: System, omega: np.ndarray, *, resolution: float = DEFAULT_RESOLUTION) -> None:
         if not 0 < resolution <= 0.5:
@@ -60,6 +64,16 @@ class ReferenceEngine:
         self.normals = np.array([sf.normal for sf in system.surfaces], dtype=float)  # (J, 4)
         self.offsets = np.array([sf.offset for sf in system.surfaces], dtype=float)  # (J,)
         self.limits = system.runaway_limits()
+
+    @property
+    def dt(self) -> np.ndarray:
+        """(n,) NaN: the solution is exact, there is no step."""
+        return np.full(len(self.omega), np.nan)
+
+    @property
+    def section_tolerance(self) -> np.ndarray:
+        """(n, 4) error bound of a section point, m and m/s (``Engine``)."""
+        return np.tile(SECTION_ERROR * state_scale(self.system), (len(self.omega), 1))
 
     def with_omega(self, omega: np.ndarray) -> ReferenceEngine:
         """The same engine and settings for other frequencies (n',)."""
@@ -84,10 +98,16 @@ class ReferenceEngine:
         return segment
 
     def advance_tangent(
-        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, tangent: np.ndarray
+        self,
+        state: np.ndarray,
+        q0: np.ndarray,
+        nq: int | np.ndarray,
+        tangent: np.ndarray,
+        *,
+        active: np.ndarray | None = None,
     ) -> tuple[Segment, np.ndarray]:
         """As ``advance`` with one sample, also carrying tangent vectors (n, 4) along."""
-        return self._run(state, q0, nq, 1, tangent=tangent, active=None)
+        return self._run(state, q0, nq, 1, tangent=tangent, active=active)
 
     # -- integration ---------------------------------------------------------------------
     def region_of(self, state: np.ndarray) -> np.ndarray:

@@ -81,12 +81,8 @@ def settled_lle(result: lyapunov.Lyapunov, omega: np.ndarray) -> np.ndarray:
     The first half lets the tangent vector align with the leading direction; for a
     stable periodic orbit this removes the O(1/t) bias of the alignment.
     """
-    m = result.running.shape[1]
-    quarter = period(omega) / 4.0
-    half = m // 2
-    total = result.running[:, -1] * m * quarter
-    first = result.running[:, half - 1] * half * quarter
-    return (total - first) / ((m - half) * quarter)
+    half = result.logs.shape[1] // 2
+    return result.logs[:, half:].mean(axis=1) / period(omega)
 
 
 def make_car_engine(

@@ -58,9 +58,10 @@ class System(Protocol):
     def forcing_actuators(self) -> tuple[str, ...]: ...
 
     def mujoco_impact_force(
-        self, options: ModelOptions, state: np.ndarray, qfrc_constraint: np.ndarray
+        self, options: ModelOptions, step_start: np.ndarray, qfrc_constraint: np.ndarray
     ) -> np.ndarray:
-        """(m, s) impact force in a MuJoCo run from states (m, s, 4) and qfrc_constraint."""
+        """(m, s) impact force of s MuJoCo steps, from the states at their starts (m, s, 4) and
+        their qfrc_constraint (m, s, nv), which mj_step computes at the step's start."""
         ...
 
     def impact_gap(self, state: np.ndarray) -> np.ndarray:
@@ -73,3 +74,23 @@ class System(Protocol):
     def runaway_limits(self) -> tuple[float, float]:
         """(position m, velocity m/s) beyond which a run counts as diverged."""
         ...
+
+
+def free_rate(system: System) -> float:
+    """The fastest rate of the impact-free (region 0) dynamics, max |eigenvalue|, 1/s."""
+    return float(np.abs(np.linalg.eigvals(system.generators(1.0)[0, :4, :4])).max())
+
+
+def state_scale(system: System) -> np.ndarray:
+    """(4,) typical magnitudes of (q1, q1', q2, q2'), m and m/s: tolerances scale with them.
+
+    The length is the largest static deflection under the forcing amplitudes (the paper's
+    oscillator: 0.029 m, the quarter car: its road amplitude), or the largest switching
+    offset if the system is unforced; velocities are that length times ``free_rate``.
+    """
+    g = system.generators(1.0)[0]
+    static = np.linalg.lstsq(g[:4, :4], -g[:4, 4] - g[:4, 6], rcond=None)[0]
+    length = float(np.abs(static[0::2]).max())
+    if not length > 0:
+        length = max((abs(s.offset) for s in system.surfaces), default=1.0) or 1.0
+    return np.array([length, length * free_rate(system)] * 2)

@@ -99,10 +99,10 @@ class VibroImpact:
         return compile_spec(spec, options)
 
     def mujoco_impact_force(
-        self, options: ModelOptions, state: np.ndarray, qfrc_constraint: np.ndarray
+        self, options: ModelOptions, step_start: np.ndarray, qfrc_constraint: np.ndarray
     ) -> np.ndarray:
-        if options.obstacle == "spring":  # the tendon spring's own law
-            return self.impact_force(state)
+        if options.obstacle == "spring":  # the tendon spring's own law, at the step's start
+            return self.impact_force(step_start)
         return -qfrc_constraint[..., 1]
 
     def _write(self, spec: mujoco.MjSpec, options: ModelOptions) -> None:
