@@ -143,7 +143,7 @@ def at_20():
         ("mujoco", MujocoEngine(QuarterCar(), omega), lyapunov.benettin),
     ]:
         sec = stroboscopic(engine, np.zeros(4), transient=20, periods=6)
-        out[name] = sec, method(engine, sec.points[:, -1], sec.q0 + 24, 160)
+        out[name] = sec, method(engine, sec.points[:, -1], sec.q0 + 24, 400)
     return out
 
 
@@ -168,8 +168,8 @@ def test_negative_lle_at_20_mps(at_20):
     )
     floquet = np.log(np.abs(np.linalg.eigvals(monodromy)).max()) * omega / (2 * np.pi)
     assert floquet == pytest.approx(-2.6173, abs=1e-4)  # measured; a complex pair of multipliers
-    # over 40 s the complex pair makes the norm oscillate: measured -2.6096 (tangent) and
-    # -2.6057 (Benettin, MuJoCo), biased by O(1) / 40 s
+    # the complex pair makes the per-period growth oscillate, an O(1) / t bias: +-0.04 1/s
+    # over 40 s; over 100 s measured -2.6177 (tangent) and -2.6178 (Benettin, MuJoCo)
     assert abs(ref.lle[0] - floquet) < 0.02
     assert abs(mj.lle[0] - ref.lle[0]) < 0.01
 

@@ -110,12 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=20,
         help="forcing periods kept, one section point each (default: 20)",
     )
-    sim.add_argument(
-        "--dt",
-        type=_number,
-        default=1e-4,
-        help="MuJoCo target timestep, s; the largest T/N below it is used (default: 1e-4)",
-    )
+    cli_sweep.add_stepping_args(sim, _number)
     sim.add_argument(
         "--integrator", default="Euler", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)"
     )
@@ -159,12 +154,14 @@ def run_simulate(args: argparse.Namespace) -> int:
         if args.system != "quarter-car":
             raise VibroError(f"speed: only for --system quarter-car; {args.system} takes --omega")
         omega = speed_to_omega(args.speed, params.L)
+    dt, coarse_dt = cli_sweep.stepping(args.system, args.dt, args.coarse_dt)
     config = RunConfig(
         system=args.system,
         engine=args.engine,
         omega=omega,
         params=params,
-        model=ModelOptions(obstacle=args.obstacle, timestep=args.dt, integrator=args.integrator),
+        model=ModelOptions(obstacle=args.obstacle, timestep=dt, integrator=args.integrator),
+        coarse_dt=coarse_dt,
         obstacle_force=args.obstacle_force,
         transient=args.transient,
         periods=args.periods,

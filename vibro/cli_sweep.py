@@ -22,6 +22,7 @@ from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES
 from vibro.simulate import SYSTEM_TYPES, SYSTEMS, RunConfig
 from vibro.sweep import SweepConfig, parse_range, run_sweep
+from vibro.systems import SYSTEMS as SYSTEM_CLASSES
 
 # sweep defaults; coarse_dt "auto" = impact-refined stepping for MuJoCo vibro-impact sweeps
 DEFAULTS: dict[str, Any] = {
@@ -44,10 +45,6 @@ DEFAULTS: dict[str, Any] = {
     "initial_state": [0.0, 0.0, 0.0, 0.0],
     "out": "sweep.npz",
 }
-# s; MuJoCo steps for vibro-impact sweeps: Euler at 2.5e-5 around impacts, RK4 at 2e-3 in free
-# flight (see vibro.figures and scripts/bench_sweep.py); other systems step at 1e-4 throughout
-AUTO_DT = {"vibro-impact": 2.5e-5}
-AUTO_COARSE_DT = {"vibro-impact": 2e-3}
 
 
 def add_parsers(sub, number, integer, state) -> None:
@@ -71,14 +68,7 @@ def add_parsers(sub, number, integer, state) -> None:
     )
     sw.add_argument("--transient", type=number, help="seconds discarded at most (default: 150)")
     sw.add_argument("--periods", type=integer, help="section points kept at most (default: 100)")
-    sw.add_argument(
-        "--dt", type=number, help="MuJoCo timestep, s (default: 2.5e-5 for vibro-impact, 1e-4 otherwise)"
-    )
-    sw.add_argument(
-        "--coarse-dt",
-        help="MuJoCo free-flight timestep for impact-refined stepping, s, or 'none' "
-        f"(default: {AUTO_COARSE_DT['vibro-impact']:g} for vibro-impact, none otherwise)",
-    )
+    add_stepping_args(sw, number)
     sw.add_argument("--integrator", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)")
     sw.add_argument("--lyapunov", action=argparse.BooleanOptionalAction, help="compute the LLE per point")
     sw.add_argument(
@@ -104,6 +94,29 @@ def add_parsers(sub, number, integer, state) -> None:
     fig.add_argument("--quick", action="store_true", help="coarse grids and short runs (a smoke test)")
     fig.add_argument("--rrd", type=Path, help="also log the bifurcation diagrams for the Rerun viewer")
     fig.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def add_stepping_args(parser: argparse.ArgumentParser, number) -> None:
+    """--dt and --coarse-dt, whose defaults are the system's ``mujoco_stepping``."""
+    parser.add_argument(
+        "--dt", type=number, help="MuJoCo timestep, s (default: the system's; 2.5e-5 for vibro-impact)"
+    )
+    parser.add_argument(
+        "--coarse-dt",
+        help="MuJoCo free-flight timestep for impact-refined stepping, s, or 'none' "
+        "(default: the system's; 2e-3 for vibro-impact, none for the quarter car)",
+    )
+
+
+def stepping(system: str, dt: Any, coarse: Any) -> tuple[float, float | None]:
+    """(dt, coarse dt) from option values, "auto" or None taking the system's ``mujoco_stepping``."""
+    default_dt, default_coarse = SYSTEM_CLASSES[system].mujoco_stepping
+    dt = default_dt if dt in (None, "auto") else _float(str(dt), "dt")
+    if coarse in (None, "auto"):
+        coarse = default_coarse
+    elif isinstance(coarse, str):
+        coarse = None if coarse.lower() == "none" else _float(coarse, "coarse-dt")
+    return dt, coarse
 
 
 def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]:
@@ -160,14 +173,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
     else:
         raise VibroError("omega: give --omega start:stop:step (or --speed for the quarter car)")
 
-    dt = merged["dt"]
-    if dt == "auto":
-        dt = AUTO_DT.get(system, 1e-4)
-    coarse = merged["coarse_dt"]
-    if coarse == "auto":
-        coarse = AUTO_COARSE_DT.get(system) if merged["engine"] == "mujoco" else None
-    elif isinstance(coarse, str):
-        coarse = None if coarse.lower() == "none" else _float(coarse, "coarse-dt")
+    dt, coarse = stepping(system, merged["dt"], merged["coarse_dt"])
     state = merged["initial_state"]
     if not (isinstance(state, (list, tuple)) and all(isinstance(v, (int, float)) for v in state)):
         raise VibroError(f"initial-state: expected 4 numbers, got {state!r}")

@@ -6,6 +6,7 @@ configuration matches, resumed when they were interrupted.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -26,13 +27,11 @@ from vibro.plots.paper import (
 )
 from vibro.simulate import RunConfig, make_engine
 from vibro.sweep import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
+from vibro.systems import VibroImpact
 
 PAPER_OMEGA = "0.5:7:0.02"  # the seed's grid, 326 values
-# MuJoCo steps of the sweeps: Euler at FINE_DT around impacts, RK4 at COARSE_DT in free flight.
-# FINE_DT: at 1e-4 the LLE of orbits with a grazing impact (omega ~ 6) depends on the step
-# (-0.13 at 1e-4, +0.72 at 9.7e-5 1/s); from 2.5e-5 down it is negative, as in the exact solution.
-FINE_DT = 2.5e-5
-COARSE_DT = 2e-3
+# MuJoCo steps of the sweeps: Euler at FINE_DT around impacts, RK4 at COARSE_DT in free flight
+FINE_DT, COARSE_DT = VibroImpact.mujoco_stepping
 SECTION_POINTS = 200  # points of the section panels in figs. 4-7 (periodic orbits stop at 32)
 DENSE_PERIODS = 12  # periods of trajectory drawn in the attractor panels
 
@@ -76,7 +75,7 @@ def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool
     omega = np.array(omegas)
     points = 40 if quick else SECTION_POINTS
     coarse = engine_name == "mujoco"
-    engine: Engine = make_engine(run, omega, coarse_dt=COARSE_DT if coarse else None)
+    engine: Engine = make_engine(dataclasses.replace(run, coarse_dt=COARSE_DT if coarse else None), omega)
     orbits = orbit_points(
         engine, np.zeros(4), transient=run.transient, periods=points, lyapunov=True, min_points=32
     )

@@ -54,6 +54,7 @@ def stroboscopic(
     transient: float,
     periods: int,
     samples_per_period: int = 1,
+    transient_engine: Engine | None = None,
 ) -> Section:
     """Run from t = 0 past ``transient`` s to a section, then keep ``periods`` periods.
 
@@ -63,11 +64,14 @@ def stroboscopic(
       transient: seconds to discard (rounded up to the next section time).
       periods: section points to keep.
       samples_per_period: samples of the kept trajectory per period (1: points only).
+      transient_engine: the engine (same frequencies) of the transient, if not ``engine``.
     """
     omega = engine.omega
     n = len(omega)
     q0 = first_section(omega, transient)
-    settle = engine.advance(np.broadcast_to(state0, (n, 4)), np.zeros(n, dtype=np.int64), q0)
+    settle = (transient_engine or engine).advance(
+        np.broadcast_to(state0, (n, 4)), np.zeros(n, dtype=np.int64), q0
+    )
     kept = engine.advance(settle.last, q0, 4 * periods, samples=periods * samples_per_period)
     points = kept.state[:, samples_per_period - 1 :: samples_per_period]
     t = kept.t[:, samples_per_period - 1 :: samples_per_period]

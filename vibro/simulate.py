@@ -44,6 +44,9 @@ class RunConfig:
     sample_dt: spacing of the kept trajectory samples, s (rounded to T / 4m).
     lyapunov_time: seconds over which the LLE is averaged, 0 for no LLE.
     params: the system's parameter class (``SYSTEM_TYPES``); None for its defaults.
+    coarse_dt: MuJoCo's free-flight step for impact-refined stepping (``MujocoEngine``), s, of
+      the transient and the LLE (the sweeps' stepping); the sampled kept part is stepped at
+      model.timestep throughout, so that every impact is sampled densely. None: dt throughout.
     """
 
     system: str = "vibro-impact"
@@ -51,6 +54,7 @@ class RunConfig:
     omega: float = 1.3
     params: VibroImpactParams | QuarterCarParams | None = None
     model: ModelOptions = field(default_factory=ModelOptions)
+    coarse_dt: float | None = None
     obstacle_force: str = "offset"
     transient: float = 150.0
     periods: int = 20
@@ -75,6 +79,12 @@ class RunConfig:
         _positive("sample-dt", self.sample_dt, "s")
         _nonnegative("transient", self.transient, "s")
         _nonnegative("lyapunov-time", self.lyapunov_time, "s")
+        if self.coarse_dt is not None and not (
+            isinstance(self.coarse_dt, (int, float))
+            and math.isfinite(self.coarse_dt)
+            and self.coarse_dt >= self.model.timestep
+        ):
+            raise VibroError(f"coarse-dt: must be >= dt = {self.model.timestep:g} s, got {self.coarse_dt}")
         if isinstance(self.periods, bool) or not isinstance(self.periods, int) or self.periods < 1:
             raise VibroError(f"periods: must be an integer >= 1, got {self.periods!r}")
         if len(self.initial_state) != 4 or not all(map(math.isfinite, self.initial_state)):
@@ -171,14 +181,10 @@ def make_engine(
     omega: np.ndarray,
     *,
     samples_per_period: int = 4,
-    coarse_dt: float | None = None,
     nthread: int = 0,
 ) -> Engine:
-    """The engine ``config`` names, for frequencies omega (n,).
-
-    coarse_dt and nthread apply to MuJoCo: impact-refined stepping (``MujocoEngine``)
-    and its batch threads (0: all cores).
-    """
+    """The engine ``config`` names, for frequencies omega (n,); nthread: MuJoCo's batch threads
+    (0: all cores)."""
     system = SYSTEM_TYPES[config.system][1](config)
     if config.engine == "reference":
         return ReferenceEngine(system, omega)
@@ -187,7 +193,7 @@ def make_engine(
         omega,
         options=config.model,
         samples_per_period=samples_per_period,
-        coarse_dt=coarse_dt,
+        coarse_dt=config.coarse_dt,
         model_path=config.model_path,
         nthread=nthread,
     )
@@ -202,10 +208,16 @@ def simulate(config: RunConfig) -> RunResult:
     dt = config.model.timestep
     stride = max(1, round(config.sample_dt / dt))
     spp = 4 * math.ceil(T / (4 * stride * dt))
-    engine = make_engine(config, omega, samples_per_period=spp)
+    engine = make_engine(dataclasses.replace(config, coarse_dt=None), omega, samples_per_period=spp)
+    refined = make_engine(config, omega)  # the transient and the LLE
     state0 = np.array(config.initial_state, dtype=float)
     sec = stroboscopic(
-        engine, state0, transient=config.transient, periods=config.periods, samples_per_period=spp
+        engine,
+        state0,
+        transient=config.transient,
+        periods=config.periods,
+        samples_per_period=spp,
+        transient_engine=refined,
     )
     traj = sec.trajectory
     failed, reason = bool(sec.failed[0]), str(sec.reason[0])
@@ -214,7 +226,7 @@ def simulate(config: RunConfig) -> RunResult:
         periods = max(1, math.ceil(config.lyapunov_time / T))
         q_end = sec.q0 + 4 * config.periods
         method = config.lyapunov_method or None
-        result = lyapunov.lyapunov(engine, sec.points[:, -1], q_end, periods, method=method)
+        result = lyapunov.lyapunov(refined, sec.points[:, -1], q_end, periods, method=method)
         running = result.running[0]
         if result.failed[0]:
             failed, reason = True, str(result.reason[0])

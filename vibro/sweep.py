@@ -393,7 +393,9 @@ def _run_chunk(config, run, result, row, cols, bar) -> None:
     omega = np.asarray(config.omega)[cols]
     index = (row, cols) if row is not None else (cols,)
     try:
-        engine = make_engine(run, omega, coarse_dt=config.coarse_dt, nthread=config.nthread)
+        engine = make_engine(
+            dataclasses.replace(run, coarse_dt=config.coarse_dt), omega, nthread=config.nthread
+        )
     except VibroError as exc:
         result.status[index] = "error"
         result.message[index] = str(exc)

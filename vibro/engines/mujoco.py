@@ -275,7 +275,7 @@ class MujocoEngine:
             errored = np.isin(ids, exc.ids)
             for i in ids[errored]:
                 run.failed[i] = True
-                run.reason[i] = "MuJoCo error: " + " ".join(self.batch.error(int(i)).split())
+                run.reason[i] = "MuJoCo error: " + " ".join((self.batch.error(int(i)) or str(exc)).split())
         traj = np.empty((ids.size, nstep, 4))
         traj[..., 0::2], traj[..., 1::2] = rec["qpos"], rec["qvel"]
         step_start = np.concatenate([start[:, None], traj[:, :-1]], axis=1)

@@ -34,6 +34,8 @@ class System(Protocol):
     name: str
     state_labels: tuple[str, str, str, str]
     surfaces: tuple[Surface, ...]
+    # MuJoCo's default (dt, coarse dt or None) for this system, s: the stepping its sweeps trust
+    mujoco_stepping: tuple[float, float | None]
 
     def generators(self, omega: float) -> np.ndarray:
         """(2**len(surfaces), 7, 7) generators G of z' = G z, z = (s, sin wt, cos wt, 1).
