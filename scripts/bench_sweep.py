@@ -22,7 +22,6 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
-from vibro.cli_sweep import AUTO_COARSE_DT, AUTO_DT
 from vibro.engines import MujocoEngine
 from vibro.figures import paper_sweep
 from vibro.models import ModelOptions
@@ -109,9 +108,8 @@ def main() -> None:
         if t == 1:
             single = wall
     print(f"   driver thread speed-up: {single / wall:.2f}x")
-    wall, rate = sweep_driver(
-        omega, nthread=0, coarse_dt=AUTO_COARSE_DT["vibro-impact"], dt=AUTO_DT["vibro-impact"]
-    )
+    fine_dt, coarse_dt = VibroImpact.mujoco_stepping
+    wall, rate = sweep_driver(omega, nthread=0, coarse_dt=coarse_dt, dt=fine_dt)
     print(
         f"   impact-refined (dt=2.5e-5 at impacts, RK4 2e-3 free): {wall:.1f} s, "
         f"{rate / 1e6:.2f} M equivalent dt=2.5e-5 steps/s ({rate / raw[2]:.1f}x raw)"

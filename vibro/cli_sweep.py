@@ -21,7 +21,7 @@ from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES
 from vibro.simulate import SYSTEM_TYPES, SYSTEMS, RunConfig
-from vibro.sweep import SweepConfig, parse_range, run_sweep
+from vibro.sweep import EARLY_STOP_RTOL, SweepConfig, parse_range, run_sweep
 from vibro.systems import SYSTEMS as SYSTEM_CLASSES
 
 # sweep defaults; coarse_dt "auto" = impact-refined stepping for MuJoCo vibro-impact sweeps
@@ -37,7 +37,7 @@ DEFAULTS: dict[str, Any] = {
     "integrator": "Euler",
     "lyapunov": False,
     "early_stop": True,
-    "tol": 1e-9,
+    "tol": EARLY_STOP_RTOL,
     "min_points": 8,
     "min_time": 30.0,
     "chunk": 64,
@@ -76,7 +76,11 @@ def add_parsers(sub, number, integer, state) -> None:
         action=argparse.BooleanOptionalAction,
         help="stop runs whose section points have become periodic (default: on)",
     )
-    sw.add_argument("--tol", type=number, help="early-stop periodicity tolerance, m and m/s (default: 1e-9)")
+    sw.add_argument(
+        "--tol",
+        type=number,
+        help=f"early-stop tolerance, a fraction of the state scale (default: {EARLY_STOP_RTOL:g})",
+    )
     sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 8)")
     sw.add_argument("--min-time", type=number, help="seconds kept before an early stop (default: 30)")
     sw.add_argument("--chunk", type=integer, help="frequencies per batch (default: 64)")
