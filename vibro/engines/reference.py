@@ -6,10 +6,14 @@ homogeneous, z' = G z with a constant 7 x 7 generator G, so
 
     z(t + s) = Re(V exp(L s) V^-1) z(t),      G = V diag(L) V^-1,
 
-is exact for any s. A switch (x2 = B) is located as an event by safeguarded
-Newton on that closed form; steps inside a region only bound the spacing of
-the event checks (at most one extremum of a surface function per step), never
-the accuracy.
+is exact for any s. Each surface function g(s) = +-(n . x(s) - offset) is then a
+sum of modes, Re sum_k c_k exp(lam_k s). An interval is skipped in one step when
+a rigorous bound (samples, slopes and the modes' bound on |g''|) proves g < 0 on
+all of it; where the bound proves one transversal crossing, the switch is
+located by safeguarded Newton on the closed form. Only intervals the bound
+cannot decide (near-grazing) are checked step by step, at most ``resolution``
+rad of the fastest mode per step (at most one extremum of g per step), as a
+plain event search. Steps never limit the accuracy.
 
 The tangent (variational) flow uses the same propagator on (dx, 0, 0, 0); at a
 switch it is mapped by the saltation matrix S = I + (f+ - f-) n^T / (n^T f-),
@@ -25,8 +29,14 @@ from vibro.engines.base import Segment, failure_mask, period
 from vibro.errors import VibroError
 from vibro.systems.base import System
 
-# phase advanced per check step, rad, at the region's fastest rate
+# phase advanced per event-check step, rad, at the region's fastest rate
 DEFAULT_RESOLUTION = 0.1
+# sub-intervals, each with its own bound, of an interval tried in one step
+SUBDIVISIONS = 32
+# event-check steps tried first in a region just entered
+STEPS_AFTER_SWITCH = 32
+# relative rounding allowance of a mode sum evaluated in double precision
+ROUNDING = 1e-14
 
 
 class ReferenceEngine:
@@ -35,17 +45,29 @@ class ReferenceEngine:
     Args:
       system: the system (parameters, regions, switching surfaces).
       omega: (n,) excitation frequencies, rad/s.
-      resolution: phase per event-check step, rad; smaller only adds checks.
+      resolution: phase per event-check step where the bound cannot decide, rad;
+        smaller only adds checks.
+      skip_clear: step over intervals proven free of switches; False checks events at
+        every resolution step instead (slow, the plain event search, for cross-checks).
     """
 
     name = "reference"
+    lyapunov_methods = ("tangent", "benettin")
 
-    def __init__(self, system: System, omega: np.ndarray, *, resolution: float = DEFAULT_RESOLUTION) -> None:
+    def __init__(
+        self,
+        system: System,
+        omega: np.ndarray,
+        *,
+        resolution: float = DEFAULT_RESOLUTION,
+        skip_clear: bool = True,
+    ) -> None:
         if not 0 < resolution <= 0.5:
             raise VibroError(f"resolution: must be in (0, 0.5] rad, got {resolution}")
         self.system = system
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
         self.resolution = resolution
+        self.skip_clear = skip_clear
         self.generator = np.stack([system.generators(w) for w in self.omega])  # (n, R, 7, 7)
         self.eigval, self.eigvec = np.linalg.eig(self.generator)
         cond = np.linalg.cond(self.eigvec)
@@ -60,10 +82,23 @@ class ReferenceEngine:
         self.normals = np.array([sf.normal for sf in system.surfaces], dtype=float)  # (J, 4)
         self.offsets = np.array([sf.offset for sf in system.surfaces], dtype=float)  # (J,)
         self.limits = system.runaway_limits()
+        self.bits = 1 << np.arange(len(self.offsets))  # (J,)
+        # surface functions g = sign (n . x - offset), > 0 once the state leaves region r
+        sign = np.where(np.arange(self.generator.shape[1])[:, None] & self.bits, -1.0, 1.0)  # (R, J)
+        self.surface_offsets = sign * self.offsets  # (R, J) m
+        # g(s) = Re sum_k surface_modes[..., k] coef_k exp(eigval_k s) - surface_offsets
+        self.surface_modes = sign[:, :, None] * np.einsum(
+            "jd,nrdk->nrjk", self.normals, self.eigvec[:, :, :4]
+        )
+
+    @property
+    def dt(self) -> np.ndarray:
+        """(n,) NaN: an exact engine has no time step."""
+        return np.full(len(self.omega), np.nan)
 
     def with_omega(self, omega: np.ndarray) -> ReferenceEngine:
         """The same engine and settings for other frequencies (n',)."""
-        return ReferenceEngine(self.system, omega, resolution=self.resolution)
+        return ReferenceEngine(self.system, omega, resolution=self.resolution, skip_clear=self.skip_clear)
 
     def twins(self) -> ReferenceEngine:
         """Each frequency twice, (2n,), for two-trajectory methods (the solution is exact)."""
@@ -84,16 +119,25 @@ class ReferenceEngine:
         return segment
 
     def advance_tangent(
-        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, tangent: np.ndarray
+        self,
+        state: np.ndarray,
+        q0: np.ndarray,
+        nq: int | np.ndarray,
+        tangent: np.ndarray,
+        *,
+        active: np.ndarray | None = None,
     ) -> tuple[Segment, np.ndarray]:
-        """As ``advance`` with one sample, also carrying tangent vectors (n, 4) along."""
-        return self._run(state, q0, nq, 1, tangent=tangent, active=None)
+        """As ``advance`` with one sample, also carrying tangent vectors (n, 4) along.
+
+        Inactive simulations keep their state and tangent.
+        """
+        return self._run(state, q0, nq, 1, tangent=tangent, active=active)
 
     # -- integration ---------------------------------------------------------------------
     def region_of(self, state: np.ndarray) -> np.ndarray:
         """(n,) region index of states (n, 4): bit j set beyond surface j."""
         beyond = state @ self.normals.T > self.offsets
-        return (beyond * (1 << np.arange(len(self.offsets)))).sum(axis=-1)
+        return (beyond * self.bits).sum(axis=-1)
 
     def _run(self, state, q0, nq, samples, tangent, active):
         n = len(self.omega)
@@ -110,13 +154,13 @@ class ReferenceEngine:
         if tangent is not None:
             z[:, :4, 1] = tangent
         t = t0.copy()
+        span = np.full(n, np.inf)  # longest interval to try next, s
         region = self.region_of(np.nan_to_num(state))
         out = np.full((n, samples, 4), np.nan)
         done = np.zeros(n, dtype=int)  # samples recorded per simulation
         failed = ~np.isfinite(state).all(axis=1)
         reason = np.where(failed, "non-finite initial state", "").astype(object)
         rows = np.arange(n)
-        bits = 1 << np.arange(len(self.offsets))
         idle = np.zeros(n, dtype=bool) if active is None else ~np.asarray(active, dtype=bool)
         out[idle] = state[idle, None]
         while True:
@@ -125,31 +169,22 @@ class ReferenceEngine:
                 break
             reg = region[act]
             target = targets[act, done[act]]
-            tau = np.minimum(self.step[act, reg], target - t[act])
-            z_old = z[act]
-            z_new = self._flow(act, reg, z_old, tau)
-            # leaving a region: a surface function changes sign, or turns back inside the step
-            sign = np.where(reg[:, None] & bits, -1.0, 1.0)  # (m, J): + where below surface j
-            g_new = sign * (z_new[:, :4, 0] @ self.normals.T - self.offsets)
-            slope_old = sign * (self._rate(act, reg, z_old) @ self.normals.T)
-            slope_new = sign * (self._rate(act, reg, z_new) @ self.normals.T)
-            suspect = ((g_new > 0) | ((slope_old > 0) & (slope_new < 0))).any(axis=1)
-            for j in np.flatnonzero(suspect):
-                i = act[j]
-                hit = self._event(i, region[i], z_old[j, :, 0], tau[j])
-                if hit is None:
-                    continue
-                s, surface = hit
-                one = np.array([i])
-                z_new[j] = self._flow(one, np.array([region[i]]), z_old[j][None], np.array([s]))[0]
-                new_region = region[i] ^ bits[surface]
+            limit = span[act] if self.skip_clear else self.step[act, reg]
+            tau = np.minimum(limit, target - t[act])
+            lam = self.eigval[act, reg]  # (m, 7)
+            coef = self.eigvec_inv[act, reg] @ z[act]  # (m, 7, ncol) modal coefficients
+            modes = self.surface_modes[act, reg] * coef[:, None, :, 0]  # (m, J, 7)
+            advance, surface, span[act] = self._plan(act, reg, lam, modes, tau)
+            z_new = (self.eigvec[act, reg] @ (coef * np.exp(lam * advance[:, None])[:, :, None])).real
+            hit = np.flatnonzero(surface >= 0)
+            if hit.size:
+                new_region = reg[hit] ^ self.bits[surface[hit]]
                 if tangent is not None:
-                    salt = self._saltation(i, region[i], new_region, surface, z_new[j, :, 0])
-                    z_new[j, :4, 1] = salt @ z_new[j, :4, 1]
-                region[i] = new_region
-                tau[j] = s
-            reached = tau >= target - t[act]
-            t[act] = np.where(reached, target, t[act] + tau)
+                    salt = self._saltation(act[hit], reg[hit], new_region, surface[hit], z_new[hit, :, 0])
+                    z_new[hit, :4, 1] = np.einsum("mij,mj->mi", salt, z_new[hit, :4, 1])
+                region[act[hit]] = new_region
+            reached = advance >= target - t[act]
+            t[act] = np.where(reached, target, t[act] + advance)
             z[act] = z_new
             hit_rows = act[reached]
             if hit_rows.size:
@@ -157,6 +192,7 @@ class ReferenceEngine:
                 z[hit_rows, 4, 0], z[hit_rows, 5, 0] = np.sin(w), np.cos(w)  # no phase drift
                 out[hit_rows, done[hit_rows]] = z[hit_rows, :4, 0]
                 done[hit_rows] += 1
+                span[hit_rows] = np.inf
             bad = failure_mask(
                 z_new[:, :4, :1].transpose(0, 2, 1),
                 position_limit=self.limits[0],
@@ -175,81 +211,155 @@ class ReferenceEngine:
         )
         return seg, (z[:, :4, 1] if tangent is not None else None)
 
-    def _flow(self, idx, reg, z, tau):
-        """z (m, 7, k) advanced by tau (m,) s in regions reg (m,) of simulations idx."""
-        coef = np.einsum("mij,mjk->mik", self.eigvec_inv[idx, reg], z.astype(complex))
-        coef *= np.exp(self.eigval[idx, reg] * tau[:, None])[:, :, None]
-        return np.einsum("mij,mjk->mik", self.eigvec[idx, reg], coef).real
+    def _plan(self, act, reg, lam, modes, tau):
+        """One step of m simulations over at most tau (m,) s from their current states.
 
-    def _rate(self, idx, reg, z):
-        """(m, 4) time derivative of the states in z (m, 7, k)."""
-        return np.einsum("mij,mj->mi", self.generator[idx, reg, :4], z[:, :, 0])
-
-    def _event(self, i: int, reg: int, z0: np.ndarray, tau: float) -> tuple[float, int] | None:
-        """Earliest (time in (0, tau], surface) at which the state leaves region reg, or None."""
-        lam, vec = self.eigval[i, reg], self.eigvec[i, reg]
-        coef = self.eigvec_inv[i, reg] @ z0
-        best = None
-        for j, (normal, offset) in enumerate(zip(self.normals, self.offsets, strict=True)):
-            sign = -1.0 if (reg >> j) & 1 else 1.0  # sign * (n . s - offset) > 0: leaving
-            row = sign * (normal @ vec[:4])  # (7,) complex
-
-            def g(s: float, row=row, offset=sign * offset) -> tuple[float, float]:
-                e = np.exp(lam * s) * coef
-                return (row @ e).real - offset, (row @ (lam * e)).real
-
-            def turning(s: float, row=row) -> tuple[float, float]:  # > 0 once g turns back
-                e = np.exp(lam * s) * coef
-                return -(row @ (lam * e)).real, -(row @ (lam * lam * e)).real
-
-            s = _first_crossing(g, turning, tau)
-            if s is not None and (best is None or s < best[0]):
-                best = (s, j)
-        return best
-
-    def _saltation(self, i: int, reg: int, new_reg: int, surface: int, z: np.ndarray) -> np.ndarray:
-        """4 x 4 saltation matrix I + (f+ - f-) n^T / (n . f-) at augmented state z (7,)."""
-        f_minus = self.generator[i, reg, :4] @ z
-        f_plus = self.generator[i, new_reg, :4] @ z
-        normal = self.normals[surface]
-        return np.eye(4) + np.outer(f_plus - f_minus, normal) / (normal @ f_minus)
-
-
-def _first_crossing(g, turning, tau: float) -> float | None:
-    """First root in (0, tau] of g (value, slope), g(0) <= 0, with at most one extremum."""
-    if g(tau)[0] > 0:
-        return _root(g, 0.0, tau)
-    # both ends inside: leaving happens only around an extremum inside the step
-    if not (g(0.0)[1] > 0 > g(tau)[1]):
-        return None
-    s_peak = _root(turning, 0.0, tau)
-    if g(s_peak)[0] <= 0:
-        return None
-    return _root(g, 0.0, s_peak)
-
-
-def _root(fun, a: float, b: float) -> float:
-    """Root of fun on [a, b] with fun(a) <= 0 < fun(b): Newton safeguarded by bisection.
-
-    fun returns (value, derivative). Returns a point on the positive side, so the
-    state there is already in the new region.
-    """
-    for _ in range(100):
-        mid = 0.5 * (a + b)
-        value, slope = fun(mid)
-        if value > 0:
-            b = mid
+        lam: (m, 7) eigenvalues, 1/s; modes: (m, J, 7) mode weights of the surface functions.
+        Returns the time to advance (m,) s, the surface crossed at its end (m,) (-1: none)
+        and the longest interval to try next (m,) s.
+        """
+        m, n_surf = modes.shape[:2]
+        offset = self.surface_offsets[reg]  # (m, J)
+        parts = SUBDIVISIONS if self.skip_clear else 1
+        s = tau[:, None] * (np.arange(parts + 1) / parts)  # (m, K+1) sample times
+        h = tau / parts  # (m,) sub-interval length
+        terms = modes[:, :, None, :] * np.exp(lam[:, None, :] * s[:, :, None])[:, None]  # (m, J, K+1, 7)
+        g = terms.sum(axis=-1).real - offset[..., None]  # (m, J, K+1) m
+        slope = (terms * lam[:, None, None, :]).sum(axis=-1).real  # (m, J, K+1) m/s
+        rows = np.arange(m)
+        if self.skip_clear:
+            clear, crossing = _classify(terms, g, slope, lam, offset, h)
+            first = np.where(clear.all(axis=-1), parts, np.argmin(clear, axis=-1))  # (m, J)
+            part = first.min(axis=1)  # (m,) first sub-interval not proven clear
+            open_ = part < parts
+            part = np.minimum(part, parts - 1)
+            undecided = first == part[:, None]
+            located = open_ & (~undecided | crossing[rows, :, part]).all(axis=1)
         else:
-            a = mid
-        # a Newton step from the better end, kept only if it stays inside the bracket
-        if slope != 0:
-            guess = mid - value / slope
-            if a < guess < b:
-                value_guess, _ = fun(guess)
-                if value_guess > 0:
-                    b = guess
-                else:
-                    a = guess
-        if b - a <= 4e-16 * max(1.0, abs(b)):
+            open_ = np.ones(m, dtype=bool)
+            part = np.zeros(m, dtype=int)
+            undecided = np.ones((m, n_surf), dtype=bool)
+            located = np.zeros(m, dtype=bool)
+        fine = h <= self.step[act, reg] * (1 + 1e-9)
+        search = open_ & ~located & fine
+        zoom = open_ & ~located & ~fine
+        lo, hi = s[rows, part], s[rows, part + 1]
+        advance = np.where(open_, np.where(zoom, lo, hi), tau)
+        next_span = np.where(zoom, h, np.where(search, tau, np.inf))
+
+        # switch times per (simulation, surface): a located crossing, or the plain event search
+        g_end = g[rows, :, part + 1]  # (m, J)
+        slope_lo, slope_hi = slope[rows, :, part], slope[rows, :, part + 1]
+        bracket = (located[:, None] & undecided) | (search[:, None] & (g_end > 0))
+        turning = search[:, None] & ~(g_end > 0) & (slope_lo > 0) & (slope_hi < 0)
+        lam_pair = np.broadcast_to(lam[:, None], modes.shape)
+        end = np.broadcast_to(hi[:, None], (m, n_surf)).copy()  # upper end of each bracket
+        if turning.any():
+            # leaving only around the extremum: the root of -g', then g must be > 0 there
+            w = -modes[turning] * lam_pair[turning]
+            peak = _root(w, lam_pair[turning], np.zeros(w.shape[0]), lo[turning.nonzero()[0]], end[turning])
+            terms_peak = modes[turning] * np.exp(lam_pair[turning] * peak[:, None])
+            beyond = terms_peak.sum(axis=-1).real - offset[turning] > 0
+            end[turning] = peak
+            bracket[turning] = beyond
+        switch = np.full((m, n_surf), np.inf)
+        if bracket.any():
+            pair_rows = bracket.nonzero()[0]
+            switch[bracket] = _root(
+                modes[bracket], lam_pair[bracket], offset[bracket], lo[pair_rows], end[bracket]
+            )
+        surface = np.argmin(switch, axis=1)
+        first_switch = switch[rows, surface]
+        switched = np.isfinite(first_switch)
+        advance = np.where(switched, first_switch, advance)
+        # a new region starts with the surface just crossed at g = 0: try about one of its fastest cycles
+        entered = np.where(switched, reg ^ self.bits[surface], reg)
+        next_span = np.where(switched, STEPS_AFTER_SWITCH * self.step[act, entered], next_span)
+        return advance, np.where(switched, surface, -1), next_span
+
+    def _saltation(self, i, reg, new_reg, surface, z) -> np.ndarray:
+        """Saltation matrices I + (f+ - f-) n^T / (n . f-), (..., 4, 4), at augmented states z (..., 7).
+
+        i, reg, new_reg, surface: simulation, regions before and after, surface crossed (scalars or (...)).
+        """
+        f_minus = np.einsum("...ij,...j->...i", self.generator[i, reg, :4], z)
+        f_plus = np.einsum("...ij,...j->...i", self.generator[i, new_reg, :4], z)
+        normal = self.normals[surface]
+        rate = np.einsum("...i,...i->...", normal, f_minus)[..., None, None]
+        return np.eye(4) + (f_plus - f_minus)[..., :, None] * normal[..., None, :] / rate
+
+
+def _classify(terms, g, slope, lam, offset, h):
+    """Which sub-intervals are proven clear, and which hold exactly one crossing, (m, J, K) bool.
+
+    terms: (m, J, K+1, 7) mode values at the K+1 sample times; g, slope: (m, J, K+1)
+    the surface functions (m) and their rates (m/s) there; h: (m,) sub-interval length, s.
+    Bounds: |g''| and |g'''| over a sub-interval by the modes' magnitudes at its start
+    (grown by exp(Re lam h) where a mode grows); then g <= the smallest of the chord
+    and the two one-sided Taylor bounds, and g' >= its own chord and Taylor bounds.
+    """
+    size = np.abs(terms)
+    rate = np.abs(lam)[:, None, None, :]  # (m, 1, 1, 7)
+    growth = np.exp(np.maximum(lam.real, 0.0) * h[:, None])[:, None, None, :]
+    start = size[..., :-1, :] * growth
+    curvature = (start * rate**2).sum(axis=-1)  # (m, J, K) bound on |g''|
+    jerk = (start * rate**3).sum(axis=-1)  # bound on |g'''|
+    g_err = ROUNDING * (size.sum(axis=-1) + np.abs(offset)[..., None])
+    slope_err = ROUNDING * (size * rate).sum(axis=-1)
+    g_up = g + g_err
+    g_up[..., 0] = np.minimum(g_up[..., 0], 0.0)  # each state starts inside its region
+    slope_up, slope_down = slope + slope_err, slope - slope_err
+    h = h[:, None, None]
+    bend = curvature * h**2
+    upper = np.minimum(
+        np.maximum(g_up[..., :-1], g_up[..., 1:]) + bend / 8,
+        np.minimum(
+            g_up[..., :-1] + np.maximum(0.0, slope_up[..., :-1] * h + bend / 2),
+            g_up[..., 1:] + np.maximum(0.0, -slope_down[..., 1:] * h + bend / 2),
+        ),
+    )
+    min_slope = np.maximum(
+        np.maximum(slope_down[..., :-1], slope_down[..., 1:]) - curvature * h,
+        np.minimum(slope_down[..., :-1], slope_down[..., 1:]) - jerk * h**2 / 8,
+    )
+    crossing = (g[..., 1:] - g_err[..., 1:] > 0) & (min_slope > 0)
+    return upper < 0, crossing
+
+
+def _root(weights, lam, shift, a, b):
+    """Roots of f(s) = Re sum_k weights_k exp(lam_k s) - shift on [a, b], f(a) <= 0 < f(b).
+
+    weights, lam: (e, 7); shift, a, b: (e,). Newton safeguarded by bisection; once
+    Newton has converged, a probe on either side pins the bracket. Returns points
+    within 4e-16 max(1, |s|) of the roots on the positive side (the state there is
+    already in the new region).
+    """
+    a, b = a.astype(float), b.astype(float)
+
+    def narrow(idx, s):
+        terms = weights[idx] * np.exp(lam[idx] * s[:, None])
+        value = terms.sum(axis=-1).real - shift[idx]
+        positive = value > 0
+        b[idx] = np.where(positive, s, b[idx])
+        a[idx] = np.where(positive, a[idx], s)
+        return value, (terms * lam[idx]).sum(axis=-1).real
+
+    todo = np.arange(len(a))
+    s = 0.5 * (a + b)
+    for _ in range(100):
+        value, slope = narrow(todo, s)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = s - value / slope
+        tol = 4e-16 * np.maximum(1.0, np.abs(b[todo]))
+        pin = np.flatnonzero(np.abs(newton - s) <= tol)
+        if pin.size:  # Newton has converged: probe either side of its root
+            idx = todo[pin]
+            for side in (-0.5, 0.5):
+                narrow(idx, np.minimum(np.maximum(newton[pin] + side * tol[pin], a[idx]), b[idx]))
+        left = b[todo] - a[todo] > 4e-16 * np.maximum(1.0, np.abs(b[todo]))
+        todo, newton = todo[left], newton[left]
+        if todo.size == 0:
             break
+        inside = (a[todo] < newton) & (newton < b[todo])
+        s = np.where(inside, newton, 0.5 * (a[todo] + b[todo]))
     return b
