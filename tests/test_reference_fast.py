@@ -1,0 +1,142 @@
+"""The reference engine's fast path against its plain event search (every step checked, resolution 0.02)."""
+
+import numpy as np
+import pytest
+from conftest import steady_state
+
+from vibro.engines import ReferenceEngine
+from vibro.engines.base import period
+from vibro.params import QuarterCarParams, VibroImpactParams
+from vibro.systems import QuarterCar, VibroImpact
+
+PLAIN = dict(skip_clear=False, resolution=0.02)
+BUMP = dict(bump_stiffness=100 * 24123.21, clearance=0.005)  # the study's stop
+
+
+def settle(system, omega, transient):
+    """(n, 4) states and (n,) start q after about ``transient`` s from rest, fast path."""
+    omega = np.asarray(omega, dtype=float)
+    q = 1 + 4 * np.ceil(transient / period(omega)).astype(int)
+    seg = ReferenceEngine(system, omega).advance(np.zeros((len(omega), 4)), np.zeros(len(omega), int), q)
+    return seg.last, q
+
+
+def deviations(system, omega, state, q0, periods):
+    """Max |fast - plain| of the states and of the (renormalised) tangents, period by period.
+
+    periods: (n,) forcing periods to run each simulation for, from its own q0.
+    """
+    omega = np.asarray(omega, dtype=float)
+    n = len(omega)
+    fast, plain = ReferenceEngine(system, omega), ReferenceEngine(system, omega, **PLAIN)
+    runs = [[np.array(state, dtype=float), np.tile(np.ones(4) / 2, (n, 1))] for _ in range(2)]
+    q = np.array(q0)
+    state_dev = tangent_dev = 0.0
+    for k in range(max(periods)):
+        active = k < np.asarray(periods)
+        for run, engine in zip(runs, (fast, plain), strict=True):
+            seg, run[1] = engine.advance_tangent(run[0], q, 4, run[1], active=active)
+            assert not seg.failed.any()
+            run[0] = seg.last
+        scale = np.linalg.norm(runs[0][1], axis=1)[:, None]
+        runs[0][1], runs[1][1] = runs[0][1] / scale, runs[1][1] / scale
+        state_dev = max(state_dev, np.abs(runs[0][0] - runs[1][0]).max())
+        tangent_dev = max(tangent_dev, np.abs(runs[0][1] - runs[1][1]).max())
+        q = q + 4 * active
+    return state_dev, tangent_dev, runs[0][0]
+
+
+def test_impacting_orbits_periodic_chaotic_and_grazing():
+    # 1.3 comes within 8e-5 m of the wall without touching; 3.64 and 6.0 impact every period;
+    # 4.0 is period 1 with a 5e-5 m deep impact; 4.64 is chaotic and amplifies rounding
+    # (the plain search at resolution 0.1 and 0.02 differ by 3e-10 there after 8 periods)
+    omega = [1.3, 3.64, 6.0, 4.0, 4.64]
+    state, q = settle(VibroImpact(), omega, 100.0)
+    state_dev, tangent_dev, _ = deviations(VibroImpact(), omega, state, q, [1, 3, 6, 3, 6])
+    assert state_dev < 1e-10  # m, m/s
+    assert tangent_dev < 1e-8
+
+
+def test_from_rest_through_the_transient():
+    omega = [0.8, 2.4, 7.0]
+    state_dev, tangent_dev, _ = deviations(VibroImpact(), omega, np.zeros((3, 4)), [0, 0, 0], [1, 2, 4])
+    assert state_dev < 1e-10
+    assert tangent_dev < 1e-8
+
+
+def test_literal_obstacle_force():
+    # the force jumps by c3 B at the wall: short, stiff contacts and a non-trivial saltation
+    omega = [2.25, 4.5, 4.64]
+    literal = VibroImpact(obstacle_force="literal")
+    state_dev, tangent_dev, end = deviations(literal, omega, np.zeros((3, 4)), [0, 0, 0], [2, 4, 4])
+    assert state_dev < 1e-10
+    assert tangent_dev < 1e-8
+    no_wall = VibroImpact(VibroImpactParams(B=1.0))
+    _, _, free = deviations(no_wall, omega, np.zeros((3, 4)), [0, 0, 0], [2, 4, 4])
+    assert (np.abs(end - free).max(axis=1) > 1e-4).all()  # every run did hit the wall
+
+
+def test_a_one_nanometre_graze_is_not_missed():
+    # the impact-free steady state at 1.3 rad/s, with the wall moved to 1e-9 m below its peak
+    free = VibroImpactParams(B=1.0)
+    omega = 1.3
+    amplitude = np.abs(steady_state(free, omega, np.linspace(0, 2 * np.pi / omega, 20001))[:, 2]).max()
+    start = steady_state(free, omega, np.zeros(1))
+    grazed = VibroImpact(free.replace(B=amplitude - 1e-9))
+    state_dev, tangent_dev, end = deviations(grazed, [omega], start, [0], [1])
+    assert state_dev < 1e-10
+    # the tangent through a graze is ill-conditioned (the crossing time goes as 1 / sqrt(depth)):
+    # the plain search itself at resolution 0.1 and 0.02 differs by 1.2e-6 here
+    assert tangent_dev < 1e-5
+    _, _, untouched = deviations(VibroImpact(free), [omega], start, [0], [1])
+    assert np.abs(end - untouched).max() > 1e-9  # the graze changed the orbit
+
+
+def test_quarter_car_damper_and_bump_stop():
+    # two surfaces: the damper's switch at zero suspension rate and the bump stop
+    car = QuarterCar(QuarterCarParams(**BUMP))
+    omega = [12.566, 25.0]  # 10 and 20 m/s on the 5 m road: the stop engages every period
+    state, q = settle(car, omega, 4.0)
+    state_dev, tangent_dev, _ = deviations(car, omega, state, q, [2, 4])
+    assert state_dev < 1e-10
+    assert tangent_dev < 1e-8
+
+
+def test_dense_samples_agree():
+    omega = [3.64, 6.0]
+    state, q = settle(VibroImpact(), omega, 30.0)
+    fast = ReferenceEngine(VibroImpact(), omega).advance(state, q, 4, samples=200)
+    plain = ReferenceEngine(VibroImpact(), omega, **PLAIN).advance(state, q, 4, samples=200)
+    assert fast.force.max() > 0  # samples inside contacts
+    # inside a contact the stiff mode's eigenvectors cost ~1e-10 m/s of rounding: the plain
+    # search itself at resolution 0.1 and 0.02 differs by 1.04e-10 m/s here
+    np.testing.assert_allclose(fast.state[..., 0::2], plain.state[..., 0::2], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fast.state[..., 1::2], plain.state[..., 1::2], rtol=0, atol=2e-10)
+
+
+def test_inactive_simulations_keep_state_and_tangent():
+    engine = ReferenceEngine(VibroImpact(), [1.3, 4.64])
+    state = np.array([[0.001, 0.0, 0.02, 0.1], [0.0, 0.1, 0.029, 0.2]])
+    tangent = np.array([[1.0, 2.0, 3.0, 4.0], [0.5, 0.5, 0.5, 0.5]])
+    active = np.array([False, True])
+    seg, out = engine.advance_tangent(state, np.array([0, 0]), 4, tangent, active=active)
+    np.testing.assert_array_equal(seg.last[0], state[0])
+    np.testing.assert_array_equal(out[0], tangent[0])
+    both, out_both = engine.advance_tangent(state, np.array([0, 0]), 4, tangent)
+    np.testing.assert_array_equal(seg.last[1], both.last[1])
+    np.testing.assert_array_equal(out[1], out_both[1])
+
+
+def test_exact_engine_has_no_step_and_prefers_the_tangent_method():
+    engine = ReferenceEngine(VibroImpact(), [1.0, 2.0])
+    assert np.isnan(engine.dt).all() and engine.dt.shape == (2,)
+    assert ReferenceEngine.lyapunov_methods[0] == "tangent"
+    assert set(ReferenceEngine.lyapunov_methods) == {"tangent", "benettin"}
+
+
+@pytest.mark.parametrize("skip_clear", [True, False])
+def test_with_omega_keeps_the_settings(skip_clear):
+    engine = ReferenceEngine(VibroImpact(), [1.0], resolution=0.05, skip_clear=skip_clear)
+    twin = engine.twins()
+    assert (twin.resolution, twin.skip_clear) == (0.05, skip_clear)
+    assert twin.omega.tolist() == [1.0, 1.0]
