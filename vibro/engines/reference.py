@@ -223,18 +223,19 @@ class ReferenceEngine:
         parts = SUBDIVISIONS if self.skip_clear else 1
         s = tau[:, None] * (np.arange(parts + 1) / parts)  # (m, K+1) sample times
         h = tau / parts  # (m,) sub-interval length
-        terms = modes[:, :, None, :] * np.exp(lam[:, None, :] * s[:, :, None])[:, None]  # (m, J, K+1, 7)
-        g = terms.sum(axis=-1).real - offset[..., None]  # (m, J, K+1) m
-        slope = (terms * lam[:, None, None, :]).sum(axis=-1).real  # (m, J, K+1) m/s
+        wave = _powers(np.exp(lam * h[:, None]), parts)  # (m, K+1, 7) exp(lam s) at the samples
+        weights = modes.transpose(0, 2, 1)  # (m, 7, J)
+        g = (wave @ weights).real - offset[:, None, :]  # (m, K+1, J) m
+        slope = (wave @ (lam[:, :, None] * weights)).real  # (m, K+1, J) m/s
         rows = np.arange(m)
         if self.skip_clear:
-            clear, crossing = _classify(terms, g, slope, lam, offset, h)
-            first = np.where(clear.all(axis=-1), parts, np.argmin(clear, axis=-1))  # (m, J)
+            clear, crossing = _classify(wave, weights, lam, g, slope, offset, h)
+            first = np.where(clear.all(axis=1), parts, np.argmin(clear, axis=1))  # (m, J)
             part = first.min(axis=1)  # (m,) first sub-interval not proven clear
             open_ = part < parts
             part = np.minimum(part, parts - 1)
             undecided = first == part[:, None]
-            located = open_ & (~undecided | crossing[rows, :, part]).all(axis=1)
+            located = open_ & (~undecided | crossing[rows, part]).all(axis=1)
         else:
             open_ = np.ones(m, dtype=bool)
             part = np.zeros(m, dtype=int)
@@ -248,26 +249,28 @@ class ReferenceEngine:
         next_span = np.where(zoom, h, np.where(search, tau, np.inf))
 
         # switch times per (simulation, surface): a located crossing, or the plain event search
-        g_end = g[rows, :, part + 1]  # (m, J)
-        slope_lo, slope_hi = slope[rows, :, part], slope[rows, :, part + 1]
+        g_start, g_end = g[rows, part], g[rows, part + 1]  # (m, J)
+        slope_lo, slope_hi = slope[rows, part], slope[rows, part + 1]
         bracket = (located[:, None] & undecided) | (search[:, None] & (g_end > 0))
         turning = search[:, None] & ~(g_end > 0) & (slope_lo > 0) & (slope_hi < 0)
         lam_pair = np.broadcast_to(lam[:, None], modes.shape)
+        start = np.broadcast_to(lo[:, None], (m, n_surf))
         end = np.broadcast_to(hi[:, None], (m, n_surf)).copy()  # upper end of each bracket
         if turning.any():
             # leaving only around the extremum: the root of -g', then g must be > 0 there
             w = -modes[turning] * lam_pair[turning]
-            peak = _root(w, lam_pair[turning], np.zeros(w.shape[0]), lo[turning.nonzero()[0]], end[turning])
+            a, b = start[turning], end[turning]
+            guess = _secant(a, b, -slope_lo[turning], -slope_hi[turning])
+            peak = _root(w, lam_pair[turning], np.zeros(w.shape[0]), a, b, guess)
             terms_peak = modes[turning] * np.exp(lam_pair[turning] * peak[:, None])
-            beyond = terms_peak.sum(axis=-1).real - offset[turning] > 0
+            g_end[turning] = terms_peak.sum(axis=-1).real - offset[turning]
             end[turning] = peak
-            bracket[turning] = beyond
+            bracket[turning] = g_end[turning] > 0
         switch = np.full((m, n_surf), np.inf)
         if bracket.any():
-            pair_rows = bracket.nonzero()[0]
-            switch[bracket] = _root(
-                modes[bracket], lam_pair[bracket], offset[bracket], lo[pair_rows], end[bracket]
-            )
+            a, b = start[bracket], end[bracket]
+            guess = _secant(a, b, g_start[bracket], g_end[bracket])
+            switch[bracket] = _root(modes[bracket], lam_pair[bracket], offset[bracket], a, b, guess)
         surface = np.argmin(switch, axis=1)
         first_switch = switch[rows, surface]
         switched = np.isfinite(first_switch)
@@ -289,73 +292,88 @@ class ReferenceEngine:
         return np.eye(4) + (f_plus - f_minus)[..., :, None] * normal[..., None, :] / rate
 
 
-def _classify(terms, g, slope, lam, offset, h):
-    """Which sub-intervals are proven clear, and which hold exactly one crossing, (m, J, K) bool.
+def _powers(w, count):
+    """(m, count + 1, 7) powers w**p, p = 0..count, of complex w (m, 7), by doubling."""
+    out = np.empty((w.shape[0], count + 1, w.shape[1]), dtype=complex)
+    out[:, 0] = 1.0
+    filled, factor = 1, w
+    while filled <= count:
+        take = min(filled, count + 1 - filled)
+        out[:, filled : filled + take] = out[:, :take] * factor[:, None]
+        filled, factor = filled + take, factor * factor
+    return out
 
-    terms: (m, J, K+1, 7) mode values at the K+1 sample times; g, slope: (m, J, K+1)
-    the surface functions (m) and their rates (m/s) there; h: (m,) sub-interval length, s.
+
+def _classify(wave, weights, lam, g, slope, offset, h):
+    """Which sub-intervals are proven clear, and which hold exactly one crossing, (m, K, J) bool.
+
+    wave: (m, K+1, 7) exp(lam s) at the K+1 sample times; weights: (m, 7, J) the surface
+    functions' mode weights; g, slope: (m, K+1, J) the surface functions (m) and their
+    rates (m/s) at the samples; offset: (m, J) m; h: (m,) sub-interval length, s.
     Bounds: |g''| and |g'''| over a sub-interval by the modes' magnitudes at its start
     (grown by exp(Re lam h) where a mode grows); then g <= the smallest of the chord
     and the two one-sided Taylor bounds, and g' >= its own chord and Taylor bounds.
     """
-    size = np.abs(terms)
-    rate = np.abs(lam)[:, None, None, :]  # (m, 1, 1, 7)
-    growth = np.exp(np.maximum(lam.real, 0.0) * h[:, None])[:, None, None, :]
-    start = size[..., :-1, :] * growth
-    curvature = (start * rate**2).sum(axis=-1)  # (m, J, K) bound on |g''|
-    jerk = (start * rate**3).sum(axis=-1)  # bound on |g'''|
-    g_err = ROUNDING * (size.sum(axis=-1) + np.abs(offset)[..., None])
-    slope_err = ROUNDING * (size * rate).sum(axis=-1)
+    reach = np.abs(wave)  # (m, K+1, 7)
+    size = np.abs(weights)  # (m, 7, J)
+    rate = np.abs(lam)[:, :, None]  # (m, 7, 1)
+    growth = np.exp(np.maximum(lam.real, 0.0) * h[:, None])[:, :, None]
+    g_err = ROUNDING * (reach @ size + np.abs(offset)[:, None, :])
+    slope_err = ROUNDING * (reach @ (size * rate))
+    curvature = reach[:, :-1] @ (size * rate**2 * growth)  # (m, K, J) bound on |g''|
+    jerk = reach[:, :-1] @ (size * rate**3 * growth)  # bound on |g'''|
     g_up = g + g_err
-    g_up[..., 0] = np.minimum(g_up[..., 0], 0.0)  # each state starts inside its region
+    g_up[:, 0] = np.minimum(g_up[:, 0], 0.0)  # each state starts inside its region
     slope_up, slope_down = slope + slope_err, slope - slope_err
     h = h[:, None, None]
     bend = curvature * h**2
     upper = np.minimum(
-        np.maximum(g_up[..., :-1], g_up[..., 1:]) + bend / 8,
+        np.maximum(g_up[:, :-1], g_up[:, 1:]) + bend / 8,
         np.minimum(
-            g_up[..., :-1] + np.maximum(0.0, slope_up[..., :-1] * h + bend / 2),
-            g_up[..., 1:] + np.maximum(0.0, -slope_down[..., 1:] * h + bend / 2),
+            g_up[:, :-1] + np.maximum(0.0, slope_up[:, :-1] * h + bend / 2),
+            g_up[:, 1:] + np.maximum(0.0, -slope_down[:, 1:] * h + bend / 2),
         ),
     )
     min_slope = np.maximum(
-        np.maximum(slope_down[..., :-1], slope_down[..., 1:]) - curvature * h,
-        np.minimum(slope_down[..., :-1], slope_down[..., 1:]) - jerk * h**2 / 8,
+        np.maximum(slope_down[:, :-1], slope_down[:, 1:]) - curvature * h,
+        np.minimum(slope_down[:, :-1], slope_down[:, 1:]) - jerk * h**2 / 8,
     )
-    crossing = (g[..., 1:] - g_err[..., 1:] > 0) & (min_slope > 0)
+    crossing = (g[:, 1:] - g_err[:, 1:] > 0) & (min_slope > 0)
     return upper < 0, crossing
 
 
-def _root(weights, lam, shift, a, b):
+def _secant(a, b, fa, fb):
+    """(e,) the secant root of f between a (f = fa <= 0) and b (f = fb > 0), inside [a, b]."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = a + (b - a) * fa / (fa - fb)
+    return np.where((s >= a) & (s <= b), s, 0.5 * (a + b))
+
+
+def _root(weights, lam, shift, a, b, guess):
     """Roots of f(s) = Re sum_k weights_k exp(lam_k s) - shift on [a, b], f(a) <= 0 < f(b).
 
-    weights, lam: (e, 7); shift, a, b: (e,). Newton safeguarded by bisection; once
-    Newton has converged, a probe on either side pins the bracket. Returns points
-    within 4e-16 max(1, |s|) of the roots on the positive side (the state there is
-    already in the new region).
+    weights, lam: (e, 7); shift, a, b, guess: (e,). Newton from guess, safeguarded by
+    bisection; each Newton point is evaluated with probes on either side, so the
+    bracket collapses as soon as Newton has converged. Returns points within
+    4e-16 max(1, |s|) of the roots on the positive side (the state there is already
+    in the new region).
     """
     a, b = a.astype(float), b.astype(float)
-
-    def narrow(idx, s):
-        terms = weights[idx] * np.exp(lam[idx] * s[:, None])
-        value = terms.sum(axis=-1).real - shift[idx]
-        positive = value > 0
-        b[idx] = np.where(positive, s, b[idx])
-        a[idx] = np.where(positive, a[idx], s)
-        return value, (terms * lam[idx]).sum(axis=-1).real
-
     todo = np.arange(len(a))
-    s = 0.5 * (a + b)
+    s = guess.astype(float)
+    # tol/2 either side collapses the bracket once Newton has converged; the wider pairs
+    # catch a root blurred by rounding (a shallow crossing), where Newton stalls
+    probes = np.array([0.0, -0.5, 0.5, -16.0, 16.0, -512.0, 512.0])
     for _ in range(100):
-        value, slope = narrow(todo, s)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = s - value / slope
         tol = 4e-16 * np.maximum(1.0, np.abs(b[todo]))
-        pin = np.flatnonzero(np.abs(newton - s) <= tol)
-        if pin.size:  # Newton has converged: probe either side of its root
-            idx = todo[pin]
-            for side in (-0.5, 0.5):
-                narrow(idx, np.minimum(np.maximum(newton[pin] + side * tol[pin], a[idx]), b[idx]))
+        points = np.minimum(np.maximum(s[:, None] + tol[:, None] * probes, a[todo, None]), b[todo, None])
+        terms = weights[todo, None] * np.exp(lam[todo, None] * points[:, :, None])  # (e, 7, 7)
+        positive = terms.sum(axis=-1).real - shift[todo, None] > 0
+        b[todo] = np.minimum(b[todo], np.where(positive, points, np.inf).min(axis=1))
+        a[todo] = np.maximum(a[todo], np.where(positive, -np.inf, points).max(axis=1))
+        value = terms[:, 0].sum(axis=-1).real - shift[todo]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = s - value / (terms[:, 0] * lam[todo]).sum(axis=-1).real
         left = b[todo] - a[todo] > 4e-16 * np.maximum(1.0, np.abs(b[todo]))
         todo, newton = todo[left], newton[left]
         if todo.size == 0:
