@@ -358,26 +358,22 @@ def _root(weights, lam, shift, a, b, guess):
     4e-16 max(1, |s|) of the roots on the positive side (the state there is already
     in the new region).
     """
-    a, b = a.astype(float), b.astype(float)
-    todo = np.arange(len(a))
-    s = guess.astype(float)
+    a, b, s = a.astype(float), b.astype(float), guess.astype(float)
     # tol/2 either side collapses the bracket once Newton has converged; the wider pairs
     # catch a root blurred by rounding (a shallow crossing), where Newton stalls
     probes = np.array([0.0, -0.5, 0.5, -16.0, 16.0, -512.0, 512.0])
-    for _ in range(100):
-        tol = 4e-16 * np.maximum(1.0, np.abs(b[todo]))
-        points = np.minimum(np.maximum(s[:, None] + tol[:, None] * probes, a[todo, None]), b[todo, None])
-        terms = weights[todo, None] * np.exp(lam[todo, None] * points[:, :, None])  # (e, 7, 7)
-        positive = terms.sum(axis=-1).real - shift[todo, None] > 0
-        b[todo] = np.minimum(b[todo], np.where(positive, points, np.inf).min(axis=1))
-        a[todo] = np.maximum(a[todo], np.where(positive, -np.inf, points).max(axis=1))
-        value = terms[:, 0].sum(axis=-1).real - shift[todo]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = s - value / (terms[:, 0] * lam[todo]).sum(axis=-1).real
-        left = b[todo] - a[todo] > 4e-16 * np.maximum(1.0, np.abs(b[todo]))
-        todo, newton = todo[left], newton[left]
-        if todo.size == 0:
-            break
-        inside = (a[todo] < newton) & (newton < b[todo])
-        s = np.where(inside, newton, 0.5 * (a[todo] + b[todo]))
+    weights, lam, shift = weights[:, None], lam[:, None], shift[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(100):
+            tol = 4e-16 * np.maximum(1.0, np.abs(b))
+            points = np.clip(s[:, None] + tol[:, None] * probes, a[:, None], b[:, None])
+            terms = weights * np.exp(lam * points[:, :, None])  # (e, 7, 7)
+            value = terms.sum(axis=-1).real - shift
+            positive = value > 0
+            b = np.minimum(b, np.where(positive, points, np.inf).min(axis=1))
+            a = np.maximum(a, np.where(positive, -np.inf, points).max(axis=1))
+            if not (b - a > 4e-16 * np.maximum(1.0, np.abs(b))).any():
+                break
+            newton = s - value[:, 0] / (terms[:, 0] * lam[:, 0]).sum(axis=-1).real
+            s = np.where((a < newton) & (newton < b), newton, 0.5 * (a + b))
     return b
