@@ -8,8 +8,8 @@ homogeneous, z' = G z with a constant 7 x 7 generator G, so
 
 is exact for any s. Each surface function g(s) = +-(n . x(s) - offset) is then a
 sum of modes, Re sum_k c_k exp(lam_k s). An interval is skipped in one step when
-a rigorous bound (samples, slopes and the modes' bound on |g''|) proves g < 0 on
-all of it; where the bound proves one transversal crossing, the switch is
+a rigorous bound (samples, slopes and the modes' bound on |g''|) proves g <= 0 on
+all of it (touching is not leaving); where the bound proves one transversal crossing, the switch is
 located by safeguarded Newton on the closed form. Only intervals the bound
 cannot decide (near-grazing) are checked step by step, at most ``resolution``
 rad of the fastest mode per step (at most one extremum of g per step), as a
@@ -34,7 +34,7 @@ DEFAULT_RESOLUTION = 0.1
 # sub-intervals, each with its own bound, of an interval tried in one step
 SUBDIVISIONS = 32
 # event-check steps tried first in a region just entered
-STEPS_AFTER_SWITCH = 32
+STEPS_AFTER_SWITCH = 128
 # relative rounding allowance of a mode sum evaluated in double precision
 ROUNDING = 1e-14
 
@@ -305,7 +305,7 @@ def _powers(w, count):
 
 
 def _classify(wave, weights, lam, g, slope, offset, h):
-    """Which sub-intervals are proven clear, and which hold exactly one crossing, (m, K, J) bool.
+    """Which sub-intervals are proven clear (g <= 0), and which hold exactly one crossing, (m, K, J) bool.
 
     wave: (m, K+1, 7) exp(lam s) at the K+1 sample times; weights: (m, 7, J) the surface
     functions' mode weights; g, slope: (m, K+1, J) the surface functions (m) and their
@@ -339,7 +339,7 @@ def _classify(wave, weights, lam, g, slope, offset, h):
         np.minimum(slope_down[:, :-1], slope_down[:, 1:]) - jerk * h**2 / 8,
     )
     crossing = (g[:, 1:] - g_err[:, 1:] > 0) & (min_slope > 0)
-    return upper < 0, crossing
+    return upper <= 0, crossing
 
 
 def _secant(a, b, fa, fb):
