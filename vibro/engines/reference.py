@@ -352,28 +352,31 @@ def _secant(a, b, fa, fb):
 def _root(weights, lam, shift, a, b, guess):
     """Roots of f(s) = Re sum_k weights_k exp(lam_k s) - shift on [a, b], f(a) <= 0 < f(b).
 
-    weights, lam: (e, 7); shift, a, b, guess: (e,). Newton from guess, safeguarded by
-    bisection; each Newton point is evaluated with probes on either side, so the
-    bracket collapses as soon as Newton has converged. Returns points within
+    weights, lam: (e, 7); shift, a, b, guess: (e,). Halley from guess, safeguarded by
+    bisection; each Halley point is evaluated with probes on either side, so the
+    bracket collapses as soon as Halley has converged. Returns points within
     4e-16 max(1, |s|) of the roots on the positive side (the state there is already
     in the new region).
     """
     a, b, s = a.astype(float), b.astype(float), guess.astype(float)
-    # tol/2 either side collapses the bracket once Newton has converged; the wider pairs
-    # catch a root blurred by rounding (a shallow crossing), where Newton stalls
-    probes = np.array([0.0, -0.5, 0.5, -16.0, 16.0, -512.0, 512.0])
+    # tol/2 either side collapses the bracket once Halley has converged; the wider pairs
+    # catch a root blurred by rounding (a shallow crossing), where Halley stalls
+    probes = np.array([0.0, -0.5, 0.5, -4.0, 4.0, -32.0, 32.0, -256.0, 256.0, -2048.0, 2048.0])
     weights, lam, shift = weights[:, None], lam[:, None], shift[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(100):
             tol = 4e-16 * np.maximum(1.0, np.abs(b))
             points = np.clip(s[:, None] + tol[:, None] * probes, a[:, None], b[:, None])
-            terms = weights * np.exp(lam * points[:, :, None])  # (e, 7, 7)
+            terms = weights * np.exp(lam * points[:, :, None])  # (e, probes, 7)
             value = terms.sum(axis=-1).real - shift
             positive = value > 0
             b = np.minimum(b, np.where(positive, points, np.inf).min(axis=1))
             a = np.maximum(a, np.where(positive, -np.inf, points).max(axis=1))
             if not (b - a > 4e-16 * np.maximum(1.0, np.abs(b))).any():
                 break
-            newton = s - value[:, 0] / (terms[:, 0] * lam[:, 0]).sum(axis=-1).real
-            s = np.where((a < newton) & (newton < b), newton, 0.5 * (a + b))
+            rate = terms[:, 0] * lam[:, 0]
+            slope, bend = rate.sum(axis=-1).real, (rate * lam[:, 0]).sum(axis=-1).real
+            step = value[:, 0] / slope
+            halley = s - step / (1.0 - 0.5 * step * bend / slope)
+            s = np.where((a < halley) & (halley < b), halley, 0.5 * (a + b))
     return b
