@@ -366,7 +366,9 @@ def _root(weights, lam, shift, a, b, guess):
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(100):
             tol = 4e-16 * np.maximum(1.0, np.abs(b))
-            points = np.clip(s[:, None] + tol[:, None] * probes, a[:, None], b[:, None])
+            # never at a itself: with every point positive the bracket shrinks to a + tol / 2,
+            # so a root at the very start still moves the state across (rounding may put f(a) > 0)
+            points = np.clip(s[:, None] + tol[:, None] * probes, (a + 0.5 * tol)[:, None], b[:, None])
             terms = weights * np.exp(lam * points[:, :, None])  # (e, probes, 7)
             value = terms.sum(axis=-1).real - shift
             positive = value > 0
