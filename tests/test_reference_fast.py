@@ -54,6 +54,7 @@ def test_impacting_orbits_periodic_chaotic_and_grazing():
     state, q = settle(VibroImpact(), omega, 100.0)
     state_dev, tangent_dev, _ = deviations(VibroImpact(), omega, state, q, [1, 3, 6, 3, 6])
     assert state_dev < 1e-10  # m, m/s
+    # unit tangents: the plain search itself at resolution 0.1 and 0.02 differs by 1.3e-9 here
     assert tangent_dev < 1e-8
 
 
