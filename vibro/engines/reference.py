@@ -7,13 +7,13 @@ homogeneous, z' = G z with a constant 7 x 7 generator G, so
     z(t + s) = Re(V exp(L s) V^-1) z(t),      G = V diag(L) V^-1,
 
 is exact for any s. Each surface function g(s) = +-(n . x(s) - offset) is then a
-sum of modes, Re sum_k c_k exp(lam_k s). An interval is skipped in one step when
-a rigorous bound (samples, slopes and the modes' bound on |g''|) proves g <= 0 on
-all of it (touching is not leaving); where the bound proves one transversal crossing, the switch is
-located by safeguarded Newton on the closed form. Only intervals the bound
-cannot decide (near-grazing) are checked step by step, at most ``resolution``
-rad of the fastest mode per step (at most one extremum of g per step), as a
-plain event search. Steps never limit the accuracy.
+sum of modes, Re sum_k c_k exp(lam_k s). An interval is crossed in one step when a
+rigorous bound (samples, slopes and the modes' bounds on |g''| and |g'''|) proves
+g <= 0 on all of it (touching is not leaving); where it proves exactly one
+transversal crossing, the switch is located by safeguarded Halley iterations on
+the closed form. Only what the bound cannot decide (near-grazing) is checked step
+by step, at most ``resolution`` rad of the fastest mode per step (at most one
+extremum of g per step), as a plain event search. Steps never limit the accuracy.
 
 The tangent (variational) flow uses the same propagator on (dx, 0, 0, 0); at a
 switch it is mapped by the saltation matrix S = I + (f+ - f-) n^T / (n^T f-),
