@@ -113,11 +113,12 @@ def add_stepping_args(parser: argparse.ArgumentParser, number) -> None:
 
 
 def stepping(system: str, dt: Any, coarse: Any) -> tuple[float, float | None]:
-    """(dt, coarse dt) from option values, "auto" or None taking the system's ``mujoco_stepping``."""
+    """(dt, coarse dt) from option values, "auto" or None taking the system's ``mujoco_stepping``
+    (no coarse step if dt is not finer than the system's)."""
     default_dt, default_coarse = SYSTEM_CLASSES[system].mujoco_stepping
     dt = default_dt if dt in (None, "auto") else _float(str(dt), "dt")
-    if coarse in (None, "auto"):
-        coarse = default_coarse
+    if coarse in (None, "auto"):  # the system's, where it is a coarser step than dt
+        coarse = default_coarse if default_coarse is not None and default_coarse > dt else None
     elif isinstance(coarse, str):
         coarse = None if coarse.lower() == "none" else _float(coarse, "coarse-dt")
     return dt, coarse
