@@ -8,7 +8,7 @@ Prints, for the vibro-impact contact model:
   2. a naive Python loop of mj_step per omega (one MjData, ctrl set every step);
   3. the sweep driver at uniform dt (batched rollouts, forcing, section sampling);
   4. the full paper sweeps (326 omegas, section points + LLE): MuJoCo with its defaults
-     (Euler 2.5e-5 around impacts, RK4 2e-3 in free flight) and the exact reference.
+     (Euler 2.5e-5 around impacts, RK4 5e-3 in free flight) and the exact reference.
 """
 
 from __future__ import annotations

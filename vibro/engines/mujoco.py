@@ -7,15 +7,25 @@ a sin(wt) enters as ctrl = sin(w t_j) of the system's forcing actuators at the
 start of step j (their gears are the amplitudes), held over the step, and is
 passed to ``Batch.rollout`` in chunks, so that no Python code runs per step.
 
-Impact-refined stepping (``coarse_dt``): time is cut into windows of
-COARSE_STEPS coarse steps K dt, counted from t = 0, and every quarter period is a
-whole number of windows. Each window starts at dt if the impact surface
-(``System.impact_gap``) is within reach of it; otherwise it is tried at K dt,
-and undone and redone at dt if any of its states came within one coarse step's
-motion of the surface. So every contact is integrated at dt, free flight at K dt,
-and a simulation's steps depend on nothing but its own trajectory: not on the
+Impact-refined stepping (``coarse_dt``): free flight is stepped with RK4 at a
+coarse step K dt, every contact at dt. Time is cut into windows of COARSE_STEPS
+coarse steps, counted from t = 0, and every quarter period is a whole number of
+windows. At each pass a simulation:
+
+- steps one unit (UNIT_STEPS fine steps) at dt if, moving on at its present
+  speed and acceleration, it would come within the slack of the impact surface
+  (``System.impact_gap``) in one coarse step;
+- else, off the coarse grid (after a contact), takes one shorter RK4 step back
+  onto it;
+- else steps to its next window boundary at K dt, and keeps the leading coarse
+  steps that stayed clear of the surface: each step's start clear at the step's
+  closing speed, and the gap's cubic Hermite interpolant over the step (gap and
+  rate at both ends) above the slack. The rest is undone from the recorded state
+  rows; a simulation that kept no step steps one unit at dt.
+
+A simulation's steps so depend on nothing but its own trajectory: not on the
 other simulations of the batch, nor on how its time is split into ``advance``
-calls.
+calls. Twins (``twins``) take the shorter of their two choices, so they step alike.
 """
 
 from __future__ import annotations
@@ -35,12 +45,15 @@ from vibro.systems.base import System, free_rate, state_scale
 
 CHUNK = 2048  # steps per rollout call without a coarse timestep: bounds the recording buffers
 COARSE_STEPS = 10  # coarse steps per window
-GAP_SLACK = 3e-4  # added to the motion bound of the impact-gap checks, in units of the state scale
+UNIT_STEPS = 40  # fine steps between impact checks while near the surface
+HERMITE_SAMPLES = 9  # points per coarse step at which its gap to the surface is checked
+GAP_SLACK = 3e-4  # the clearance the impact-gap checks demand, in units of the state scale
 # Section-point error, per unit of free_rate * dt and of the state scale: the spread of the
 # period-1 section points that the stepping error alone creates (measured on the paper's grid,
 # see tests/test_sweep.py) stays below it
 SECTION_ERROR = 1.0
 RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
+STATE_ROW = mujoco.mjtState.mjSTATE_INTEGRATION  # the batch's state row of a simulation
 COARSE_INTEGRATOR = RK4
 
 
@@ -113,7 +126,9 @@ class MujocoEngine:
         self.limits = system.runaway_limits()
         if coarse_dt is not None and not (math.isfinite(coarse_dt) and coarse_dt >= options.timestep):
             raise VibroError(f"coarse-dt: must be >= dt = {options.timestep:g} s, got {coarse_dt}")
-        self.coarse_factor = 1 if coarse_dt is None else max(1, round(coarse_dt / options.timestep))
+        coarse_factor = 1 if coarse_dt is None else max(1, round(coarse_dt / options.timestep))
+        self.unit = min(UNIT_STEPS, coarse_factor)  # fine steps between impact checks
+        self.coarse_factor = self.unit * max(1, round(coarse_factor / self.unit))
         self.scale = state_scale(system)
         # window: fine steps per rollout call; with a coarse step, whole windows fill every quarter
         self.window = COARSE_STEPS * self.coarse_factor if self.coarse_factor > 1 else CHUNK
@@ -193,53 +208,111 @@ class MujocoEngine:
             act = rows[(run.done < steps) & ~run.failed & ~idle]
             if act.size == 0:
                 break
-            # each simulation's window ends at its own window boundary or at its own end
-            length = np.minimum(self.window, steps[act] - run.done[act])
+            if self.coarse_factor > 1:
+                self._refined_pass(run, act)
+                continue
+            length = np.minimum(CHUNK, steps[act] - run.done[act])
             for nstep in np.unique(length):
-                self._window(run, act[length == nstep], int(nstep))
+                self._step(run, act[length == nstep], int(nstep), 1)
         run.out[run.failed] = np.nan
         run.force[run.failed] = np.nan
         t = (run.step0[:, None] + stride[:, None] * np.arange(1, samples + 1)) * self.dt[:, None]
         return Segment(t=t, state=run.out, force=run.force, failed=run.failed, reason=run.reason.astype(str))
 
-    def _window(self, run: _Run, ids: np.ndarray, nstep: int) -> None:
-        """Advance ids by nstep fine steps' time: at dt, or (impact-refined) tried at K dt first."""
-        if self.coarse_factor == 1:
-            self._step(run, ids, nstep, 1)
-            return
+    def _refined_pass(self, run: _Run, ids: np.ndarray) -> None:
+        """One pass of impact-refined stepping (module docstring) over ids."""
+        near = self._near(ids)
+        free = ids[~near]
+        lag = -(run.step0[free] + run.done[free]) % self.coarse_factor  # fine steps to a coarse step
+        stalled = [self._coarse(run, free[lag > 0], 1, lag[lag > 0])]
+        aligned = free[lag == 0]
+        # to the simulation's next window boundary, counted from t = 0, in coarse steps
+        length = (self.window - (run.step0[aligned] + run.done[aligned]) % self.window) // self.coarse_factor
+        for nstep in np.unique(length):
+            stalled.append(self._coarse(run, aligned[length == nstep], int(nstep), self.coarse_factor))
+        # near the surface, or unable to take one coarse step: one unit at dt
+        self._step(run, np.sort(np.concatenate([ids[near], *stalled])), self.unit, 1)
+
+    def _near(self, ids: np.ndarray) -> np.ndarray:
+        """(m,) whether each of ids, moving on at its present speed, comes within the slack of the
+        impact surface in one coarse step."""
         state = np.empty((ids.size, 4))
         state[:, 0::2], state[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
-        reach = np.abs(state[:, 1::2]).max(axis=1) * 2 * nstep * self.dt[ids] + GAP_SLACK * self.scale[0]
-        fine = self.system.impact_gap(state) < reach
-        fine |= self._tied(ids, fine)
-        rejected = self._coarse_window(run, ids[~fine], nstep)
-        self._step(run, np.sort(np.concatenate([ids[fine], rejected])), nstep, 1)
+        gap, rate = self._gap(state)
+        # the gap's curvature from the latest acceleration MuJoCo computed (at the last step's start)
+        accel = state.copy()
+        accel[:, 1::2] = self.batch.qacc[ids]
+        curve = self._gap(accel)[1]
+        h = self.coarse_factor * self.dt[ids]
+        closing = np.minimum(rate, 0.0) * h - 0.5 * np.abs(curve) * h**2
+        near = gap + closing < GAP_SLACK * self.scale[0]
+        return near | self._tied(ids, near)
 
-    def _coarse_window(self, run: _Run, ids: np.ndarray, window: int) -> np.ndarray:
-        """Step ids by window steps at K dt; undo and return those that came near an impact."""
+    def _gap(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Impact gap (...), m, and its rate of change (...), m/s, of states (..., 4); the gap is
+        affine in the positions (``System.impact_gap``)."""
+        gap = self.system.impact_gap(state)
+        moved = state.copy()
+        moved[..., 0::2] += state[..., 1::2]
+        with np.errstate(invalid="ignore"):
+            rate = self.system.impact_gap(moved) - gap
+        return gap, np.nan_to_num(rate, nan=0.0)
+
+    def _clear_steps(self, start: np.ndarray, traj: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """(m,) how many leading steps of traj (m, nstep, 4) from start (m, 4), each h (m,) s long,
+        stay clear of the impact surface by the slack: the gap's cubic Hermite interpolant between
+        each step's ends (gap and rate at both) is sampled HERMITE_SAMPLES times."""
+        gap, rate = self._gap(np.concatenate([start[:, None], traj], axis=1))
+        s = np.linspace(0.0, 1.0, HERMITE_SAMPLES)
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        hr = h[:, None, None]
+        with np.errstate(invalid="ignore"):  # no surface: inf gaps
+            path = (
+                gap[:, :-1, None] * h00
+                + hr * rate[:, :-1, None] * h10
+                + gap[:, 1:, None] * h01
+                + hr * rate[:, 1:, None] * h11
+            )
+        slack = GAP_SLACK * self.scale[0]
+        clear = np.where(np.isnan(path), True, path > slack).all(axis=2)
+        # and each step's start is clear of the surface at the step's own closing speed and change
+        # of it (a step through a contact, which the interpolant can miss, changes it abruptly)
+        with np.errstate(invalid="ignore"):
+            closing = np.minimum(rate[:, :-1], 0.0) - 0.5 * np.abs(rate[:, 1:] - rate[:, :-1])
+            clear &= np.where(np.isnan(gap[:, :-1]), True, gap[:, :-1] + closing * h[:, None] > slack)
+        return np.where(clear.all(axis=1), clear.shape[1], clear.argmin(axis=1))
+
+    def _coarse(self, run: _Run, ids: np.ndarray, nstep: int, every) -> np.ndarray:
+        """Step ids nstep steps of every (int or (m,)) dt each with the coarse integrator, keeping
+        each one's steps while they stay clear of the surface (all free flight); the rest is
+        undone. Returns the ids that kept no step."""
         if ids.size == 0:
             return ids
         saved = self.batch.state[ids].copy()
-        timestep, integrator = self.batch.expand("opt.timestep"), self.batch.expand("opt.integrator")
-        timestep[ids] = self.coarse_factor * self.dt[ids]
-        integrator[ids] = COARSE_INTEGRATOR
-        try:
-            stepped = self._step(run, ids, window // self.coarse_factor, self.coarse_factor, commit=False)
-        finally:
-            timestep[ids] = self.dt[ids]
-            integrator[ids] = self.model.opt.integrator
-        traj, force = stepped
-        # free flight only: every coarse state clear of the surface by more than one step's motion
-        motion = np.abs(traj[..., 1::2]).max(axis=(1, 2)) * self.coarse_factor * self.dt[ids]
-        motion += GAP_SLACK * self.scale[0]
-        near = self.system.impact_gap(traj).min(axis=1) <= motion
-        near |= run.failed[ids]
-        near |= self._tied(ids, near)
-        self.batch.state[ids[near]] = saved[near]
-        run.failed[ids[near]] = False
-        run.reason[ids[near]] = ""
-        self._commit(run, ids[~near], traj[~near], force[~near], self.coarse_factor)
-        return ids[near]
+        start = np.empty((ids.size, 4))
+        start[:, 0::2], start[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
+        traj, force, rows = self._step(run, ids, nstep, every, commit=False, rows=True)
+        keep = self._clear_steps(start, traj, np.broadcast_to(every, ids.shape) * self.dt[ids])
+        keep[run.failed[ids]] = 0  # a coarse failure is redone at dt, where it is reported
+        keep = self._tied_min(ids, keep)
+        cut = keep < nstep
+        self.batch.state[ids[cut]] = np.where(
+            keep[cut, None] > 0, rows[cut, np.maximum(keep[cut] - 1, 0)], saved[cut]
+        )
+        run.failed[ids] = False
+        run.reason[ids] = ""
+        self._commit(run, ids, traj, force, every, count=keep)
+        return ids[keep == 0]
+
+    def _tied_min(self, ids: np.ndarray, count: np.ndarray) -> np.ndarray:
+        """count (m,), each lowered to its twin's where the twin is among ids."""
+        if self.partner is None:
+            return count
+        pos = np.full(len(self.omega), -1)
+        pos[ids] = np.arange(ids.size)
+        twin = pos[self.partner[ids]]
+        return np.where(twin >= 0, np.minimum(count, count[np.maximum(twin, 0)]), count)
 
     def _tied(self, ids: np.ndarray, flag: np.ndarray) -> np.ndarray:
         """flag (m,) of each of ids' twins that is among ids, else False."""
@@ -250,13 +323,22 @@ class MujocoEngine:
         twin = pos[self.partner[ids]]
         return np.where(twin >= 0, flag[np.maximum(twin, 0)], False)
 
-    def _step(self, run: _Run, ids: np.ndarray, nstep: int, every: int, *, commit: bool = True):
-        """Roll ids out nstep steps of every * dt; record samples and failures. (m, nstep, 4) states."""
+    def _step(
+        self, run: _Run, ids: np.ndarray, nstep: int, every, *, commit: bool = True, rows: bool = False
+    ):
+        """Roll ids out nstep steps of every (int or (m,)) dt each; record samples and failures.
+        Steps longer than dt use the coarse integrator.
+
+        Returns (m, nstep, 4) states, (m, nstep) impact forces and, with rows, the (m, nstep, nstate)
+        batch state rows after each step.
+        """
         if ids.size == 0:
-            return np.empty((0, nstep, 4)), np.empty((0, nstep))
-        j = (run.step0[ids] + run.done[ids])[:, None] + every * np.arange(nstep)
+            return np.empty((0, nstep, 4)), np.empty((0, nstep)), np.empty((0, nstep, self.batch.nstate))
+        length = np.broadcast_to(every, ids.shape)[:, None]  # (m, 1) fine steps per step
+        coarse = length > 1
+        j = (run.step0[ids] + run.done[ids])[:, None] + length * np.arange(nstep)
         # RK4 holds ctrl over its stages: the midpoint value makes the forcing second order
-        j = j + (0.5 * every if every > 1 and COARSE_INTEGRATOR == RK4 else self.ctrl_phase)
+        j = j + np.where(coarse, 0.5 * length if COARSE_INTEGRATOR == RK4 else 0.0, self.ctrl_phase)
         ctrl = np.sin(self.omega[ids, None] * j * self.dt[ids, None])
         start = np.empty((ids.size, 4))
         start[:, 0::2], start[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
@@ -265,8 +347,14 @@ class MujocoEngine:
             "qvel": np.empty((ids.size, nstep, self.model.nv)),
             "qfrc_constraint": np.empty((ids.size, nstep, self.model.nv)),
         }
+        if rows:
+            rec[STATE_ROW] = np.empty((ids.size, nstep, self.batch.nstate))
         # a simulation that MuJoCo raises in keeps its state; the others ran their steps, and count
         errored = np.zeros(ids.size, dtype=bool)
+        warnings = self.batch.warning[ids, :, 1].copy()
+        timestep, integrator = self.batch.expand("opt.timestep"), self.batch.expand("opt.integrator")
+        timestep[ids] = length[:, 0] * self.dt[ids]
+        integrator[ids] = np.where(coarse[:, 0], COARSE_INTEGRATOR, self.model.opt.integrator)
         try:
             self.batch.rollout(
                 nstep, control=ctrl[:, :, None] * self.forcing, record=tuple(rec), ids=ids, out=rec
@@ -276,11 +364,14 @@ class MujocoEngine:
             for i in ids[errored]:
                 run.failed[i] = True
                 run.reason[i] = "MuJoCo error: " + " ".join((self.batch.error(int(i)) or str(exc)).split())
+        finally:
+            timestep[ids] = self.dt[ids]
+            integrator[ids] = self.model.opt.integrator
         traj = np.empty((ids.size, nstep, 4))
         traj[..., 0::2], traj[..., 1::2] = rec["qpos"], rec["qvel"]
         step_start = np.concatenate([start[:, None], traj[:, :-1]], axis=1)
         force = self.system.mujoco_impact_force(self.options, step_start, rec["qfrc_constraint"])
-        warned = self.batch.warning[ids, :, 1].any(axis=1)
+        warned = (self.batch.warning[ids, :, 1] > warnings).any(axis=1)
         runaway = failure_mask(traj, position_limit=self.limits[0], velocity_limit=self.limits[1])
         for i in ids[(warned | runaway) & ~errored]:
             run.failed[i] = True
@@ -288,21 +379,25 @@ class MujocoEngine:
         traj[errored] = np.nan
         if commit:
             self._commit(run, ids[~errored], traj[~errored], force[~errored], every)
-        return traj, force
+        return traj, force, rec.get(STATE_ROW)
 
-    def _commit(self, run: _Run, ids, traj: np.ndarray, force: np.ndarray, every: int) -> None:
-        """Keep the samples of an accepted window of steps of every * dt, and count them."""
+    def _commit(
+        self, run: _Run, ids, traj: np.ndarray, force: np.ndarray, every: int, *, count=None
+    ) -> None:
+        """Keep the samples of accepted steps of every * dt (the first count (m,) of each, default
+        all), and count them."""
         if ids.size == 0:
             return
         done = run.done[ids]
         nstep = traj.shape[1]
-        k = done[:, None] + every * np.arange(1, nstep + 1)
-        take = k % run.stride[ids, None] == 0
+        count = np.full(ids.size, nstep) if count is None else count
+        k = done[:, None] + np.broadcast_to(every, ids.shape)[:, None] * np.arange(1, nstep + 1)
+        take = (k % run.stride[ids, None] == 0) & (np.arange(nstep) < count[:, None])
         sim, col = np.nonzero(take)
         slot = k[sim, col] // run.stride[ids][sim] - 1
         run.out[ids[sim], slot] = traj[sim, col]
         run.force[ids[sim], slot] = force[sim, col]
-        run.done[ids] = done + every * nstep
+        run.done[ids] = done + every * count
 
     def _warning_text(self, sim: int) -> str:
         counts = self.batch.warning[sim, :, 1]
