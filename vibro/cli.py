@@ -19,7 +19,8 @@ from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES, make_params, parse_overrides
-from vibro.simulate import LYAPUNOV_METHODS, SYSTEM_TYPES, SYSTEMS, RunConfig, save_run, simulate
+from vibro.simulate import LYAPUNOV_METHODS, RunConfig, save_run, simulate
+from vibro.systems import SYSTEMS
 from vibro.systems.quarter_car import speed_to_omega
 
 DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE with --lyapunov
@@ -90,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sim = sub.add_parser("simulate", help="one run at one excitation frequency")
-    sim.add_argument("--system", default="vibro-impact", choices=SYSTEMS)
+    sim.add_argument("--system", default="vibro-impact", choices=tuple(SYSTEMS))
     sim.add_argument("--engine", default="mujoco", choices=ENGINES, help="default: mujoco")
     _add_obstacle_args(sim)
     drive = sim.add_mutually_exclusive_group(required=True)
@@ -147,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
 def run_simulate(args: argparse.Namespace) -> int:
     if args.out is not None:
         _check_writable(args.out, "out")
-    params_type = SYSTEM_TYPES[args.system][0]
+    params_type = SYSTEMS[args.system].params
     params = make_params(parse_overrides(args.param, params_type), params_type)
     omega = args.omega
     if args.speed is not None:
@@ -201,7 +202,7 @@ def _print_summary(result, summary: dict) -> None:
     k = result.period
     kind = f"period-{k}" if k else "no period found (chaotic or quasi-periodic?)"
     print(f"section points: {len(result.poincare)} kept after {c.transient:g} s; {kind}")
-    labels = SYSTEM_TYPES[c.system][1](c).state_labels
+    labels = SYSTEMS[c.system].system.state_labels
     for p in result.poincare[-min(5, len(result.poincare)) :]:
         print("  " + " ".join(f"{label}={value:+.8f}" for label, value in zip(labels, p, strict=True)))
     if result.lle is not None:

@@ -20,9 +20,9 @@ from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES
-from vibro.simulate import SYSTEM_TYPES, SYSTEMS, RunConfig
+from vibro.simulate import RunConfig
 from vibro.sweep import EARLY_STOP_RTOL, SweepConfig, parse_range, run_sweep
-from vibro.systems import SYSTEMS as SYSTEM_CLASSES
+from vibro.systems import SYSTEMS
 
 # sweep defaults; coarse_dt "auto" = impact-refined stepping for MuJoCo vibro-impact sweeps
 DEFAULTS: dict[str, Any] = {
@@ -51,7 +51,7 @@ def add_parsers(sub, number, integer, state) -> None:
     """Register ``sweep`` and ``figures`` on the ``vibro`` subparsers."""
     sw = sub.add_parser("sweep", help="bifurcation diagram and LLE over omega (and one more parameter)")
     sw.add_argument("--config", type=Path, help="a TOML file with the same keys (see vibro.config_file)")
-    sw.add_argument("--system", choices=SYSTEMS, help=f"default: {DEFAULTS['system']}")
+    sw.add_argument("--system", choices=tuple(SYSTEMS), help=f"default: {DEFAULTS['system']}")
     sw.add_argument("--engine", choices=ENGINES, help="default: mujoco")
     sw.add_argument("--obstacle", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)")
     sw.add_argument(
@@ -115,7 +115,7 @@ def add_stepping_args(parser: argparse.ArgumentParser, number) -> None:
 def stepping(system: str, dt: Any, coarse: Any) -> tuple[float, float | None]:
     """(dt, coarse dt) from option values, "auto" or None taking the system's ``mujoco_stepping``
     (no coarse step if dt is not finer than the system's)."""
-    default_dt, default_coarse = SYSTEM_CLASSES[system].mujoco_stepping
+    default_dt, default_coarse = SYSTEMS[system].system.mujoco_stepping
     dt = default_dt if dt in (None, "auto") else _float(str(dt), "dt")
     if coarse in (None, "auto"):  # the system's, where it is a coarser step than dt
         coarse = default_coarse if default_coarse is not None and default_coarse > dt else None
@@ -147,9 +147,9 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         params[name.strip()] = text
 
     system = merged["system"]
-    if system not in SYSTEM_TYPES:
+    if system not in SYSTEMS:
         raise VibroError(f"system: unknown {system!r}; accepted: {', '.join(SYSTEMS)}")
-    params_type = SYSTEM_TYPES[system][0]
+    params_type = SYSTEMS[system].params
     names = [f.name for f in dataclasses.fields(params_type)]
     fixed, axis = {}, None
     for name, value in params.items():

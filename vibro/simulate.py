@@ -10,7 +10,6 @@ import dataclasses
 import json
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,15 +22,9 @@ from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.params import OBSTACLE_FORCES, QuarterCarParams, VibroImpactParams
 from vibro.poincare import detect_period, label_tolerance, stroboscopic
-from vibro.systems import QuarterCar, System, VibroImpact
+from vibro.systems import SYSTEMS
 from vibro.systems.quarter_car import omega_to_speed
 
-# system name -> (its parameter class, the system a config describes)
-SYSTEM_TYPES: dict[str, tuple[type, Callable[[RunConfig], System]]] = {
-    "vibro-impact": (VibroImpactParams, lambda c: VibroImpact(c.params, c.obstacle_force)),
-    "quarter-car": (QuarterCarParams, lambda c: QuarterCar(c.params)),
-}
-SYSTEMS = tuple(SYSTEM_TYPES)
 LYAPUNOV_METHODS = ("benettin", "tangent")
 
 
@@ -43,7 +36,7 @@ class RunConfig:
     periods: kept section points (forcing periods).
     sample_dt: spacing of the kept trajectory samples, s (rounded to T / 4m).
     lyapunov_time: seconds over which the LLE is averaged, 0 for no LLE.
-    params: the system's parameter class (``SYSTEM_TYPES``); None for its defaults.
+    params: the system's parameter class (``vibro.systems.SYSTEMS``); None for its defaults.
     coarse_dt: MuJoCo's free-flight step for impact-refined stepping (``MujocoEngine``), s, of
       the transient and the LLE (the sweeps' stepping); the sampled kept part is stepped at
       model.timestep throughout, so that every impact is sampled densely. None: dt throughout.
@@ -65,8 +58,8 @@ class RunConfig:
     model_path: str | None = None
 
     def __post_init__(self) -> None:
-        _choice("system", self.system, SYSTEMS)
-        params_type = SYSTEM_TYPES[self.system][0]
+        _choice("system", self.system, tuple(SYSTEMS))
+        params_type = SYSTEMS[self.system].params
         if self.params is None:
             object.__setattr__(self, "params", params_type())
         elif not isinstance(self.params, params_type):
@@ -122,7 +115,7 @@ class RunConfig:
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
         d = dict(d)
-        d["params"] = SYSTEM_TYPES[d.get("system", "vibro-impact")][0](**d["params"])
+        d["params"] = SYSTEMS[d.get("system", "vibro-impact")].params(**d["params"])
         d["model"] = ModelOptions(**d["model"])
         d["initial_state"] = tuple(d["initial_state"])
         return cls(**d)
@@ -185,7 +178,7 @@ def make_engine(
 ) -> Engine:
     """The engine ``config`` names, for frequencies omega (n,); nthread: MuJoCo's batch threads
     (0: all cores)."""
-    system = SYSTEM_TYPES[config.system][1](config)
+    system = SYSTEMS[config.system].build(config.params, config.obstacle_force)
     if config.engine == "reference":
         return ReferenceEngine(system, omega)
     return MujocoEngine(

@@ -567,9 +567,9 @@ def _tick_label(value: float, ticks: np.ndarray) -> str:
 
 
 def _state_labels(result: RunResult) -> tuple[str, str, str, str]:
-    from vibro.simulate import SYSTEM_TYPES
+    from vibro.systems import SYSTEMS
 
-    return SYSTEM_TYPES[result.config.system][1](result.config).state_labels
+    return SYSTEMS[result.config.system].system.state_labels
 
 
 def _entity(label: str) -> str:
