@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from vibro import cli_compare, cli_sweep
-from vibro.engines import ENGINES
+from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES, make_params, parse_overrides
@@ -132,7 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--lyapunov-method",
         default="",
         choices=["", *LYAPUNOV_METHODS],
-        help="default: tangent for the reference, benettin for MuJoCo",
+        help="default: the engine's, "
+        + ", ".join(f"{k.lyapunov_method} for {k.name}" for k in ENGINE_KINDS.values()),
     )
     _add_state_args(sim)
     sim.add_argument("--model", type=Path, help="an MJCF file to use instead of the bundled one")
@@ -193,7 +194,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 def _print_summary(result, summary: dict) -> None:
     c = result.config
     dt = "exact" if math.isnan(result.dt) else f"dt={result.dt:.4g} s, {c.model.integrator}"
-    obstacle = c.model.obstacle if c.engine == "mujoco" else f"penalty ({c.obstacle_force})"
+    obstacle = c.model.obstacle if ENGINE_KINDS[c.engine].mujoco_model else f"penalty ({c.obstacle_force})"
     speed = "" if c.speed is None else f" (v={c.speed:g} m/s)"
     print(f"{c.system}  engine={c.engine}  obstacle={obstacle}  omega={c.omega:g} rad/s{speed}  {dt}")
     if result.failed:
@@ -274,7 +275,7 @@ def run_replay(args: argparse.Namespace) -> int:
             omega=args.omega,
             params=params,
             model=ModelOptions(obstacle=args.obstacle, timestep=args.dt),
-            obstacle_force=args.obstacle_force if engine == "reference" else "offset",
+            obstacle_force="offset" if ENGINE_KINDS[engine].mujoco_model else args.obstacle_force,
             transient=args.transient,
             periods=args.periods,
             initial_state=args.initial_state,

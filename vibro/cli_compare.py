@@ -64,7 +64,7 @@ def run_compare(args: argparse.Namespace) -> int:
     if not args.dt > 0:
         raise VibroError(f"dt: must be a finite number > 0 s, got {args.dt}")
     available = compare.variants(dt=args.dt)
-    chosen = compare.select(args.variants or [n for n in available if n != "reference"], available)
+    chosen = compare.select(args.variants or [n for n in available if n != compare.REFERENCE], available)
     out = args.out
     if out is not None and (
         out.exists() and not out.is_dir() or not out.expanduser().resolve().parent.is_dir()
@@ -104,7 +104,7 @@ def write_outputs(rows, runs, out: Path, chosen, params) -> None:
     compare.write_csv(rows, out / "compare.csv")
     for omega, by_name in runs.items():
         plot_runs(by_name, out / f"compare_omega{omega:g}.png")
-    shots = {"reference": compare.single_impact(compare.variants()["reference"], params=params)}
+    shots = {compare.REFERENCE: compare.single_impact(compare.variants()[compare.REFERENCE], params=params)}
     shots.update({name: compare.single_impact(v, params=params) for name, v in chosen.items()})
     compare.write_single_impacts(shots, out / "single_impact.csv")
     plot_single_impacts(shots, out / "single_impact.png", speed=1.0, B=params.B)

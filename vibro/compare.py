@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from vibro.analysis import category, classify
-from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.engines import ENGINE_KINDS, MujocoEngine, ReferenceEngine
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.params import VibroImpactParams
@@ -43,6 +43,7 @@ from vibro.sweep import SweepResult
 from vibro.systems import VibroImpact
 
 DEFAULT_DT = 1e-4  # s, MuJoCo timestep of the comparison
+REFERENCE = "reference"  # the variant the others are measured against: the exact penalty spring
 REFERENCE_SAMPLE_DT = 2e-4  # s: the reference costs per sample; Hermite error in x2' ~ (700 rad/s h)^3 / 24
 STANDARD_SOLREFS = ((0.005, 1.0), (0.002, 1.0), (0.005, 0.2), (0.02, 0.2))  # (timeconst s, dampratio)
 
@@ -51,7 +52,7 @@ STANDARD_SOLREFS = ((0.005, 1.0), (0.002, 1.0), (0.005, 0.2), (0.02, 0.2))  # (t
 class Variant:
     """One way of integrating the oscillator.
 
-    engine: "mujoco" or "reference"; model: MuJoCo's options (ignored by the
+    engine: its name (``vibro.engines.ENGINES``); model: MuJoCo's options (ignored by the
     reference); obstacle_force: the reference's "offset" c3 (x2 - B) or "literal" c3 x2.
     """
 
@@ -80,7 +81,7 @@ def variants(*, dt: float = DEFAULT_DT) -> dict[str, Variant]:
     solref and solimp); std-<timeconst>-<dampratio>: standard-format solref with
     MuJoCo's default solimp, what a user writes by hand.
     """
-    out = {"reference": Variant(name="reference", engine="reference")}
+    out = {REFERENCE: Variant(name=REFERENCE, engine="reference")}
     for obstacle in ("contact", "limit", "spring", "mujoco-default"):
         out[obstacle] = Variant(name=obstacle, model=ModelOptions(obstacle=obstacle, timestep=dt))
     for integrator in ("implicitfast", "RK4"):
@@ -286,6 +287,7 @@ def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
     """The ``Row`` of the finished run of variant ``name``; reference: the reference run at its omega."""
     c = result.config
     params = c.params
+    mujoco_model = ENGINE_KINDS[c.engine].mujoco_model
     nan = math.nan
     if result.failed:
         hits, balance = Impacts(*([np.zeros(0)] * 6)), EnergyBalance(*([np.zeros(0)] * 3))
@@ -300,8 +302,8 @@ def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
         omega=c.omega,
         variant=name,
         engine=c.engine,
-        obstacle=c.model.obstacle if c.engine == "mujoco" else f"penalty-{c.obstacle_force}",
-        integrator=c.model.integrator if c.engine == "mujoco" else "exact",
+        obstacle=c.model.obstacle if mujoco_model else f"penalty-{c.obstacle_force}",
+        integrator=c.model.integrator if mujoco_model else "exact",
         dt=result.dt,
         status="diverged" if result.failed else "ok",
         period=result.period,
@@ -341,12 +343,13 @@ def compare(
     each run. Returns the rows and the runs, by omega then variant name.
     """
     params = params or VibroImpactParams()
-    everything = {"reference": variants()["reference"], **chosen}
+    everything = {REFERENCE: variants()[REFERENCE], **chosen}
     rows, runs = [], {}
     for omega in omegas:
         runs[omega] = {}
         for name, variant in everything.items():
-            sample_dt = variant.model.timestep if variant.engine == "mujoco" else REFERENCE_SAMPLE_DT
+            exact = ENGINE_KINDS[variant.engine].exact
+            sample_dt = REFERENCE_SAMPLE_DT if exact else variant.model.timestep
             config = variant.config(
                 omega,
                 params,
@@ -359,7 +362,7 @@ def compare(
             runs[omega][name] = result = simulate(config)
             if name not in chosen:
                 continue
-            row = measure(name, result, runs[omega]["reference"])
+            row = measure(name, result, runs[omega][REFERENCE])
             rows.append(row)
             if on_run is not None:
                 on_run(row)
@@ -383,7 +386,7 @@ def single_impact(
     p = (params or VibroImpactParams()).replace(c2=1e-9, a1=0.0, a2=0.0)
     omega = 2 * np.pi / SINGLE_IMPACT_TIME  # a dummy excitation: one "period" is the experiment
     config = variant.config(omega, p)
-    dt = variant.model.timestep if variant.engine == "mujoco" else DEFAULT_DT
+    dt = DEFAULT_DT if ENGINE_KINDS[variant.engine].exact else variant.model.timestep
     samples = 4 * math.ceil(SINGLE_IMPACT_TIME / (4 * dt))
     engine = make_engine(config, np.array([omega]), samples_per_period=samples)
     state = np.array([[0.0, 0.0, p.B - gap, speed]])

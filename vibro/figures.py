@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from vibro.analysis import claims_report, classify, write_windows_csv
+from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
@@ -49,7 +50,7 @@ def paper_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
         run=run,
         omega=tuple(omega),
         lyapunov=True,
-        coarse_dt=COARSE_DT if engine == "mujoco" else None,
+        coarse_dt=COARSE_DT if ENGINE_KINDS[engine].mujoco_model else None,
     )
 
 
@@ -74,7 +75,7 @@ def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool
     )
     omega = np.array(omegas)
     points = 40 if quick else SECTION_POINTS
-    coarse = engine_name == "mujoco"
+    coarse = ENGINE_KINDS[engine_name].mujoco_model
     engine: Engine = make_engine(dataclasses.replace(run, coarse_dt=COARSE_DT if coarse else None), omega)
     orbits = orbit_points(
         engine, np.zeros(4), transient=run.transient, periods=points, lyapunov=True, min_points=32

@@ -10,13 +10,14 @@ import dataclasses
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from vibro import __version__, lyapunov
-from vibro.engines import ENGINES, MujocoEngine, ReferenceEngine
+from vibro.engines import ENGINE_KINDS, ENGINES, EngineKind
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
@@ -53,7 +54,7 @@ class RunConfig:
     periods: int = 20
     sample_dt: float = 1e-3
     lyapunov_time: float = 0.0
-    lyapunov_method: str = ""  # "" = tangent for the reference, benettin for MuJoCo
+    lyapunov_method: str = ""  # "" = the engine's default (``EngineKind.lyapunov_method``)
     initial_state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     model_path: str | None = None
 
@@ -86,19 +87,24 @@ class RunConfig:
             )
         if self.system == "quarter-car" and self.obstacle_force != "offset":
             raise VibroError("obstacle-force: the quarter car's bump stop has only the 'offset' form")
-        if self.engine == "mujoco" and self.obstacle_force != "offset":
+        kind = ENGINE_KINDS[self.engine]
+        if kind.mujoco_model and self.obstacle_force != "offset":
+            others = _engines(lambda k: not k.mujoco_model)
             raise VibroError(
-                "obstacle-force: MuJoCo's obstacle is c3 (x2 - B); 'literal' needs --engine reference"
+                f"obstacle-force: {kind.title}'s obstacle is c3 (x2 - B); "
+                f"{self.obstacle_force!r} needs --engine {others}"
             )
-        if self.engine == "mujoco" and self.lyapunov_method == "tangent":
-            raise VibroError("lyapunov-method: 'tangent' needs --engine reference; use benettin")
+        if self.lyapunov_method and self.lyapunov_method not in kind.lyapunov_methods:
+            others = _engines(lambda k: self.lyapunov_method in k.lyapunov_methods)
+            raise VibroError(
+                f"lyapunov-method: {self.lyapunov_method!r} needs --engine {others}; "
+                f"use {kind.lyapunov_method}"
+            )
 
     @property
     def method(self) -> str:
         """The LLE method used."""
-        if self.lyapunov_method:
-            return self.lyapunov_method
-        return "tangent" if self.engine == "reference" else "benettin"
+        return self.lyapunov_method or ENGINE_KINDS[self.engine].lyapunov_method
 
     @property
     def speed(self) -> float | None:
@@ -149,15 +155,16 @@ class RunResult:
 
     def summary(self) -> dict:
         """JSON-ready summary: parameters, section points, LLE, status."""
+        mujoco_model = ENGINE_KINDS[self.config.engine].mujoco_model
         return {
             "system": self.config.system,
             "engine": self.config.engine,
-            "obstacle": self.config.model.obstacle if self.config.engine == "mujoco" else None,
+            "obstacle": self.config.model.obstacle if mujoco_model else None,
             "obstacle_force": self.config.obstacle_force,
             "omega": self.config.omega,
             "speed": self.config.speed,
             "dt": None if math.isnan(self.dt) else self.dt,
-            "integrator": self.config.model.integrator if self.config.engine == "mujoco" else None,
+            "integrator": self.config.model.integrator if mujoco_model else None,
             "status": "diverged" if self.failed else "ok",
             "reason": self.reason,
             "poincare": [] if self.failed else self.poincare.tolist(),
@@ -179,17 +186,7 @@ def make_engine(
     """The engine ``config`` names, for frequencies omega (n,); nthread: MuJoCo's batch threads
     (0: all cores)."""
     system = SYSTEMS[config.system].build(config.params, config.obstacle_force)
-    if config.engine == "reference":
-        return ReferenceEngine(system, omega)
-    return MujocoEngine(
-        system,
-        omega,
-        options=config.model,
-        samples_per_period=samples_per_period,
-        coarse_dt=config.coarse_dt,
-        model_path=config.model_path,
-        nthread=nthread,
-    )
+    return ENGINE_KINDS[config.engine].build(system, omega, config, samples_per_period, nthread)
 
 
 def simulate(config: RunConfig) -> RunResult:
@@ -274,6 +271,11 @@ def load_run(path: Path | str) -> tuple[RunConfig, dict[str, np.ndarray]]:
         return RunConfig.from_dict(meta["config"]), arrays
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise VibroError(f"run file {str(path)!r}: not a vibro run ({exc})") from None
+
+
+def _engines(accepts: Callable[[EngineKind], bool]) -> str:
+    """The names of the engines that ``accepts``, for error messages."""
+    return ", ".join(name for name, kind in ENGINE_KINDS.items() if accepts(kind))
 
 
 def _choice(name: str, value: str, accepted: tuple[str, ...]) -> None:

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from vibro import __version__
+from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.lyapunov import DEFAULT_D0, average, perturbations
@@ -444,15 +445,16 @@ def save_sweep(result: SweepResult, path: Path | str) -> None:
     """Write the results atomically (a kill leaves the previous complete file)."""
     path = Path(path)
     cfg = result.config
+    mujoco_model = ENGINE_KINDS[cfg.run.engine].mujoco_model
     meta = {
         "config": cfg.to_dict(),
         "fingerprint": cfg.fingerprint(),
         "system": cfg.run.system,
         "engine": cfg.run.engine,
-        "obstacle": cfg.run.model.obstacle if cfg.run.engine == "mujoco" else None,
+        "obstacle": cfg.run.model.obstacle if mujoco_model else None,
         "obstacle_force": cfg.run.obstacle_force,
-        "dt": cfg.run.model.timestep if cfg.run.engine == "mujoco" else None,
-        "integrator": cfg.run.model.integrator if cfg.run.engine == "mujoco" else None,
+        "dt": cfg.run.model.timestep if mujoco_model else None,
+        "integrator": cfg.run.model.integrator if mujoco_model else None,
         "params": cfg.run.params.to_dict(),
         "param": cfg.param,
         "version": __version__,

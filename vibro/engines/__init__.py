@@ -2,13 +2,13 @@
 
 ``MujocoEngine`` steps the MJCF model in batches on all cores; ``ReferenceEngine``
 solves the penalty-spring ODE exactly, region by region. The analyses in
-``vibro.poincare`` and ``vibro.lyapunov`` run on either.
+``vibro.poincare`` and ``vibro.lyapunov`` run on either. ``ENGINE_KINDS`` declares,
+by name, what callers need to know about each (``vibro.engines.registry``).
 """
 
 from vibro.engines.base import Engine, Segment
 from vibro.engines.mujoco import MujocoEngine
 from vibro.engines.reference import ReferenceEngine
+from vibro.engines.registry import ENGINE_KINDS, ENGINES, EngineKind
 
-ENGINES = ("mujoco", "reference")
-
-__all__ = ["ENGINES", "Engine", "MujocoEngine", "ReferenceEngine", "Segment"]
+__all__ = ["ENGINES", "ENGINE_KINDS", "Engine", "EngineKind", "MujocoEngine", "ReferenceEngine", "Segment"]

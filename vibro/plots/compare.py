@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from vibro.analysis import category, classify  # noqa: E402
-from vibro.compare import Impacts, impacts  # noqa: E402
+from vibro.compare import REFERENCE, Impacts, impacts  # noqa: E402
 from vibro.simulate import RunResult  # noqa: E402
 from vibro.sweep import SweepResult  # noqa: E402
 
@@ -23,13 +23,16 @@ WINDOW = 0.03  # s of force history drawn after each variant's first kept impact
 
 
 def plot_runs(runs: Mapping[str, RunResult], path: Path | str) -> None:
-    """One omega: the attractors (x2, x2') with section points, and the first kept impact's force."""
+    """One omega: the attractors (x2, x2') with section points, and the first kept impact's force.
+
+    runs: variant name -> run; the REFERENCE variant is drawn black and heavy.
+    """
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8))
     omega = next(iter(runs.values())).config.omega
     for name, run in runs.items():
         if run.failed:
             continue
-        style = dict(lw=1.6, color="black", zorder=5) if name == "reference" else dict(lw=0.8)
+        style = dict(lw=1.6, color="black", zorder=5) if name == REFERENCE else dict(lw=0.8)
         (line,) = ax.plot(run.trajectory[:, 2] * 1e3, run.trajectory[:, 3], label=name, alpha=0.8, **style)
         ax.plot(run.poincare[:, 2] * 1e3, run.poincare[:, 3], "o", ms=4, color=line.get_color())
         hits: Impacts = impacts(run.t, run.trajectory, run.force, run.config.params.B)
@@ -63,7 +66,7 @@ def plot_single_impacts(shots: Mapping[str, tuple], path: Path | str, *, speed: 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5))
     for name, (hit, t, state, force) in shots.items():
         start = hit.t_in[0] if len(hit) else 0.0
-        style = dict(lw=2.2, color="black", ls="--", zorder=5) if name == "reference" else dict(lw=1)
+        style = dict(lw=2.2, color="black", ls="--", zorder=5) if name == REFERENCE else dict(lw=1)
         ax.plot(1e3 * (t - start), 1e3 * (state[:, 2] - B), label=name, **style)
         bx.plot(1e3 * (t - start), force / 1e3, label=name, **style)
     ax.axhline(0, color="grey", lw=0.8)

@@ -14,9 +14,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vibro.analysis import LLE_TOL
+from vibro.engines import ENGINE_KINDS
 from vibro.sweep import SweepResult
 
-COLORS = {"mujoco": "tab:blue", "reference": "tab:orange"}
+EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the reference), the others
 # the seed's attractor figures: figure number -> frequencies, rad/s
 ATTRACTOR_FIGURES = {4: (1.3,), 5: (3.64,), 6: (2.4, 3.14, 3.32), 7: (4.64, 5.36, 6.0)}
 
@@ -25,13 +26,18 @@ def engine_label(result_or_run) -> str:
     """'MuJoCo contact, Euler, dt = 1e-04 s' or 'reference (exact, offset force)'."""
     run = getattr(result_or_run, "config", result_or_run)
     run = getattr(run, "run", run)
-    if run.engine == "reference":
-        return f"reference (exact, {run.obstacle_force} force)"
-    return f"MuJoCo {run.model.obstacle}, {run.model.integrator}, dt = {run.model.timestep:g} s"
+    kind = ENGINE_KINDS[run.engine]
+    if not kind.mujoco_model:
+        return f"{kind.title} (exact, {run.obstacle_force} force)"
+    return f"{kind.title} {run.model.obstacle}, {run.model.integrator}, dt = {run.model.timestep:g} s"
+
+
+def _color(engine: str) -> str:
+    return EXACT_COLOR if ENGINE_KINDS[engine].exact else STEPPED_COLOR
 
 
 def _stepping(result: SweepResult) -> str:
-    if result.config.run.engine == "mujoco" and result.config.coarse_dt:
+    if ENGINE_KINDS[result.config.run.engine].mujoco_model and result.config.coarse_dt:
         return f" around impacts, free flight RK4 at {result.config.coarse_dt:g} s"
     return ""
 
@@ -45,7 +51,7 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
         w = np.repeat(result.omega[:, None], result.poincare.shape[1], axis=1)
         x2 = result.poincare[..., 2]
         shown = ok[:, None] & np.isfinite(x2)
-        color = COLORS[result.config.run.engine]
+        color = _color(result.config.run.engine)
         ax.plot(w[shown], x2[shown], ",", color=color, alpha=0.9)
         ax.scatter(w[shown], x2[shown], s=0.6, color=color, linewidths=0)
         failed = ~ok
@@ -84,7 +90,7 @@ def plot_lle(path: Path, results: list[SweepResult]) -> Path:
             ".-",
             ms=3,
             lw=0.7,
-            color=COLORS[result.config.run.engine],
+            color=_color(result.config.run.engine),
             label=f"{engine_label(result)}{_stepping(result)} ({ok.sum()} points)",
         )
     ax.axhline(0, color="k", lw=0.6)
@@ -122,7 +128,7 @@ def plot_attractors(path: Path, number: int, panels: list[AttractorPanel]) -> Pa
     for row, omega in enumerate(omegas):
         for col, engine in enumerate(engines):
             panel = next(p for p in panels if p.omega == omega and p.engine == engine)
-            color = COLORS[engine]
+            color = _color(engine)
             ax_a, ax_b = axes[row, 2 * col], axes[row, 2 * col + 1]
             traj = panel.trajectory
             ax_a.plot(traj[:, 2], traj[:, 3], lw=0.4, color=color)

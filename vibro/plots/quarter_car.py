@@ -17,11 +17,12 @@ from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
 from vibro import lyapunov
-from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.models import ModelOptions
 from vibro.params import QuarterCarParams
 from vibro.poincare import stroboscopic
+from vibro.simulate import RunConfig, make_engine
 from vibro.systems.quarter_car import QuarterCar, speed_to_omega
 
 TRANSIENT = 20.0  # s: the slowest free mode decays at ~2 1/s, so e^-40 is left
@@ -29,7 +30,9 @@ FIG9_SPEED = 20.0  # m/s, the paper's Fig. 9
 FIG9_LLE_PERIODS = 160  # 40 s at 20 m/s, the second half averaged
 SAMPLES = 64  # trajectory samples per kept period, for the peak loads
 GRAVITY = 9.81  # m/s^2, only to compare the tyre force with the static wheel load
-ENGINE_STYLE = {"reference": dict(color="C0", marker="o"), "mujoco": dict(color="C3", marker="x")}
+EXACT_STYLE = dict(color="C0", marker="o")  # the exact engine, the reference
+STEPPED_STYLE = dict(color="C3", marker="x")
+LLE_METHOD_NAMES = {"tangent": "tangent", "benettin": "Benettin"}
 
 
 @dataclass(frozen=True)
@@ -43,7 +46,7 @@ class SpeedSweep:
     peak_force: (n,) largest sampled bump-stop force over the kept periods, N.
     tyre_unloading: (n,) largest sampled c1 (z1 - z0) / ((m1 + m2) g): above 1 a real tyre
       would leave the road, which this bilateral tyre spring does not model.
-    engine: "reference" or "mujoco"; dt: the MuJoCo target step, s (NaN: exact).
+    engine: its name (``vibro.engines.ENGINES``); dt: the MuJoCo target step, s (NaN: exact).
     """
 
     speed: np.ndarray
@@ -65,7 +68,13 @@ class SpeedSweep:
 
 def engine_label(engine: str, dt: float) -> str:
     """'reference (exact)' or 'MuJoCo Euler, dt <= 1e-04 s'."""
-    return "reference (exact)" if engine == "reference" else f"MuJoCo Euler, dt <= {dt:.0e} s"
+    kind = ENGINE_KINDS[engine]
+    return f"{kind.title} (exact)" if kind.exact else f"{kind.title} Euler, dt <= {dt:.0e} s"
+
+
+def engine_style(engine: str) -> dict:
+    """Colour and marker of the engine's series."""
+    return EXACT_STYLE if ENGINE_KINDS[engine].exact else STEPPED_STYLE
 
 
 def road_label(params: QuarterCarParams) -> str:
@@ -93,12 +102,9 @@ def make_car_engine(
     dt: float = 1e-4,
     samples_per_period: int = 4,
 ) -> Engine:
-    """The reference or MuJoCo (Euler, bump stop as a contact) engine of the car for omega (n,)."""
-    car = QuarterCar(params)
-    if engine == "reference":
-        return ReferenceEngine(car, omega)
-    options = ModelOptions(timestep=dt)
-    return MujocoEngine(car, omega, options=options, samples_per_period=samples_per_period)
+    """The named engine of the car for omega (n,) (MuJoCo: Euler at dt, bump stop as a contact)."""
+    run = RunConfig(system=QuarterCar.name, engine=engine, params=params, model=ModelOptions(timestep=dt))
+    return make_engine(run, omega, samples_per_period=samples_per_period)
 
 
 def speed_sweep(
@@ -124,13 +130,12 @@ def speed_sweep(
     traj = sec.trajectory
     road = params.a * np.sin(omega[:, None] * traj.t)
     unloading = params.c1 * (traj.state[..., 0] - road) / ((params.m1 + params.m2) * GRAVITY)
-    method = lyapunov.tangent if engine == "reference" else lyapunov.benettin
     lle_periods = 2 ** np.ceil(np.log2(lle_time / period(omega))).astype(int)
     lle = np.full(len(speeds), np.nan)
     for count in np.unique(lle_periods):
         rows = np.flatnonzero(lle_periods == count)
         group = eng.with_omega(omega[rows])
-        result = method(group, sec.points[rows, -1], sec.q0[rows] + 4 * periods, int(count))
+        result = lyapunov.lyapunov(group, sec.points[rows, -1], sec.q0[rows] + 4 * periods, int(count))
         lle[rows] = settled_lle(result, omega[rows])
     lle = np.where(sec.failed, np.nan, lle)
     return SpeedSweep(
@@ -143,7 +148,7 @@ def speed_sweep(
         peak_force=traj.force.max(axis=1),
         tyre_unloading=unloading.max(axis=1),
         engine=engine,
-        dt=np.nan if engine == "reference" else dt,
+        dt=np.nan if ENGINE_KINDS[engine].exact else dt,
         params=params,
     )
 
@@ -159,11 +164,11 @@ def plot_attractor(path: Path, *, params: QuarterCarParams | None = None, speed:
     for engine, style in (("reference", "-"), ("mujoco", "--")):
         eng = make_car_engine(engine, params, omega, dt=dt, samples_per_period=samples)
         sec = stroboscopic(eng, np.zeros(4), transient=TRANSIENT, periods=periods, samples_per_period=samples)
-        method = lyapunov.tangent if engine == "reference" else lyapunov.benettin
-        lle = settled_lle(method(eng, sec.points[:, -1], sec.q0 + 4 * periods, FIG9_LLE_PERIODS), omega)[0]
+        result = lyapunov.lyapunov(eng, sec.points[:, -1], sec.q0 + 4 * periods, FIG9_LLE_PERIODS)
+        lle = settled_lle(result, omega)[0]
         traj = sec.trajectory.state[0]
-        color = ENGINE_STYLE[engine]["color"]
-        label = engine_label(engine, np.nan if engine == "reference" else dt)
+        color = engine_style(engine)["color"]
+        label = engine_label(engine, dt)
         ax.plot(
             traj[:, 2] * 1e3, traj[:, 3], style, color=color, lw=1.2, label=f"{label}, LLE = {lle:+.3f} 1/s"
         )
@@ -173,7 +178,7 @@ def plot_attractor(path: Path, *, params: QuarterCarParams | None = None, speed:
             ls="none",
             ms=9,
             mfc="none",
-            **ENGINE_STYLE[engine],
+            **engine_style(engine),
         )
         notes.append(f"{engine}: z2 = {sec.points[0, -1, 2] * 1e3:+.5f} mm at the section")
     ax.set_xlabel("z2, sprung-mass displacement (mm)")
@@ -208,7 +213,7 @@ def plot_section_vs_speed(path: Path, sweeps: list[SpeedSweep]) -> Path:
             ls="none",
             ms=4,
             mfc="none",
-            **ENGINE_STYLE[sw.engine],
+            **engine_style(sw.engine),
             label=f"{sw.label}: {n} speeds x {p} points",
         )
     ref = sweeps[0]
@@ -235,14 +240,14 @@ def plot_lle_vs_speed(path: Path, sweeps: list[SpeedSweep]) -> Path:
     fig = Figure(figsize=(7.5, 4.2), layout="constrained")
     ax = fig.subplots()
     for sw in sweeps:
-        method = "tangent" if sw.engine == "reference" else "Benettin"
+        method = LLE_METHOD_NAMES[ENGINE_KINDS[sw.engine].lyapunov_method]
         ax.plot(
             sw.speed,
             sw.lle,
             lw=0.8,
             ms=4,
             mfc="none",
-            **ENGINE_STYLE[sw.engine],
+            **engine_style(sw.engine),
             label=f"{sw.label}, {method}: {len(sw.speed)} speeds, {sw.lle_time:g}-{2 * sw.lle_time:g} s each",
         )
     ax.axhline(0.0, color="k", lw=0.8)

@@ -577,10 +577,11 @@ def _entity(label: str) -> str:
 
 
 def _label(result: RunResult) -> str:
+    from vibro.engines import ENGINE_KINDS
+
     c = result.config
-    if c.engine == "mujoco":
-        return f"MuJoCo {c.model.obstacle}"
-    return f"reference {c.obstacle_force}"
+    kind = ENGINE_KINDS[c.engine]
+    return f"{kind.title} {c.model.obstacle if kind.mujoco_model else c.obstacle_force}"
 
 
 def _viewer_executable() -> str | None:
