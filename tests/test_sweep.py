@@ -1,6 +1,8 @@
 """Sweeps: ranges, MuJoCo's impact-refined stepping against the reference, early stops,
 checkpoints and resume, determinism, and the CLI's bad input."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -16,7 +18,12 @@ OMEGA = (1.3, 2.0, 3.64, 4.64, 6.0)
 
 
 def config(engine="reference", omega=OMEGA, **kw):
-    run = RunConfig(engine=engine, transient=kw.pop("transient", 100.0), periods=kw.pop("periods", 24))
+    run = RunConfig(
+        engine=engine,
+        coarse_dt=kw.pop("coarse_dt", None),
+        transient=kw.pop("transient", 100.0),
+        periods=kw.pop("periods", 24),
+    )
     return SweepConfig(run=run, omega=tuple(omega), **kw)
 
 
@@ -102,6 +109,23 @@ def test_checkpoint_and_resume(tmp_path, monkeypatch):
     assert (resumed.status == "ok").all()
     with pytest.raises(VibroError, match="different sweep configuration"):
         run_sweep(config(omega=(1.3, 2.1, 6.0), chunk=1, periods=8, transient=30), out=out, resume=True)
+
+
+def test_coarse_dt_is_in_the_fingerprint_and_old_sweep_files_load(tmp_path):
+    cfg = config(omega=(1.3,), coarse_dt=2e-3, periods=2, transient=1)
+    others = (config(omega=(1.3,), coarse_dt=1e-3, periods=2, transient=1), config(omega=(1.3,), periods=2))
+    assert all(cfg.fingerprint() != other.fingerprint() for other in others)
+    out = tmp_path / "s.npz"
+    run_sweep(cfg, out=out, progress=False)
+    # the layout written while coarse_dt was a SweepConfig field, beside the run config's
+    with np.load(out) as f:
+        arrays = {k: f[k] for k in f.files}
+    meta = json.loads(str(arrays["meta"]))
+    meta["config"]["coarse_dt"] = meta["config"]["run"]["coarse_dt"]
+    meta["config"]["run"]["coarse_dt"] = None
+    np.savez(out, **{**arrays, "meta": np.array(json.dumps(meta))})
+    assert load_sweep(out).config == cfg
+    assert (run_sweep(cfg, out=out, resume=True, progress=False).status == "ok").all()
 
 
 def test_mujoco_sweep_is_bit_identical_at_any_thread_count():

@@ -19,11 +19,13 @@ FINE_DT, COARSE_DT = 2.5e-5, 2e-3  # the sweeps' impact-refined stepping
 
 def mujoco_sweep(omega, *, chunk, nthread, transient=40.0, periods=20):
     run = RunConfig(
-        engine="mujoco", model=ModelOptions(timestep=FINE_DT), transient=transient, periods=periods
+        engine="mujoco",
+        model=ModelOptions(timestep=FINE_DT),
+        coarse_dt=COARSE_DT,
+        transient=transient,
+        periods=periods,
     )
-    config = SweepConfig(
-        run=run, omega=tuple(omega), lyapunov=True, coarse_dt=COARSE_DT, chunk=chunk, nthread=nthread
-    )
+    config = SweepConfig(run=run, omega=tuple(omega), lyapunov=True, chunk=chunk, nthread=nthread)
     return run_sweep(config, progress=False)
 
 

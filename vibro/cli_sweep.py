@@ -188,6 +188,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         omega=1.0,  # unused: the sweep's frequencies are SweepConfig.omega
         params=base,
         model=ModelOptions(obstacle=merged["obstacle"], timestep=float(dt), integrator=merged["integrator"]),
+        coarse_dt=coarse,
         obstacle_force=merged["obstacle_force"],
         transient=float(merged["transient"]),
         periods=merged["periods"],
@@ -203,7 +204,6 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         tol=float(merged["tol"]),
         min_points=merged["min_points"],
         min_time=float(merged["min_time"]),
-        coarse_dt=coarse,
         chunk=merged["chunk"],
         nthread=merged["threads"],
     )

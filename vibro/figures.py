@@ -42,16 +42,12 @@ def paper_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
     run = RunConfig(
         engine=engine,
         model=ModelOptions(timestep=FINE_DT),
+        coarse_dt=COARSE_DT if ENGINE_KINDS[engine].mujoco_model else None,
         transient=60.0 if quick else 100.0,
         periods=32 if quick else 64,
     )
     omega = parse_range("0.5:7:0.25" if quick else PAPER_OMEGA, name="omega")
-    return SweepConfig(
-        run=run,
-        omega=tuple(omega),
-        lyapunov=True,
-        coarse_dt=COARSE_DT if ENGINE_KINDS[engine].mujoco_model else None,
-    )
+    return SweepConfig(run=run, omega=tuple(omega), lyapunov=True)
 
 
 def sweep_cached(config: SweepConfig, path: Path, *, progress: bool) -> SweepResult:

@@ -80,12 +80,11 @@ def parse_range(text: str, *, name: str) -> np.ndarray:
 class SweepConfig:
     """A 1-D sweep over omega (rad/s), or 2-D over omega x ``param``.
 
-    run: everything else about each run (system, engine, parameters, model,
+    run: everything else about each run (system, engine, parameters, model, coarse_dt,
       transient s, periods = the most points kept); its omega is ignored.
     lyapunov: compute the LLE at every point.
     early_stop, tol (a fraction of the state scale), min_points, min_time (s): the periodic early
       stop (module docstring).
-    coarse_dt: MuJoCo free-flight timestep, s, for impact-refined stepping; None: dt throughout.
     chunk: frequencies per batch; nthread: MuJoCo threads (0: all cores). Neither changes results,
       and neither is part of the ``fingerprint``.
     """
@@ -99,7 +98,6 @@ class SweepConfig:
     tol: float = EARLY_STOP_RTOL
     min_points: int = 8
     min_time: float = 30.0
-    coarse_dt: float | None = None
     chunk: int = 64
     nthread: int = 0
     d0: float = DEFAULT_D0
@@ -128,12 +126,6 @@ class SweepConfig:
             raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
         if self.nthread < 0:
             raise VibroError(f"threads: must be >= 0 (0: all cores), got {self.nthread}")
-        if self.coarse_dt is not None and not (
-            math.isfinite(self.coarse_dt) and self.coarse_dt >= self.run.model.timestep
-        ):
-            raise VibroError(
-                f"coarse-dt: must be >= dt = {self.run.model.timestep:g} s, got {self.coarse_dt}"
-            )
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -149,8 +141,10 @@ class SweepConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> SweepConfig:
-        d = dict(d)
-        d["run"] = RunConfig.from_dict(d["run"])
+        d, run = dict(d), dict(d["run"])
+        if "coarse_dt" in d:  # written before coarse_dt moved into the run config
+            run["coarse_dt"] = d.pop("coarse_dt")
+        d["run"] = RunConfig.from_dict(run)
         d["omega"], d["values"] = tuple(d["omega"]), tuple(d["values"])
         return cls(**d)
 
@@ -394,9 +388,7 @@ def _run_chunk(config, run, result, row, cols, bar) -> None:
     omega = np.asarray(config.omega)[cols]
     index = (row, cols) if row is not None else (cols,)
     try:
-        engine = make_engine(
-            dataclasses.replace(run, coarse_dt=config.coarse_dt), omega, nthread=config.nthread
-        )
+        engine = make_engine(run, omega, nthread=config.nthread)
     except VibroError as exc:
         result.status[index] = "error"
         result.message[index] = str(exc)

@@ -37,8 +37,9 @@ def _color(engine: str) -> str:
 
 
 def _stepping(result: SweepResult) -> str:
-    if ENGINE_KINDS[result.config.run.engine].mujoco_model and result.config.coarse_dt:
-        return f" around impacts, free flight RK4 at {result.config.coarse_dt:g} s"
+    run = result.config.run
+    if ENGINE_KINDS[run.engine].mujoco_model and run.coarse_dt:
+        return f" around impacts, free flight RK4 at {run.coarse_dt:g} s"
     return ""
 
 
