@@ -15,11 +15,12 @@ import time
 from pathlib import Path
 
 from vibro import cli_compare, cli_sweep
-from vibro.engines import ENGINES
+from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES, make_params, parse_overrides
-from vibro.simulate import LYAPUNOV_METHODS, SYSTEM_TYPES, SYSTEMS, RunConfig, save_run, simulate
+from vibro.simulate import LYAPUNOV_METHODS, RunConfig, save_run, simulate
+from vibro.systems import SYSTEMS
 from vibro.systems.quarter_car import speed_to_omega
 
 DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE with --lyapunov
@@ -90,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sim = sub.add_parser("simulate", help="one run at one excitation frequency")
-    sim.add_argument("--system", default="vibro-impact", choices=SYSTEMS)
+    sim.add_argument("--system", default="vibro-impact", choices=tuple(SYSTEMS))
     sim.add_argument("--engine", default="mujoco", choices=ENGINES, help="default: mujoco")
     _add_obstacle_args(sim)
     drive = sim.add_mutually_exclusive_group(required=True)
@@ -131,7 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--lyapunov-method",
         default="",
         choices=["", *LYAPUNOV_METHODS],
-        help="default: tangent for the reference, benettin for MuJoCo",
+        help="default: the engine's, "
+        + ", ".join(f"{k.lyapunov_method} for {k.name}" for k in ENGINE_KINDS.values()),
     )
     _add_state_args(sim)
     sim.add_argument("--model", type=Path, help="an MJCF file to use instead of the bundled one")
@@ -147,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 def run_simulate(args: argparse.Namespace) -> int:
     if args.out is not None:
         _check_writable(args.out, "out")
-    params_type = SYSTEM_TYPES[args.system][0]
+    params_type = SYSTEMS[args.system].params
     params = make_params(parse_overrides(args.param, params_type), params_type)
     omega = args.omega
     if args.speed is not None:
@@ -192,7 +194,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 def _print_summary(result, summary: dict) -> None:
     c = result.config
     dt = "exact" if math.isnan(result.dt) else f"dt={result.dt:.4g} s, {c.model.integrator}"
-    obstacle = c.model.obstacle if c.engine == "mujoco" else f"penalty ({c.obstacle_force})"
+    obstacle = c.model.obstacle if ENGINE_KINDS[c.engine].mujoco_model else f"penalty ({c.obstacle_force})"
     speed = "" if c.speed is None else f" (v={c.speed:g} m/s)"
     print(f"{c.system}  engine={c.engine}  obstacle={obstacle}  omega={c.omega:g} rad/s{speed}  {dt}")
     if result.failed:
@@ -201,7 +203,7 @@ def _print_summary(result, summary: dict) -> None:
     k = result.period
     kind = f"period-{k}" if k else "no period found (chaotic or quasi-periodic?)"
     print(f"section points: {len(result.poincare)} kept after {c.transient:g} s; {kind}")
-    labels = SYSTEM_TYPES[c.system][1](c).state_labels
+    labels = SYSTEMS[c.system].system.state_labels
     for p in result.poincare[-min(5, len(result.poincare)) :]:
         print("  " + " ".join(f"{label}={value:+.8f}" for label, value in zip(labels, p, strict=True)))
     if result.lle is not None:
@@ -273,7 +275,7 @@ def run_replay(args: argparse.Namespace) -> int:
             omega=args.omega,
             params=params,
             model=ModelOptions(obstacle=args.obstacle, timestep=args.dt),
-            obstacle_force=args.obstacle_force if engine == "reference" else "offset",
+            obstacle_force="offset" if ENGINE_KINDS[engine].mujoco_model else args.obstacle_force,
             transient=args.transient,
             periods=args.periods,
             initial_state=args.initial_state,

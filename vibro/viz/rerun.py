@@ -567,9 +567,9 @@ def _tick_label(value: float, ticks: np.ndarray) -> str:
 
 
 def _state_labels(result: RunResult) -> tuple[str, str, str, str]:
-    from vibro.simulate import SYSTEM_TYPES
+    from vibro.systems import SYSTEMS
 
-    return SYSTEM_TYPES[result.config.system][1](result.config).state_labels
+    return SYSTEMS[result.config.system].system.state_labels
 
 
 def _entity(label: str) -> str:
@@ -577,10 +577,11 @@ def _entity(label: str) -> str:
 
 
 def _label(result: RunResult) -> str:
+    from vibro.engines import ENGINE_KINDS
+
     c = result.config
-    if c.engine == "mujoco":
-        return f"MuJoCo {c.model.obstacle}"
-    return f"reference {c.obstacle_force}"
+    kind = ENGINE_KINDS[c.engine]
+    return f"{kind.title} {c.model.obstacle if kind.mujoco_model else c.obstacle_force}"
 
 
 def _viewer_executable() -> str | None:
