@@ -381,9 +381,7 @@ class MujocoEngine:
             self._commit(run, ids[~errored], traj[~errored], force[~errored], every)
         return traj, force, rec.get(STATE_ROW)
 
-    def _commit(
-        self, run: _Run, ids, traj: np.ndarray, force: np.ndarray, every: int, *, count=None
-    ) -> None:
+    def _commit(self, run: _Run, ids, traj: np.ndarray, force: np.ndarray, every: int, *, count=None) -> None:
         """Keep the samples of accepted steps of every * dt (the first count (m,) of each, default
         all), and count them."""
         if ids.size == 0:
