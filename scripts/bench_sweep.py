@@ -6,9 +6,11 @@
 Prints, for the vibro-impact contact model:
   1. raw engine throughput: Batch.step(nstep) on 64 simulations, 1 and 2 threads;
   2. a naive Python loop of mj_step per omega (one MjData, ctrl set every step);
-  3. the sweep driver at uniform dt (batched rollouts, forcing, section sampling);
-  4. the full paper sweeps (326 omegas, section points + LLE): MuJoCo with its defaults
-     (Euler 2.5e-5 around impacts, RK4 5e-3 in free flight) and the exact reference.
+  3. the sweep driver (batched rollouts, forcing, section sampling) at uniform dt, 1 and 2
+     threads, and impact-refined, split into fine steps, coarse steps and the Python driver;
+  4. the paper's sweep as a user runs it, ``vibro sweep --omega 0.5:7:0.02 --lyapunov`` at its
+     defaults (MuJoCo: Euler 2.5e-5 around impacts, RK4 5e-3 in free flight; and the exact
+     reference), and where their labels differ.
 """
 
 from __future__ import annotations
@@ -16,16 +18,22 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
+from vibro.analysis import category, classify
 from vibro.engines import MujocoEngine
-from vibro.figures import paper_sweep
+from vibro.engines.mujoco import StepTally
+from vibro.figures import PAPER_OMEGA
 from vibro.models import ModelOptions
-from vibro.sweep import orbit_points, run_sweep
+from vibro.sweep import SweepResult, load_sweep, orbit_points
 from vibro.systems import VibroImpact
 
 
@@ -40,9 +48,17 @@ def cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
-def raw_engine(nthread: int, *, nsim: int = 64, nstep: int = 20000) -> float:
-    """sim-steps/s of Batch.step on the contact model, impacting (Euler, dt = 1e-4)."""
-    model = VibroImpact().build_model(ModelOptions(timestep=1e-4))
+def raw_engine(
+    nthread: int,
+    *,
+    nsim: int = 64,
+    nstep: int = 20000,
+    integrator=mujoco.mjtIntegrator.mjINT_EULER,
+    timestep=1e-4,
+) -> float:
+    """sim-steps/s of Batch.step on the contact model, impacting (Euler, dt = 1e-4 by default)."""
+    model = VibroImpact().build_model(ModelOptions(timestep=timestep))
+    model.opt.integrator = integrator
     batch = Batch(model, nsim=nsim, nthread=nthread)
     batch.qvel[:, 1] = np.linspace(0.1, 1.0, nsim)  # m2 towards the wall: impacts in the run
     batch.ctrl[:] = 1.0
@@ -68,17 +84,31 @@ def naive_loop(omega: np.ndarray, *, seconds: float = 5.0) -> float:
 
 def sweep_driver(
     omega: np.ndarray, *, nthread: int, coarse_dt: float | None, dt: float
-) -> tuple[float, float]:
-    """(wall s, equivalent uniform-dt sim-steps/s) of orbit_points with LLE."""
+) -> tuple[float, float, StepTally]:
+    """(wall s, equivalent uniform-dt sim-steps/s, steps taken) of orbit_points with LLE."""
+    tally = StepTally()
     engine = MujocoEngine(
-        VibroImpact(), omega, options=ModelOptions(timestep=dt), coarse_dt=coarse_dt, nthread=nthread
+        VibroImpact(),
+        omega,
+        options=ModelOptions(timestep=dt),
+        coarse_dt=coarse_dt,
+        nthread=nthread,
+        tally=tally,
     )
     start = time.perf_counter()
     orbits = orbit_points(engine, np.zeros(4), transient=30.0, periods=20, lyapunov=True, early_stop=False)
     wall = time.perf_counter() - start
     kept = orbits.count * 2 * np.pi / omega  # the twin runs over the kept part
     steps = (orbits.sim_time + kept).sum() / dt
-    return wall, steps / wall
+    return wall, steps / wall, tally
+
+
+def cli_sweep(engine: str, out: Path) -> tuple[float, SweepResult]:
+    """(wall s, result) of ``vibro sweep --omega 0.5:7:0.02 --lyapunov`` at its defaults."""
+    command = [sys.executable, "-m", "vibro", "sweep", "--omega", PAPER_OMEGA, "--lyapunov"]
+    start = time.perf_counter()
+    subprocess.run([*command, "--engine", engine, "--out", str(out), "--quiet"], check=True)
+    return time.perf_counter() - start, load_sweep(out)
 
 
 def main() -> None:
@@ -109,25 +139,39 @@ def main() -> None:
             single = wall
     print(f"   driver thread speed-up: {single / wall:.2f}x")
     fine_dt, coarse_dt = VibroImpact.mujoco_stepping
-    wall, rate = sweep_driver(omega, nthread=0, coarse_dt=coarse_dt, dt=fine_dt)
+    wall, rate, tally = sweep_driver(omega, nthread=0, coarse_dt=coarse_dt, dt=fine_dt)
+    rk4 = raw_engine(2, integrator=mujoco.mjtIntegrator.mjINT_RK4, timestep=coarse_dt)
+    stepping = tally.fine_seconds + tally.coarse_seconds
     print(
-        f"   impact-refined (dt=2.5e-5 at impacts, RK4 2e-3 free): {wall:.1f} s, "
-        f"{rate / 1e6:.2f} M equivalent dt=2.5e-5 steps/s ({rate / raw[2]:.1f}x raw)"
+        f"   impact-refined (Euler {fine_dt:g} at impacts, RK4 {coarse_dt:g} free): {wall:.1f} s, "
+        f"{rate / 1e6:.2f} M equivalent dt={fine_dt:g} steps/s ({rate / raw[2]:.1f}x raw)\n"
+        f"     fine   {tally.fine_steps / 1e6:6.2f} M steps in {tally.fine_seconds:5.1f} s "
+        f"({tally.fine_steps / tally.fine_seconds / raw[2]:.0%} of raw Euler)\n"
+        f"     coarse {tally.coarse_steps / 1e6:6.2f} M steps in {tally.coarse_seconds:5.1f} s "
+        f"({tally.coarse_steps / tally.coarse_seconds / rk4:.0%} of raw RK4, {rk4 / 1e6:.2f} M steps/s)\n"
+        f"     driver and checks (Python) {wall - stepping:5.1f} s, {tally.calls} rollout calls"
     )
 
     if args.quick:
         return
-    for engine in ("mujoco", "reference"):
-        config = paper_sweep(engine)
-        start = time.perf_counter()
-        result = run_sweep(config, progress=False)
-        wall = time.perf_counter() - start
-        stopped = (result.count < config.run.periods).sum()
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = {engine: cli_sweep(engine, Path(tmp) / f"{engine}.npz") for engine in ("mujoco", "reference")}
+    for engine, (wall, result) in runs.items():
+        stopped = (result.count < result.config.run.periods).sum()
         print(
-            f"4. full paper sweep, {engine}: {len(config.omega)} omegas, LLE, up to "
-            f"{config.run.periods} points: {wall:.1f} s ({stopped} stopped early as periodic, "
-            f"{(result.status != 'ok').sum()} failed)"
+            f"4. vibro sweep --omega {PAPER_OMEGA} --lyapunov --engine {engine}: {len(result.omega)} omegas, "
+            f"{wall:.1f} s ({stopped} stopped early as periodic, {(result.status != 'ok').sum()} failed)"
         )
+    labels = {engine: classify(result) for engine, (_, result) in runs.items()}
+    omega = runs["mujoco"][1].omega
+    same = labels["mujoco"] == labels["reference"]
+    same_category = category(labels["mujoco"]) == category(labels["reference"])
+    print(
+        f"   labels: MuJoCo = reference at {same.sum()}/{same.size} omegas, same category at "
+        f"{same_category.sum()}/{same.size}"
+    )
+    for i in np.flatnonzero(~same):
+        print(f"     omega {omega[i]:.2f}: MuJoCo {labels['mujoco'][i]}, reference {labels['reference'][i]}")
 
 
 if __name__ == "__main__":

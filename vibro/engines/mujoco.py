@@ -31,6 +31,7 @@ calls. Twins (``twins``) take the shorter of their two choices, so they step ali
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +56,18 @@ SECTION_ERROR = 1.0
 RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 STATE_ROW = mujoco.mjtState.mjSTATE_INTEGRATION  # the batch's state row of a simulation
 COARSE_INTEGRATOR = RK4
+
+
+@dataclass
+class StepTally:
+    """Steps and rollout wall time of an engine (and its ``with_omega``/``twins``), by kind:
+    fine steps of dt and coarse steps of up to K dt; seconds inside ``Batch.rollout``."""
+
+    fine_steps: int = 0
+    coarse_steps: int = 0
+    fine_seconds: float = 0.0
+    coarse_seconds: float = 0.0
+    calls: int = 0
 
 
 @dataclass
@@ -84,6 +97,7 @@ class MujocoEngine:
         docstring); None steps at dt throughout.
       model_path: an MJCF file to use instead of the bundled model.
       nthread: threads for the batch, 0 for all cores.
+      tally: counts the steps and the time spent stepping (``StepTally``), for benchmarks.
       ctrl_phase: where in each step of dt the held forcing is evaluated, as a fraction
         of the step: 0 at its start (first order in dt whatever the integrator), 0.5 at
         its midpoint (second order: what RK4 needs to gain over Euler). Coarse steps
@@ -104,6 +118,7 @@ class MujocoEngine:
         model_path: Path | str | None = None,
         nthread: int = 0,
         ctrl_phase: float = 0.0,
+        tally: StepTally | None = None,
     ) -> None:
         options = options or ModelOptions()
         self.system = system
@@ -115,7 +130,9 @@ class MujocoEngine:
             model_path=model_path,
             nthread=nthread,
             ctrl_phase=ctrl_phase,
+            tally=tally,
         )
+        self.tally = tally
         if not 0.0 <= ctrl_phase <= 1.0:
             raise VibroError(f"ctrl-phase: must be in [0, 1] (a fraction of the step), got {ctrl_phase}")
         self.ctrl_phase = ctrl_phase
@@ -355,6 +372,7 @@ class MujocoEngine:
         timestep, integrator = self.batch.expand("opt.timestep"), self.batch.expand("opt.integrator")
         timestep[ids] = length[:, 0] * self.dt[ids]
         integrator[ids] = np.where(coarse[:, 0], COARSE_INTEGRATOR, self.model.opt.integrator)
+        start_time = time.perf_counter()
         try:
             self.batch.rollout(
                 nstep, control=ctrl[:, :, None] * self.forcing, record=tuple(rec), ids=ids, out=rec
@@ -367,6 +385,14 @@ class MujocoEngine:
         finally:
             timestep[ids] = self.dt[ids]
             integrator[ids] = self.model.opt.integrator
+            if self.tally is not None:
+                self.tally.calls += 1
+                if coarse.any():
+                    self.tally.coarse_steps += ids.size * nstep
+                    self.tally.coarse_seconds += time.perf_counter() - start_time
+                else:
+                    self.tally.fine_steps += ids.size * nstep
+                    self.tally.fine_seconds += time.perf_counter() - start_time
         traj = np.empty((ids.size, nstep, 4))
         traj[..., 0::2], traj[..., 1::2] = rec["qpos"], rec["qvel"]
         step_start = np.concatenate([start[:, None], traj[:, :-1]], axis=1)
