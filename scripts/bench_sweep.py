@@ -130,7 +130,7 @@ def main() -> None:
 
     omega = np.linspace(4.0, 4.96, 32)
     for t in (1, 2):
-        wall, rate = sweep_driver(omega, nthread=t, coarse_dt=None, dt=1e-4)
+        wall, rate, _ = sweep_driver(omega, nthread=t, coarse_dt=None, dt=1e-4)
         print(
             f"3. sweep driver, uniform dt=1e-4, {len(omega)} omegas, {t} thread(s): {wall:.1f} s, "
             f"{rate / 1e6:.2f} M steps/s ({rate / raw[t]:.0%} of raw)"
