@@ -9,7 +9,7 @@ Prints, for the vibro-impact contact model:
   3. the sweep driver (batched rollouts, forcing, section sampling) at uniform dt, 1 and 2
      threads, and impact-refined, split into fine steps, coarse steps and the Python driver;
   4. the paper's sweep as a user runs it, ``vibro sweep --omega 0.5:7:0.02 --lyapunov`` at its
-     defaults (MuJoCo: Euler 2.5e-5 around impacts, RK4 5e-3 in free flight; and the exact
+     defaults (MuJoCo: Euler 2.5e-5 around impacts, RK4 3e-3 in free flight; and the exact
      reference), and where their labels differ.
 """
 

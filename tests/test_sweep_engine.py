@@ -14,7 +14,7 @@ from vibro.simulate import RunConfig
 from vibro.sweep import SweepConfig, orbit_points, run_sweep
 from vibro.systems import VibroImpact
 
-FINE_DT, COARSE_DT = 2.5e-5, 5e-3  # the sweeps' impact-refined stepping
+FINE_DT, COARSE_DT = 2.5e-5, 3e-3  # the sweeps' impact-refined stepping
 
 
 def mujoco_sweep(omega, *, chunk, nthread, transient=40.0, periods=20):
@@ -173,7 +173,7 @@ def test_spring_variant_reports_the_force_of_the_step_start():
 def test_simulate_defaults_to_the_sweeps_stepping(capsys):
     # today's main stepped `vibro simulate` at 1e-4, where the LLE at omega ~ 6 flips sign with
     # the step (-0.165 at 9.99e-5, +0.77 at 9.696e-5; exact -0.15): the default is now the sweeps'
-    # Euler 2.5e-5 s (sampled part) with RK4 5e-3 s free flight (transient and LLE)
+    # Euler 2.5e-5 s (sampled part) with RK4 3e-3 s free flight (transient and LLE)
     import json
 
     from vibro.cli import main
@@ -181,7 +181,7 @@ def test_simulate_defaults_to_the_sweeps_stepping(capsys):
     assert main(["simulate", "--omega", "6", "--transient", "1", "--periods", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["dt"] == pytest.approx(2.5e-5, rel=1e-2)
-    assert out["config"]["coarse_dt"] == 5e-3
+    assert out["config"]["coarse_dt"] == 3e-3
 
 
 @pytest.mark.slow

@@ -108,7 +108,7 @@ def add_stepping_args(parser: argparse.ArgumentParser, number) -> None:
     parser.add_argument(
         "--coarse-dt",
         help="MuJoCo free-flight timestep for impact-refined stepping, s, or 'none' "
-        "(default: the system's; 5e-3 for vibro-impact, none for the quarter car)",
+        "(default: the system's; 3e-3 for vibro-impact, none for the quarter car)",
     )
 
 

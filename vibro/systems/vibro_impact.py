@@ -48,12 +48,13 @@ class VibroImpact:
     name = "vibro-impact"
     state_labels = ("x1", "x1'", "x2", "x2'")
     forcing_actuators = ("F1", "F2")
-    # Euler at 2.5e-5 s around impacts, RK4 at 5e-3 s in free flight: at 1e-4 the LLE of orbits
+    # Euler at 2.5e-5 s around impacts, RK4 at 3e-3 s in free flight: at 1e-4 the LLE of orbits
     # with a grazing impact (omega ~ 6) depends on the step (-0.13 at 1e-4, +0.72 at 9.7e-5 1/s);
     # from 2.5e-5 down it is negative, as in the exact solution (docs/contact-vs-penalty.md).
-    # RK4 at 5e-3 moves period-1 section points by <= 3e-6 m from the exact ones (2e-3: 1.2e-6,
-    # 1e-2: 1.1e-5), within the engine's declared section error (2.3e-5 m)
-    mujoco_stepping = (2.5e-5, 5e-3)
+    # RK4 at 3e-3 is stable through the contact (sqrt((c3 + c2) / m2) h = 2.1 < 2.8), so a coarse
+    # window's undone tail never blows up (at 5e-3 it does, with MuJoCo warnings); it moves period-1
+    # section points by ~2e-6 m from the exact ones, within the declared section error (2.3e-5 m)
+    mujoco_stepping = (2.5e-5, 3e-3)
 
     def __post_init__(self) -> None:
         if self.obstacle_force not in OBSTACLE_FORCES:
