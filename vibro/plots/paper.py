@@ -68,7 +68,7 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
         ax.axhline(result.config.run.params.B, color="0.6", lw=0.6, ls="--")
         ax.set_ylabel("x2 at section (m)")
         ax.set_title(
-            f"{engine_label(result)}{_stepping(result)}: {len(result.omega)} omegas, "
+            f"{engine_label(result)}{_stepping(result)}\n{len(result.omega)} omegas, "
             f"{int(shown.sum())} points (up to {result.poincare.shape[1]} per omega; "
             "periodic orbits stop early)",
             fontsize=9,
