@@ -263,7 +263,7 @@ class MujocoEngine:
         h = self.coarse_factor * self.dt[ids]
         closing = np.minimum(rate, 0.0) * h - 0.5 * np.abs(curve) * h**2
         near = gap + closing < GAP_SLACK * self.scale[0]
-        return near | self._tied(ids, near)
+        return self._with_twins(ids, near, np.logical_or)
 
     def _gap(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Impact gap (...), m, and its rate of change (...), m/s, of states (..., 4); the gap is
@@ -312,7 +312,7 @@ class MujocoEngine:
         traj, force, rows = self._step(run, ids, nstep, every, commit=False, rows=True)
         keep = self._clear_steps(start, traj, np.broadcast_to(every, ids.shape) * self.dt[ids])
         keep[run.failed[ids]] = 0  # a coarse failure is redone at dt, where it is reported
-        keep = self._tied_min(ids, keep)
+        keep = self._with_twins(ids, keep, np.minimum)
         cut = keep < nstep
         self.batch.state[ids[cut]] = np.where(
             keep[cut, None] > 0, rows[cut, np.maximum(keep[cut] - 1, 0)], saved[cut]
@@ -322,23 +322,15 @@ class MujocoEngine:
         self._commit(run, ids, traj, force, every, count=keep)
         return ids[keep == 0]
 
-    def _tied_min(self, ids: np.ndarray, count: np.ndarray) -> np.ndarray:
-        """count (m,), each lowered to its twin's where the twin is among ids."""
+    def _with_twins(self, ids: np.ndarray, values: np.ndarray, combine) -> np.ndarray:
+        """values (m,) of ids, each combined (np.logical_or, np.minimum) with its twin's where the
+        twin is among ids, so that twins choose alike."""
         if self.partner is None:
-            return count
+            return values
         pos = np.full(len(self.omega), -1)
         pos[ids] = np.arange(ids.size)
         twin = pos[self.partner[ids]]
-        return np.where(twin >= 0, np.minimum(count, count[np.maximum(twin, 0)]), count)
-
-    def _tied(self, ids: np.ndarray, flag: np.ndarray) -> np.ndarray:
-        """flag (m,) of each of ids' twins that is among ids, else False."""
-        if self.partner is None:
-            return np.zeros_like(flag)
-        pos = np.full(len(self.omega), -1)
-        pos[ids] = np.arange(ids.size)
-        twin = pos[self.partner[ids]]
-        return np.where(twin >= 0, flag[np.maximum(twin, 0)], False)
+        return np.where(twin >= 0, combine(values, values[np.maximum(twin, 0)]), values)
 
     def _step(
         self, run: _Run, ids: np.ndarray, nstep: int, every, *, commit: bool = True, rows: bool = False
