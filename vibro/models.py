@@ -1,6 +1,6 @@
 """MJCF -> MjModel through MjSpec: loading, checking, compiling, integration options.
 
-The XML in ``mjcf/`` holds the paper's cases; everything a study changes is
+The XML in ``vibro/mjcf/`` holds the paper's cases; everything a study changes is
 written into the spec by the system (``vibro.systems``), never into XML.
 """
 
@@ -15,7 +15,7 @@ import mujoco
 
 from vibro.errors import VibroError
 
-MJCF_DIR = Path(__file__).resolve().parent.parent / "mjcf"
+MJCF_DIR = Path(__file__).resolve().parent / "mjcf"  # package data
 
 OBSTACLES = ("contact", "limit", "spring", "mujoco-default")
 INTEGRATORS = {

@@ -74,7 +74,7 @@ TIMELINE = "sim_time"
 REPLAY_RATE = 100.0  # Hz, poses and scalars between impacts
 FLASH_TIME = 0.1  # s, how long the contact marker stays on after an impact begins
 
-# Scene geometry, from mjcf/vibro_impact.xml (m).
+# Scene geometry, from vibro/mjcf/vibro_impact.xml (m).
 Z = 0.3  # height of the masses
 M1_HALF = 0.1  # m1 box half size
 M2_ORIGIN = 0.5  # m2 is drawn at 0.5 + x2
