@@ -10,7 +10,7 @@ Prints, for the vibro-impact contact model:
      threads, and impact-refined, split into fine steps, coarse steps and the Python driver;
   4. the paper's sweep as a user runs it, ``vibro sweep --omega 0.5:7:0.02 --lyapunov`` at its
      defaults (MuJoCo: Euler 2.5e-5 around impacts, RK4 3e-3 in free flight; and the exact
-     reference), and where their labels differ.
+     reference, in 2 worker processes and in 1), and where their labels differ.
 """
 
 from __future__ import annotations
@@ -103,9 +103,9 @@ def sweep_driver(
     return wall, steps / wall, tally
 
 
-def cli_sweep(engine: str, out: Path) -> tuple[float, SweepResult]:
+def cli_sweep(engine: str, out: Path, *options: str) -> tuple[float, SweepResult]:
     """(wall s, result) of ``vibro sweep --omega 0.5:7:0.02 --lyapunov`` at its defaults."""
-    command = [sys.executable, "-m", "vibro", "sweep", "--omega", PAPER_OMEGA, "--lyapunov"]
+    command = [sys.executable, "-m", "vibro", "sweep", "--omega", PAPER_OMEGA, "--lyapunov", *options]
     start = time.perf_counter()
     subprocess.run([*command, "--engine", engine, "--out", str(out), "--quiet"], check=True)
     return time.perf_counter() - start, load_sweep(out)
@@ -156,12 +156,15 @@ def main() -> None:
         return
     with tempfile.TemporaryDirectory() as tmp:
         runs = {engine: cli_sweep(engine, Path(tmp) / f"{engine}.npz") for engine in ("mujoco", "reference")}
+        one_core, _ = cli_sweep("reference", Path(tmp) / "one.npz", "--threads", "1")
     for engine, (wall, result) in runs.items():
         stopped = (result.count < result.config.run.periods).sum()
         print(
             f"4. vibro sweep --omega {PAPER_OMEGA} --lyapunov --engine {engine}: {len(result.omega)} omegas, "
             f"{wall:.1f} s ({stopped} stopped early as periodic, {(result.status != 'ok').sum()} failed)"
         )
+    speedup = one_core / runs["reference"][0]
+    print(f"   reference on 1 core (--threads 1): {one_core:.1f} s, 1 -> 2 processes {speedup:.2f}x")
     labels = {engine: classify(result) for engine, (_, result) in runs.items()}
     omega = runs["mujoco"][1].omega
     same = labels["mujoco"] == labels["reference"]

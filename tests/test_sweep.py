@@ -1,6 +1,7 @@
 """Sweeps: ranges, MuJoCo's impact-refined stepping against the reference, early stops,
 checkpoints and resume, determinism, and the CLI's bad input."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -86,9 +87,9 @@ def test_early_stop_changes_nothing_but_the_cost(reference):
 
 
 def test_checkpoint_and_resume(tmp_path, monkeypatch):
-    cfg = config(omega=(1.3, 2.0, 6.0), chunk=1, periods=8, transient=30)
+    cfg = config(omega=(1.3, 2.0, 6.0), chunk=1, periods=8, transient=30, nthread=1)
     out = tmp_path / "s.npz"
-    real = sweep_module._run_chunk
+    real = sweep_module.compute_chunk
     calls = []
 
     def interrupted(*args, **kw):
@@ -97,18 +98,27 @@ def test_checkpoint_and_resume(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(*args, **kw)
 
-    monkeypatch.setattr(sweep_module, "_run_chunk", interrupted)
+    monkeypatch.setattr(sweep_module, "compute_chunk", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(cfg, out=out, progress=False)
     partial = load_sweep(out)
     assert partial.status.tolist() == ["ok", "pending", "pending"]
-    monkeypatch.setattr(sweep_module, "_run_chunk", real)
-    resumed = run_sweep(cfg, out=out, resume=True, progress=False)
+    monkeypatch.setattr(sweep_module, "compute_chunk", real)
+    # resumed in 2 worker processes (the exact engine's parallel path), compared with in-process
+    resumed = run_sweep(dataclasses.replace(cfg, nthread=2), out=out, resume=True, progress=False)
     whole = run_sweep(cfg, progress=False)
     np.testing.assert_array_equal(resumed.poincare, whole.poincare)
     assert (resumed.status == "ok").all()
     with pytest.raises(VibroError, match="different sweep configuration"):
         run_sweep(config(omega=(1.3, 2.1, 6.0), chunk=1, periods=8, transient=30), out=out, resume=True)
+
+
+def test_reference_sweep_in_worker_processes_is_bit_identical():
+    # 5 chunks over 2 worker processes, stored as they finish, against one chunk in-process
+    parallel = run_sweep(config(lyapunov=True, chunk=1, nthread=2, transient=50), progress=False)
+    serial = run_sweep(config(lyapunov=True, chunk=len(OMEGA), nthread=1, transient=50), progress=False)
+    for name in ("poincare", "lle", "period", "count", "sim_time", "status"):
+        np.testing.assert_array_equal(getattr(parallel, name), getattr(serial, name))
 
 
 def test_coarse_dt_is_in_the_fingerprint_and_old_sweep_files_load(tmp_path):
@@ -174,6 +184,7 @@ def run_cli(capsys, *argv):
         (["--omega", "1:2:0.5", "--param", "m1=-1"], "m1"),
         (["--omega", "1:2:0.5", "--coarse-dt", "1e-5"], "coarse-dt"),
         (["--speed", "1:2:0.5"], "speed"),
+        (["--omega", "1:2:0.5", "--extend", "0"], "extend"),
     ],
 )
 def test_cli_bad_input(capsys, tmp_path, argv, field):
@@ -203,6 +214,7 @@ def test_cli_toml_and_override(capsys, tmp_path):
         ("omega = '1:2:0.5'\nfrequency = 3\n", "frequency"),
         ("omega = [1, 2\n", "malformed TOML"),
         ("omega = '1:2:0.5'\nlyapunov = 1\n", "lyapunov"),
+        ("omega = '1:2:0.5'\nextend = 2.5\n", "extend"),
     ],
 )
 def test_cli_toml_errors(capsys, tmp_path, text, field):

@@ -8,8 +8,10 @@ import pytest
 
 from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.engines.base import Segment, period
+from vibro.lyapunov import LLE_TOL
 from vibro.models import ModelOptions
 from vibro.params import VibroImpactParams
+from vibro.poincare import detect_period, label_tolerance
 from vibro.simulate import RunConfig
 from vibro.sweep import SweepConfig, orbit_points, run_sweep
 from vibro.systems import VibroImpact
@@ -137,6 +139,25 @@ def test_an_early_stopped_period_keeps_its_label(k):
     orbits = orbit_points(engine, np.zeros(4), transient=100.0, periods=50, lyapunov=False, min_time=0)
     assert orbits.stopped[0] and orbits.count[0] == 8
     assert orbits.period[0] == k
+
+
+def test_a_slowly_converging_orbit_runs_until_its_period_shows():
+    # omega = 4.10, exact engine: a period-2 orbit just past its period doubling (LLE -0.006
+    # 1/s). After 100 kept periods its points still differ by more than the 1e-6 m label
+    # tolerance, and without the extension it was labelled quasi-periodic; measured: it repeats
+    # with period 2 after 39 periods (60 s) more. 5.4 is chaotic: stopped at 100 points either way.
+    ref = ReferenceEngine(VibroImpact(), [4.10, 5.4])
+    kw = dict(transient=150.0, periods=100, lyapunov=True)
+    short = orbit_points(ref, np.zeros(4), extend=1, **kw)
+    long = orbit_points(ref, np.zeros(4), **kw)
+    assert short.period[0] == 0 and abs(short.lle[0]) < LLE_TOL
+    assert long.period[0] == 2 and 100 < long.kept[0] < 200 and long.count[0] == 100
+    # the kept ring comes back oldest first: its latest points are the ones that repeat
+    window = long.points[0]
+    assert detect_period(window, tol=label_tolerance(ref)[0]) == 2
+    assert long.kept[1] == short.kept[1] == 100 and long.lle[1] > LLE_TOL
+    np.testing.assert_array_equal(long.points[1], short.points[1])
+    assert long.sim_time[1] == short.sim_time[1]
 
 
 def test_stepping_error_is_not_a_period_doubling():

@@ -9,7 +9,7 @@ Classification rule, per frequency (section points in m and m/s, LLE in 1/s):
   - else "periodic-slow" (LLE < -LLE_TOL: contracting, but not converged within the kept
     points, or a period above 32);
   - "aperiodic" when no period was found and no LLE was computed.
-LLE_TOL is the statistical spread of the LLE over ~100 periods (measured 0.02 1/s).
+LLE_TOL (``vibro.lyapunov``) is the statistical spread of the LLE over ~100 periods (0.02 1/s).
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from vibro.lyapunov import LLE_TOL
 from vibro.poincare import PERIOD_RTOL
 from vibro.sweep import SweepResult
 
-LLE_TOL = 0.02
 CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
 
 

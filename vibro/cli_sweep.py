@@ -21,7 +21,7 @@ from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES
 from vibro.simulate import RunConfig
-from vibro.sweep import EARLY_STOP_RTOL, SweepConfig, parse_range, run_sweep
+from vibro.sweep import EARLY_STOP_RTOL, EXTEND, SweepConfig, parse_range, run_sweep
 from vibro.systems import SYSTEMS
 
 # sweep defaults; coarse_dt "auto" = impact-refined stepping for MuJoCo vibro-impact sweeps
@@ -40,6 +40,7 @@ DEFAULTS: dict[str, Any] = {
     "tol": EARLY_STOP_RTOL,
     "min_points": 8,
     "min_time": 30.0,
+    "extend": EXTEND,
     "chunk": 64,
     "threads": 0,
     "initial_state": [0.0, 0.0, 0.0, 0.0],
@@ -83,8 +84,18 @@ def add_parsers(sub, number, integer, state) -> None:
     )
     sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 8)")
     sw.add_argument("--min-time", type=number, help="seconds kept before an early stop (default: 30)")
+    sw.add_argument(
+        "--extend",
+        type=integer,
+        help="undecided runs (no period, not chaotic) go on to this many times --periods "
+        f"(default: {EXTEND}; 1: no extension)",
+    )
     sw.add_argument("--chunk", type=integer, help="frequencies per batch (default: 64)")
-    sw.add_argument("--threads", type=integer, help="MuJoCo threads, 0 for all cores (default: 0)")
+    sw.add_argument(
+        "--threads",
+        type=integer,
+        help="cores: MuJoCo's batch threads, or worker processes for the reference; 0 for all (default: 0)",
+    )
     sw.add_argument("--initial-state", type=state, metavar="X1,V1,X2,V2", help="state at t = 0")
     sw.add_argument("--out", type=Path, help="results file, written after every chunk (default: sweep.npz)")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
@@ -204,6 +215,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         tol=float(merged["tol"]),
         min_points=merged["min_points"],
         min_time=float(merged["min_time"]),
+        extend=merged["extend"],
         chunk=merged["chunk"],
         nthread=merged["threads"],
     )

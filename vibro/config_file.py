@@ -40,6 +40,7 @@ KEYS: dict[str, tuple[type, ...]] = {
     "tol": NUMBER,
     "min_points": (int,),
     "min_time": NUMBER,
+    "extend": (int,),
     "chunk": (int,),
     "threads": (int,),
     "initial_state": (list,),

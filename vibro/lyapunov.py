@@ -30,6 +30,9 @@ from vibro.errors import VibroError
 DEFAULT_D0 = 1e-9
 ALIGN_PERIODS = 2  # periods left out of every average: the perturbation turns to the leading direction
 DIRECTION = np.ones(4) / 2.0  # unit vector of the initial perturbation; nothing is random
+# chaos threshold, 1/s: an LLE above it is exponential divergence; |LLE| below it is within the
+# statistical spread of the estimate over ~100 periods (measured 0.02 1/s)
+LLE_TOL = 0.02
 
 
 @dataclass(frozen=True)

@@ -1,21 +1,29 @@
 """Parameter sweeps: Poincaré points and LLE over omega (and one more parameter).
 
-A sweep runs in chunks of frequencies, each chunk one batched engine (all
-cores for MuJoCo). Each simulation advances one forcing period per engine
-call, so the driver can stop it early:
+A sweep runs in chunks of frequencies, each chunk one batched engine: on all
+cores for MuJoCo, whose batch is threaded, and one chunk per core (worker
+processes) for the exact engine (``run_sweep``). Each simulation advances one
+forcing period per engine call, so the driver can stop it early:
 
 - transient: at most ``transient`` s; it ends early once the last 4k section
   points repeat with some period k <= 8 to ``tol`` (a fraction of the system's
   state scale, ``vibro.systems.base.state_scale``);
-- kept part: at most ``periods`` points; a run whose points repeat so and that has
+- kept part: ``periods`` points; a run whose points repeat so and that has
   kept at least ``min_points`` points and ``min_time`` seconds (so that its LLE
-  is averaged over both) stops there, its remaining points NaN.
+  is averaged over both) stops there, its remaining points NaN;
+- extension: a run still undecided after ``periods`` points (no period over them to
+  the label tolerance, and an LLE so far <= ``vibro.lyapunov.LLE_TOL``, so not
+  chaotic) goes on, keeping its latest ``periods`` points, until they repeat to the
+  label tolerance, its LLE passes LLE_TOL, or it has run ``extend`` x ``periods``
+  periods. Near a bifurcation an orbit converges at a rate -> 0: without this, a
+  slowly converging period-2 orbit is labelled quasi-periodic (measured: the exact
+  engine at omega = 2.82, 4.10 rad/s). Needs the LLE and the early stop.
 
 The period label is the smallest k whose points repeat to the label tolerance
-(``vibro.poincare.label_tolerance``: never below the engine's own error), over all
-kept points, or, for a run that stopped early, over the points that stopped it
-(so a period found by the early stop is never lost). The LLE is the engine's
-default method (``vibro.lyapunov``) averaged over the kept part. A run's result
+(``vibro.poincare.label_tolerance``: never below the engine's own error), over the
+latest ``periods`` points, or, for a run that stopped early, over the points that
+stopped it (so a period found by the early stop is never lost). The LLE is the
+engine's default method (``vibro.lyapunov``) averaged over all kept periods. A run's result
 depends only on its own configuration: not on the other runs of its chunk, the
 chunk size or the thread count. Results are written to the output file after
 every chunk, so an interrupted sweep keeps what it finished and ``resume``
@@ -41,7 +49,7 @@ from vibro import __version__
 from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
-from vibro.lyapunov import DEFAULT_D0, average, perturbations
+from vibro.lyapunov import DEFAULT_D0, LLE_TOL, average, perturbations
 from vibro.poincare import detect_period, first_section, label_tolerance
 from vibro.simulate import RunConfig, make_engine
 from vibro.systems.base import state_scale
@@ -51,6 +59,7 @@ EARLY_STOP_PERIOD = 8  # longest period that stops a run early
 EARLY_STOP_REPEATS = 3  # ... once its last 4k points repeat with period k
 # ... to this fraction of the state scale (1e-9 m for the paper's oscillator)
 EARLY_STOP_RTOL = 3.4e-8
+EXTEND = 8  # undecided runs go on to this many times ``periods`` at most
 CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
 STATUS = ("pending", "ok", "diverged", "error")
 
@@ -84,9 +93,11 @@ class SweepConfig:
       transient s, periods = the most points kept); its omega is ignored.
     lyapunov: compute the LLE at every point.
     early_stop, tol (a fraction of the state scale), min_points, min_time (s): the periodic early
-      stop (module docstring).
-    chunk: frequencies per batch; nthread: MuJoCo threads (0: all cores). Neither changes results,
-      and neither is part of the ``fingerprint``.
+      stop; extend: the longest extension of undecided runs, in multiples of ``run.periods``
+      (1: none) (module docstring).
+    chunk: frequencies per batch; nthread: cores (0: all), the batch's threads for a threaded
+      engine (MuJoCo), else worker processes. Neither changes results, and neither is part of
+      the ``fingerprint``.
     """
 
     run: RunConfig
@@ -98,6 +109,7 @@ class SweepConfig:
     tol: float = EARLY_STOP_RTOL
     min_points: int = 8
     min_time: float = 30.0
+    extend: int = EXTEND
     chunk: int = 64
     nthread: int = 0
     d0: float = DEFAULT_D0
@@ -122,6 +134,8 @@ class SweepConfig:
             raise VibroError(f"min-points: must be >= 1, got {self.min_points}")
         if not (math.isfinite(self.min_time) and self.min_time >= 0):
             raise VibroError(f"min-time: must be >= 0 s, got {self.min_time}")
+        if self.extend < 1:
+            raise VibroError(f"extend: must be >= 1 (1: no extension), got {self.extend}")
         if self.chunk < 1:
             raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
         if self.nthread < 0:
@@ -193,9 +207,10 @@ class SweepResult:
 
 @dataclass
 class _Orbits:
-    """Output of ``orbit_points``, all (n, ...): points (n, periods, 4) NaN-padded, count, period
-    (the label's period, 0: none), lle (1/s), failed, reason, sim_time (s of the run), stopped
-    (early, as periodic), q (quarter-period index of the last point)."""
+    """Output of ``orbit_points``, all (n, ...): points (n, periods, 4) the latest kept points in
+    order, NaN-padded; count, the points in it; period (the label's period, 0: none), lle (1/s),
+    failed, reason, sim_time (s of the run), stopped (early, as periodic), q (quarter-period index
+    of the last point), kept (periods kept in all, extension included)."""
 
     points: np.ndarray
     count: np.ndarray
@@ -206,6 +221,7 @@ class _Orbits:
     sim_time: np.ndarray
     stopped: np.ndarray
     q: np.ndarray
+    kept: np.ndarray
 
 
 def orbit_points(
@@ -219,6 +235,7 @@ def orbit_points(
     tol: float = EARLY_STOP_RTOL,
     min_points: int = 8,
     min_time: float = 30.0,
+    extend: int = EXTEND,
     d0: float = DEFAULT_D0,
     method: str | None = None,
     on_finish: Callable[[int], object] | None = None,
@@ -231,7 +248,7 @@ def orbit_points(
     Args:
       engine: any engine with n frequencies.
       state0: (4,) or (n, 4) states at t = 0.
-      transient, periods, early_stop, tol, min_points, min_time: see the module docstring.
+      transient, periods, early_stop, tol, min_points, min_time, extend: see the module docstring.
       lyapunov, method, d0: the LLE over the kept part (``vibro.lyapunov``; method None: the
         engine's default).
       on_finish: called with the number of runs that finished after each call.
@@ -244,8 +261,10 @@ def orbit_points(
     state = np.array(np.broadcast_to(state0, (n, 4)), dtype=float)
     q = np.zeros(n, dtype=np.int64)
     q_keep = first_section(omega, transient)
-    points = np.full((n, periods, 4), np.nan)
-    logs = np.full((n, periods), np.nan)
+    limit = periods * (extend if early_stop and lyapunov else 1)  # the most periods a run keeps
+    label_tol = label_tolerance(engine)
+    points = np.full((n, periods, 4), np.nan)  # a ring: kept point j in slot j % periods
+    logs = np.full((n, limit), np.nan)
     count = np.zeros(n, dtype=np.int64)
     history = np.full((n, 4 * EARLY_STOP_PERIOD, 4), np.nan)  # the latest section points
     stop_period = np.zeros(n, dtype=np.int64)
@@ -269,7 +288,7 @@ def orbit_points(
         state = np.where(live[:, None], seg.last, state)
 
         rec = rows[keeping & ~bad]
-        points[rec, count[rec]] = state[rec]
+        points[rec, count[rec] % periods] = state[rec]
         logs[rec, count[rec]] = growth[rec]
         count[rec] += 1
         history[live] = np.roll(history[live], -1, axis=1)
@@ -285,7 +304,13 @@ def orbit_points(
         if tracker is not None:
             tracker.start(entering, state)
 
-        done_now = live & (bad | (count >= periods))
+        done_now = live & (bad | (count >= limit))
+        extended = rows[ok & ~done_now & (count >= periods)]
+        if extended.size:  # decided: periodic to the label tolerance, or chaotic
+            window = _in_order(points[extended], count[extended])
+            decided = detect_period(window, tol=label_tol[extended]) > 0
+            decided |= average(logs[extended], count[extended], omega[extended]) > LLE_TOL
+            done_now[extended[decided]] = True
         if early_stop:
             candidates = ok & ~done_now & (count >= min_points) & (count * T >= min_time)
             stop_period[candidates] = _stop_period(history[candidates], stop_tol)
@@ -298,8 +323,10 @@ def orbit_points(
     bad_lle = lyapunov & ~failed & ~np.isfinite(lle)
     reason[bad_lle] = "Lyapunov: no finite growth over the kept part"
     failed |= bad_lle
+    kept = count.copy()
+    points = _in_order(points, kept)
+    count = np.minimum(kept, periods)
     points[failed] = np.nan
-    label_tol = label_tolerance(engine)
     stopped = stop_period > 0
     found = np.zeros(n, dtype=np.int64)
     for i in rows[~failed]:
@@ -310,12 +337,47 @@ def orbit_points(
         else:
             found[i] = detect_period(points[i, : count[i]], tol=label_tol[i])
     sim_time = q * T / 4
-    return _Orbits(points, count, found, lle, failed, reason.astype(str), sim_time, stopped, q.copy())
+    return _Orbits(points, count, found, lle, failed, reason.astype(str), sim_time, stopped, q.copy(), kept)
+
+
+def _in_order(ring: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    """(m, P, 4) the points of rings (m, P, 4) that have kept (m,) points, oldest first."""
+    size = ring.shape[1]
+    start = np.where(kept > size, kept % size, 0)
+    return np.take_along_axis(ring, ((start[:, None] + np.arange(size)) % size)[:, :, None], axis=1)
 
 
 def _stop_period(history: np.ndarray, tol: np.ndarray) -> np.ndarray:
     """(m,) period <= EARLY_STOP_PERIOD to which the latest points (m, H, 4) have converged, or 0."""
     return detect_period(history, tol=tol, max_period=EARLY_STOP_PERIOD, repeats=EARLY_STOP_REPEATS)
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """One task of a sweep: the omega columns cols (k,) of grid row ``row`` (None: a 1-D sweep)."""
+
+    row: int | None
+    cols: np.ndarray
+
+    @property
+    def index(self) -> tuple:
+        """The chunk's points in the result arrays."""
+        return (self.cols,) if self.row is None else (self.row, self.cols)
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """``SweepResult``'s arrays for the k points of ``chunk``, each (k, ...)."""
+
+    chunk: Chunk
+    poincare: np.ndarray
+    count: np.ndarray
+    lle: np.ndarray
+    status: np.ndarray
+    message: np.ndarray
+    period: np.ndarray
+    dt: np.ndarray
+    sim_time: np.ndarray
 
 
 def run_sweep(
@@ -326,7 +388,12 @@ def run_sweep(
     progress: bool = True,
     yes: bool = False,
 ) -> SweepResult:
-    """Run (or resume) a sweep, writing ``out`` after every chunk."""
+    """Run (or resume) a sweep on all ``config.nthread`` cores, writing ``out`` after every chunk.
+
+    An engine that steps its batch on several threads (``EngineKind.threaded``) runs the chunks
+    one after the other; any other runs them in ``nthread`` worker processes, stored as they
+    finish, in any order. Either way every point's result is the same (``orbit_points``).
+    """
     total = int(np.prod(config.shape))
     if total > MAX_POINTS_WITHOUT_YES and not yes:
         raise VibroError(f"sweep: {total} points is more than {MAX_POINTS_WITHOUT_YES}; pass --yes to run it")
@@ -342,27 +409,117 @@ def run_sweep(
     if out is not None:
         _check_writable(out)
 
-    grid = result.status.reshape(-1)
-    todo = np.flatnonzero(grid == "pending")
+    chunks = sweep_chunks(config, np.flatnonzero(result.status.reshape(-1) == "pending"))
     start = time.perf_counter() - result.wall_time
-    bar = _progress(total, total - todo.size, enabled=progress)
+    bar = _progress(total, total - sum(c.cols.size for c in chunks), enabled=progress)
     try:
-        n = len(config.omega)
-        values = config.values if config.param else (None,)
-        for row, value in enumerate(values):
-            row_todo = todo[(todo // n) == row] % n
-            run = config.run
-            if value is not None:
-                run = dataclasses.replace(run, params=run.params.replace(**{config.param: float(value)}))
-            for cols in balanced_chunks(np.asarray(config.omega)[row_todo], config.chunk):
-                cols = row_todo[cols]
-                _run_chunk(config, run, result, row if config.param else None, cols, bar)
-                result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
-                if out is not None:
-                    save_sweep(result, out)
+        for done in _computed(config, chunks, bar):
+            _store(result, done)
+            result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
+            if out is not None:
+                save_sweep(result, out)
     finally:
         bar.close()
     return result
+
+
+def sweep_chunks(config: SweepConfig, todo: np.ndarray) -> list[Chunk]:
+    """The chunks of the flat grid indices ``todo`` (``balanced_chunks`` within each grid row)."""
+    n = len(config.omega)
+    chunks = []
+    for row in range(len(config.values) if config.param else 1):
+        row_todo = todo[(todo // n) == row] % n
+        for cols in balanced_chunks(np.asarray(config.omega)[row_todo], config.chunk):
+            chunks.append(Chunk(row if config.param else None, row_todo[cols]))
+    return chunks
+
+
+def _computed(config: SweepConfig, chunks: list[Chunk], bar):
+    """Yield the chunks' results as they finish: here, or in worker processes."""
+    workers = min(config.nthread or os.cpu_count() or 1, len(chunks))
+    if ENGINE_KINDS[config.run.engine].threaded or workers <= 1:
+        for chunk in chunks:
+            yield compute_chunk(config, chunk, on_finish=bar.update)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # fork (Linux) needs no ``if __name__ == "__main__"`` guard in the caller's script
+    context = multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupts)
+    try:
+        futures = [pool.submit(compute_chunk, config, chunk) for chunk in chunks]
+        for future in as_completed(futures):
+            done = future.result()
+            bar.update(done.chunk.cols.size)
+            yield done
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _ignore_interrupts() -> None:
+    """Worker processes leave Ctrl-C to the coordinator, which keeps what has finished."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def compute_chunk(
+    config: SweepConfig, chunk: Chunk, *, on_finish: Callable[[int], object] | None = None
+) -> ChunkResult:
+    """The results of one chunk's points: a function of the configuration and the chunk alone."""
+    run = config.run
+    if chunk.row is not None:
+        run = dataclasses.replace(run, params=run.params.replace(**{config.param: config.values[chunk.row]}))
+    omega = np.asarray(config.omega)[chunk.cols]
+    k, periods = chunk.cols.size, run.periods
+    try:
+        engine = make_engine(run, omega, nthread=config.nthread)
+    except VibroError as exc:
+        if on_finish is not None:
+            on_finish(k)
+        return ChunkResult(
+            chunk=chunk,
+            poincare=np.full((k, periods, 4), np.nan),
+            count=np.zeros(k, dtype=np.int64),
+            lle=np.full(k, np.nan),
+            status=np.full(k, "error"),
+            message=np.full(k, str(exc)),
+            period=np.zeros(k, dtype=np.int64),
+            dt=np.full(k, np.nan),
+            sim_time=np.zeros(k),
+        )
+    orbits = orbit_points(
+        engine,
+        np.array(run.initial_state),
+        transient=run.transient,
+        periods=periods,
+        lyapunov=config.lyapunov,
+        early_stop=config.early_stop,
+        tol=config.tol,
+        min_points=config.min_points,
+        min_time=config.min_time,
+        extend=config.extend,
+        d0=config.d0,
+        on_finish=on_finish,
+    )
+    return ChunkResult(
+        chunk=chunk,
+        poincare=orbits.points,
+        count=orbits.count,
+        lle=orbits.lle,
+        status=np.where(orbits.failed, "diverged", "ok"),
+        message=orbits.reason,
+        period=orbits.period,
+        dt=np.asarray(engine.dt, dtype=float),
+        sim_time=orbits.sim_time,
+    )
+
+
+def _store(result: SweepResult, done: ChunkResult) -> None:
+    index = done.chunk.index
+    for name in ("poincare", "count", "lle", "status", "message", "period", "dt", "sim_time"):
+        getattr(result, name)[index] = getattr(done, name)
 
 
 def balanced_chunks(omega: np.ndarray, size: int, *, spread: float = CHUNK_SPREAD) -> list[np.ndarray]:
@@ -382,39 +539,6 @@ def balanced_chunks(omega: np.ndarray, size: int, *, spread: float = CHUNK_SPREA
     if current:
         chunks.append(np.array(current))
     return chunks
-
-
-def _run_chunk(config, run, result, row, cols, bar) -> None:
-    omega = np.asarray(config.omega)[cols]
-    index = (row, cols) if row is not None else (cols,)
-    try:
-        engine = make_engine(run, omega, nthread=config.nthread)
-    except VibroError as exc:
-        result.status[index] = "error"
-        result.message[index] = str(exc)
-        bar.update(cols.size)
-        return
-    orbits = orbit_points(
-        engine,
-        np.array(run.initial_state),
-        transient=run.transient,
-        periods=run.periods,
-        lyapunov=config.lyapunov,
-        early_stop=config.early_stop,
-        tol=config.tol,
-        min_points=config.min_points,
-        min_time=config.min_time,
-        d0=config.d0,
-        on_finish=bar.update,
-    )
-    result.poincare[index] = orbits.points
-    result.count[index] = orbits.count
-    result.lle[index] = orbits.lle
-    result.status[index] = np.where(orbits.failed, "diverged", "ok")
-    result.message[index] = orbits.reason
-    result.period[index] = orbits.period
-    result.dt[index] = engine.dt
-    result.sim_time[index] = orbits.sim_time
 
 
 def _empty_result(config: SweepConfig) -> SweepResult:

@@ -34,6 +34,8 @@ class EngineKind:
     mujoco_model: steps the MJCF model, so RunConfig.model (obstacle, integrator, timestep) and
       coarse_dt apply and the obstacle force is c3 (x2 - B) only; otherwise the system's penalty
       law is solved, in the form RunConfig.obstacle_force.
+    threaded: its batch steps on several threads itself (``nthread``); a sweep of an engine that
+      does not runs its chunks in parallel worker processes instead.
     """
 
     name: str
@@ -42,6 +44,7 @@ class EngineKind:
     lyapunov_methods: tuple[str, ...]
     exact: bool
     mujoco_model: bool
+    threaded: bool
 
     @property
     def lyapunov_method(self) -> str:
@@ -75,6 +78,7 @@ ENGINE_KINDS: dict[str, EngineKind] = {
             lyapunov_methods=MujocoEngine.lyapunov_methods,
             exact=False,
             mujoco_model=True,
+            threaded=True,
         ),
         EngineKind(
             name=ReferenceEngine.name,
@@ -83,6 +87,7 @@ ENGINE_KINDS: dict[str, EngineKind] = {
             lyapunov_methods=ReferenceEngine.lyapunov_methods,
             exact=True,
             mujoco_model=False,
+            threaded=False,
         ),
     )
 }

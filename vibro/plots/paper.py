@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from vibro.analysis import LLE_TOL
 from vibro.engines import ENGINE_KINDS
+from vibro.lyapunov import LLE_TOL
 from vibro.sweep import SweepResult
 
 EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the reference), the others
