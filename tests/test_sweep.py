@@ -113,7 +113,7 @@ def test_checkpoint_and_resume(tmp_path, monkeypatch):
         run_sweep(config(omega=(1.3, 2.1, 6.0), chunk=1, periods=8, transient=30), out=out, resume=True)
 
 
-def test_reference_sweep_in_worker_processes_is_bit_identical():
+def test_sweep_in_worker_processes_is_bit_identical():
     # 5 chunks over 2 worker processes, stored as they finish, against one chunk in-process
     parallel = run_sweep(config(lyapunov=True, chunk=1, nthread=2, transient=50), progress=False)
     serial = run_sweep(config(lyapunov=True, chunk=len(OMEGA), nthread=1, transient=50), progress=False)
@@ -133,6 +133,8 @@ def test_coarse_dt_is_in_the_fingerprint_and_old_sweep_files_load(tmp_path):
     meta = json.loads(str(arrays["meta"]))
     meta["config"]["coarse_dt"] = meta["config"]["run"]["coarse_dt"]
     meta["config"]["run"]["coarse_dt"] = None
+    del meta["config"]["extend"]  # nor was there an extension: such a file ran with none
+    cfg = dataclasses.replace(cfg, extend=1)
     np.savez(out, **{**arrays, "meta": np.array(json.dumps(meta))})
     assert load_sweep(out).config == cfg
     assert (run_sweep(cfg, out=out, resume=True, progress=False).status == "ok").all()
@@ -153,10 +155,12 @@ def test_mujoco_sweep_is_bit_identical_at_any_thread_count():
             ),
             progress=False,
         )
-        for t, c in ((1, 1), (2, 2))
+        # in-process on 1 thread; one chunk on 2 batch threads; 2 chunks in 2 worker processes
+        for t, c in ((1, 1), (2, 2), (2, 1))
     ]
-    np.testing.assert_array_equal(results[0].poincare, results[1].poincare)
-    np.testing.assert_array_equal(results[0].lle, results[1].lle)
+    for other in results[1:]:
+        np.testing.assert_array_equal(results[0].poincare, other.poincare)
+        np.testing.assert_array_equal(results[0].lle, other.lle)
 
 
 def test_diverged_points_are_marked():

@@ -94,7 +94,7 @@ def add_parsers(sub, number, integer, state) -> None:
     sw.add_argument(
         "--threads",
         type=integer,
-        help="cores: MuJoCo's batch threads, or worker processes for the reference; 0 for all (default: 0)",
+        help="cores: worker processes, a chunk each (one chunk: batch threads); 0 for all (default: 0)",
     )
     sw.add_argument("--initial-state", type=state, metavar="X1,V1,X2,V2", help="state at t = 0")
     sw.add_argument("--out", type=Path, help="results file, written after every chunk (default: sweep.npz)")

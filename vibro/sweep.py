@@ -1,8 +1,7 @@
 """Parameter sweeps: Poincaré points and LLE over omega (and one more parameter).
 
-A sweep runs in chunks of frequencies, each chunk one batched engine: on all
-cores for MuJoCo, whose batch is threaded, and one chunk per core (worker
-processes) for the exact engine (``run_sweep``). Each simulation advances one
+A sweep runs in chunks of frequencies, each chunk one batched engine, one chunk
+per core in worker processes (``run_sweep``). Each simulation advances one
 forcing period per engine call, so the driver can stop it early:
 
 - transient: at most ``transient`` s; it ends early once the last 4k section
@@ -95,9 +94,9 @@ class SweepConfig:
     early_stop, tol (a fraction of the state scale), min_points, min_time (s): the periodic early
       stop; extend: the longest extension of undecided runs, in multiples of ``run.periods``
       (1: none) (module docstring).
-    chunk: frequencies per batch; nthread: cores (0: all), the batch's threads for a threaded
-      engine (MuJoCo), else worker processes. Neither changes results, and neither is part of
-      the ``fingerprint``.
+    chunk: frequencies per batch; nthread: cores (0: all): worker processes, or the batch's
+      threads when there is one chunk. Neither changes results, and neither is part of the
+      ``fingerprint``.
     """
 
     run: RunConfig
@@ -158,6 +157,7 @@ class SweepConfig:
         d, run = dict(d), dict(d["run"])
         if "coarse_dt" in d:  # written before coarse_dt moved into the run config
             run["coarse_dt"] = d.pop("coarse_dt")
+        d.setdefault("extend", 1)  # written before undecided runs were extended
         d["run"] = RunConfig.from_dict(run)
         d["omega"], d["values"] = tuple(d["omega"]), tuple(d["values"])
         return cls(**d)
@@ -388,11 +388,14 @@ def run_sweep(
     progress: bool = True,
     yes: bool = False,
 ) -> SweepResult:
-    """Run (or resume) a sweep on all ``config.nthread`` cores, writing ``out`` after every chunk.
+    """Run (or resume) a sweep on ``config.nthread`` cores, writing ``out`` after every chunk.
 
-    An engine that steps its batch on several threads (``EngineKind.threaded``) runs the chunks
-    one after the other; any other runs them in ``nthread`` worker processes, stored as they
-    finish, in any order. Either way every point's result is the same (``orbit_points``).
+    The chunks run in one single-threaded worker process per core, stored as they finish, in
+    any order; a sweep of one chunk (or on one core) runs here, its batch on ``nthread`` threads.
+    Either way every point's result is the same (``orbit_points``). Processes beat the batch's
+    own threads on a sweep: as runs stop early a chunk's batch thins out, and its Python driver
+    and small rollouts leave a second thread idle (measured on 2 cores, 66 omegas of the paper's
+    range in 11 chunks: 189 s threaded, 106 s in 2 processes).
     """
     total = int(np.prod(config.shape))
     if total > MAX_POINTS_WITHOUT_YES and not yes:
@@ -437,9 +440,9 @@ def sweep_chunks(config: SweepConfig, todo: np.ndarray) -> list[Chunk]:
 def _computed(config: SweepConfig, chunks: list[Chunk], bar):
     """Yield the chunks' results as they finish: here, or in worker processes."""
     workers = min(config.nthread or os.cpu_count() or 1, len(chunks))
-    if ENGINE_KINDS[config.run.engine].threaded or workers <= 1:
+    if workers <= 1:
         for chunk in chunks:
-            yield compute_chunk(config, chunk, on_finish=bar.update)
+            yield compute_chunk(config, chunk, nthread=config.nthread, on_finish=bar.update)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -448,7 +451,7 @@ def _computed(config: SweepConfig, chunks: list[Chunk], bar):
     context = multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupts)
     try:
-        futures = [pool.submit(compute_chunk, config, chunk) for chunk in chunks]
+        futures = [pool.submit(compute_chunk, config, chunk, nthread=1) for chunk in chunks]
         for future in as_completed(futures):
             done = future.result()
             bar.update(done.chunk.cols.size)
@@ -465,16 +468,21 @@ def _ignore_interrupts() -> None:
 
 
 def compute_chunk(
-    config: SweepConfig, chunk: Chunk, *, on_finish: Callable[[int], object] | None = None
+    config: SweepConfig,
+    chunk: Chunk,
+    *,
+    nthread: int = 1,
+    on_finish: Callable[[int], object] | None = None,
 ) -> ChunkResult:
-    """The results of one chunk's points: a function of the configuration and the chunk alone."""
+    """The results of one chunk's points: a function of the configuration and the chunk alone
+    (nthread, the batch's threads, changes nothing but the speed)."""
     run = config.run
     if chunk.row is not None:
         run = dataclasses.replace(run, params=run.params.replace(**{config.param: config.values[chunk.row]}))
     omega = np.asarray(config.omega)[chunk.cols]
     k, periods = chunk.cols.size, run.periods
     try:
-        engine = make_engine(run, omega, nthread=config.nthread)
+        engine = make_engine(run, omega, nthread=nthread)
     except VibroError as exc:
         if on_finish is not None:
             on_finish(k)

@@ -34,8 +34,6 @@ class EngineKind:
     mujoco_model: steps the MJCF model, so RunConfig.model (obstacle, integrator, timestep) and
       coarse_dt apply and the obstacle force is c3 (x2 - B) only; otherwise the system's penalty
       law is solved, in the form RunConfig.obstacle_force.
-    threaded: its batch steps on several threads itself (``nthread``); a sweep of an engine that
-      does not runs its chunks in parallel worker processes instead.
     """
 
     name: str
@@ -44,7 +42,6 @@ class EngineKind:
     lyapunov_methods: tuple[str, ...]
     exact: bool
     mujoco_model: bool
-    threaded: bool
 
     @property
     def lyapunov_method(self) -> str:
@@ -78,7 +75,6 @@ ENGINE_KINDS: dict[str, EngineKind] = {
             lyapunov_methods=MujocoEngine.lyapunov_methods,
             exact=False,
             mujoco_model=True,
-            threaded=True,
         ),
         EngineKind(
             name=ReferenceEngine.name,
@@ -87,7 +83,6 @@ ENGINE_KINDS: dict[str, EngineKind] = {
             lyapunov_methods=ReferenceEngine.lyapunov_methods,
             exact=True,
             mujoco_model=False,
-            threaded=False,
         ),
     )
 }
