@@ -10,6 +10,10 @@ Classification rule, per frequency (section points in m and m/s, LLE in 1/s):
     points, or a period above 32);
   - "aperiodic" when no period was found and no LLE was computed.
 LLE_TOL (``vibro.lyapunov``) is the statistical spread of the LLE over ~100 periods (0.02 1/s).
+
+Uncertain points (``uncertain``), whose label a longer run could change: the labels
+"periodic-slow", "quasi-periodic" and "aperiodic" (no period found within the kept points),
+and "chaotic" points with LLE <= 2 LLE_TOL (within LLE_TOL of the chaos threshold).
 """
 
 from __future__ import annotations
@@ -26,12 +30,13 @@ from vibro.poincare import PERIOD_RTOL
 from vibro.sweep import SweepResult
 
 CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
+UNCERTAIN_LABELS = ("periodic-slow", "quasi-periodic", "aperiodic")  # no period found
 
 
 def classify(result: SweepResult) -> np.ndarray:
-    """(n,) labels of a 1-D sweep (module docstring)."""
+    """Labels of a sweep, grid shape G = (n,) or (m, n) like its arrays (module docstring)."""
     labels = []
-    for k, lle, status in zip(result.period, result.lle, result.status, strict=True):
+    for k, lle, status in zip(result.period.flat, result.lle.flat, result.status.flat, strict=True):
         if status != "ok":
             labels.append("failed")
             continue
@@ -45,7 +50,14 @@ def classify(result: SweepResult) -> np.ndarray:
             labels.append("quasi-periodic")
         else:
             labels.append("periodic-slow")
-    return np.array(labels)
+    return np.array(labels).reshape(result.status.shape)
+
+
+def uncertain(result: SweepResult) -> np.ndarray:
+    """G bool: the points whose label is uncertain (module docstring)."""
+    labels = classify(result)
+    near_threshold = (labels == "chaotic") & (result.lle <= 2 * LLE_TOL)
+    return np.isin(labels, UNCERTAIN_LABELS) | near_threshold
 
 
 def category(labels: np.ndarray) -> np.ndarray:
