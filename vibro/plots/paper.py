@@ -36,11 +36,13 @@ def _color(engine: str) -> str:
     return EXACT_COLOR if ENGINE_KINDS[engine].exact else STEPPED_COLOR
 
 
-def _stepping(result: SweepResult) -> str:
+def sweep_label(result: SweepResult) -> str:
+    """``engine_label`` with MuJoCo's impact-refined stepping: '... dt = 2.5e-05 s around impacts,
+    free flight RK4 at 0.003 s'."""
     run = result.config.run
     if ENGINE_KINDS[run.engine].mujoco_model and run.coarse_dt:
-        return f" around impacts, free flight RK4 at {run.coarse_dt:g} s"
-    return ""
+        return f"{engine_label(result)} around impacts, free flight RK4 at {run.coarse_dt:g} s"
+    return engine_label(result)
 
 
 def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
@@ -68,7 +70,7 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
         ax.axhline(result.config.run.params.B, color="0.6", lw=0.6, ls="--")
         ax.set_ylabel("x2 at section (m)")
         ax.set_title(
-            f"{engine_label(result)}{_stepping(result)}\n{len(result.omega)} omegas, "
+            f"{sweep_label(result)}\n{len(result.omega)} omegas, "
             f"{int(shown.sum())} points (up to {result.poincare.shape[1]} per omega; "
             "periodic orbits stop early)",
             fontsize=9,
@@ -92,7 +94,7 @@ def plot_lle(path: Path, results: list[SweepResult]) -> Path:
             ms=3,
             lw=0.7,
             color=_color(result.config.run.engine),
-            label=f"{engine_label(result)}{_stepping(result)} ({ok.sum()} points)",
+            label=f"{sweep_label(result)} ({ok.sum()} points)",
         )
     ax.axhline(0, color="k", lw=0.6)
     ax.axhspan(-LLE_TOL, LLE_TOL, color="0.85", label=f"|LLE| <= {LLE_TOL} 1/s (spread)")
