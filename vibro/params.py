@@ -13,6 +13,15 @@ from dataclasses import dataclass
 from vibro.errors import VibroError
 
 OBSTACLE_FORCES = ("offset", "literal")
+# unit of every parameter of both systems, for axis labels ("": dimensionless)
+UNITS = {
+    **dict.fromkeys(("m1", "m2"), "kg"),
+    **dict.fromkeys(("c1", "c2", "bump_stiffness"), "N/m"),
+    **dict.fromkeys(("b1", "b2", "b_rebound", "b_compression"), "N*s/m"),
+    **dict.fromkeys(("a1", "a2"), "N"),
+    **dict.fromkeys(("B", "a", "L", "clearance"), "m"),
+    "stiffness_factor": "",
+}
 
 
 @dataclass(frozen=True, kw_only=True)
