@@ -30,7 +30,6 @@ from vibro.poincare import PERIOD_RTOL
 from vibro.sweep import SweepResult
 
 CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
-UNCERTAIN_LABELS = ("periodic-slow", "quasi-periodic", "aperiodic")  # no period found
 
 
 def classify(result: SweepResult) -> np.ndarray:
@@ -51,6 +50,10 @@ def classify(result: SweepResult) -> np.ndarray:
         else:
             labels.append("periodic-slow")
     return np.array(labels).reshape(result.status.shape)
+
+
+UNCERTAIN_LABELS = ("periodic-slow", "quasi-periodic", "aperiodic")  # no period found
+UNCERTAIN_RULE = f"{', '.join(UNCERTAIN_LABELS)}, or chaotic with LLE <= {2 * LLE_TOL:g} 1/s"
 
 
 def uncertain(result: SweepResult) -> np.ndarray:
