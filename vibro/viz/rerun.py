@@ -22,6 +22,11 @@ Public functions (``rec`` is a ``rerun.RecordingStream``)::
         open + blueprint + log_runs + close: ``vibro replay``, ``vibro simulate --rrd``
     write_bifurcation(path, omega, poincare, status, *, prefix="sweep", titles=..., spawn=False) -> None
         the same for one diagram: ``vibro sweep --rrd``
+    log_map(rec, grid: MapGrid, *, prefix: str = "map", figure: Path | None = None) -> None
+        a 2-D sweep's map (``vibro.plots.maps.map_grid``) under ``/{prefix}`` (static), with
+        the rendered PNG ``figure`` if given
+    write_map(path, grid, *, prefix="map", figure=None, spawn=False) -> None
+        open + blueprint + log_map + close: ``vibro map --rrd``
     replay_indices(t (S,), force (S,), *, rate: float = REPLAY_RATE) -> (m,) int
         the trajectory samples that are logged
 
@@ -46,6 +51,18 @@ samples at the default 1 ms sample_dt), so 100 Hz alone would skip most of them;
 this way each keeps its shape and peak. The full-resolution trajectory is what
 ``--out`` saves (.npz).
 
+Entities of a map (prefix ``p``, all static; G = (m, n): m parameter values by n omegas, both
+increasing; the images have the largest parameter value in their top row)::
+
+    /p/figure                the PNG of ``vibro.plots.maps.plot_map``
+    /p/lle                   image: the LLE colours of panel (a), NaN grey
+    /p/labels                segmentation image: category i (``grid.names``) has class id i, or
+                             len(names) + i (a paler colour, "... (uncertain)") for an uncertain point
+    /p/legend                markdown: the title, the categories with their counts, the uncertain rule
+    /p/grid/{lle,period,label_index,uncertain}   tensors G: 1/s (NaN: none), period (0: none),
+                             category index, 0/1
+    /p/grid/omega, /p/grid/{param}               tensors (n,) rad/s and (m,) in the parameter's unit
+
 The section and bifurcation views are 2D views of a frame with drawn axes and
 tick labels in real units. Rerun's 2D view has y pointing down, so the vertical
 quantity is drawn at -y.
@@ -68,6 +85,7 @@ from vibro.errors import VibroError
 if TYPE_CHECKING:
     import rerun as rr
 
+    from vibro.plots.maps import MapGrid
     from vibro.simulate import RunResult
 
 TIMELINE = "sim_time"
@@ -127,10 +145,12 @@ def send_blueprint(
     *,
     runs: Mapping[str, RunResult] | None = None,
     bifurcations: Sequence[str] = (),
+    maps: Sequence[str] = (),
 ) -> None:
     """Make the default layout active: the runs' 3D views side by side, their series overlaid, the section.
 
-    runs: prefix -> result, as given to ``log_runs``; bifurcations: prefixes given to ``log_bifurcation``.
+    runs: prefix -> result, as given to ``log_runs``; bifurcations: prefixes given to ``log_bifurcation``;
+    maps: prefixes given to ``log_map``.
     """
     rr = _rerun()
     rrb = rr.blueprint
@@ -186,6 +206,19 @@ def send_blueprint(
         shares.append(3)
     for p in bifurcations:
         rows.append(rrb.Spatial2DView(name=f"bifurcation diagram ({p})", origin=f"/{p}"))
+        shares.append(3)
+    for p in maps:
+        rows.append(
+            rrb.Horizontal(
+                rrb.Spatial2DView(name=f"map ({p})", origin=f"/{p}/figure"),
+                rrb.Vertical(
+                    rrb.Spatial2DView(name="LLE", origin=f"/{p}/lle"),
+                    rrb.Spatial2DView(name="label (pale: uncertain)", origin=f"/{p}/labels"),
+                ),
+                rrb.TextDocumentView(name="legend", origin=f"/{p}/legend"),
+                column_shares=[4, 2, 1],
+            )
+        )
         shares.append(3)
     panels = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]
     if runs:  # replay from the start, looping
@@ -283,6 +316,82 @@ def write_bifurcation(
     send_blueprint(rec, bifurcations=[prefix])
     log_bifurcation(rec, omega, poincare, status, prefix=prefix, titles=titles)
     close_recording(rec)
+
+
+def log_map(
+    rec: rr.RecordingStream, grid: MapGrid, *, prefix: str = "map", figure: Path | str | None = None
+) -> None:
+    """Log a 2-D sweep's map under ``/{prefix}`` (static; entities in the module docstring).
+
+    grid: ``vibro.plots.maps.map_grid(result)``; figure: the PNG of ``plot_map``, if written.
+    """
+    rr = _rerun()
+    p = f"/{prefix}"
+    if figure is not None:
+        rec.log(f"{p}/figure", rr.EncodedImage(path=figure), static=True)
+    top_down = slice(None, None, -1)  # image rows run downwards
+    rec.log(f"{p}/lle", rr.Image(_rgb8(grid.lle_rgb())[top_down]), static=True)
+    k = len(grid.names)
+    named = [(name, tuple(int(v) for v in _rgb8(c))) for name, c in zip(grid.names, grid.colors, strict=True)]
+    classes = [rr.AnnotationInfo(id=i, label=name, color=c) for i, (name, c) in enumerate(named)]
+    classes += [
+        rr.AnnotationInfo(id=k + i, label=f"{name} (uncertain)", color=_lighter(c, amount=0.6))
+        for i, (name, c) in enumerate(named)
+    ]
+    rec.log(f"{p}/labels", rr.AnnotationContext(classes), static=True)
+    ids = (grid.index + k * grid.uncertain).astype(np.uint16)
+    rec.log(f"{p}/labels", rr.SegmentationImage(ids[top_down]), static=True)
+    rec.log(f"{p}/legend", rr.TextDocument(_map_legend(grid), media_type=rr.MediaType.MARKDOWN), static=True)
+    dims = (grid.param, "omega")
+    tensors = {
+        "lle": (grid.lle, dims),
+        "period": (grid.period, dims),
+        "label_index": (grid.index, dims),
+        "uncertain": (grid.uncertain.astype(np.uint8), dims),
+        "omega": (grid.omega, ("omega",)),
+        grid.param: (grid.values, (grid.param,)),
+    }
+    for name, (data, names) in tensors.items():
+        rec.log(f"{p}/grid/{name}", rr.Tensor(data, dim_names=names), static=True)
+
+
+def write_map(
+    path: Path | str | None,
+    grid: MapGrid,
+    *,
+    prefix: str = "map",
+    figure: Path | str | None = None,
+    spawn: bool = False,
+) -> None:
+    """Write one map (see ``log_map``) to the .rrd ``path`` and/or a viewer."""
+    rec = open_recording(path, spawn=spawn)
+    send_blueprint(rec, maps=[prefix])
+    log_map(rec, grid, prefix=prefix, figure=figure)
+    close_recording(rec)
+
+
+def _map_legend(grid: MapGrid) -> str:
+    """Markdown: the map's title, its categories with their colours and counts, the uncertain rule."""
+    from vibro.analysis import UNCERTAIN_RULE
+
+    lines = [f"**{line}**  " for line in grid.title.splitlines()]
+    lines += ["", "| id | category | colour | points |", "|---|---|---|---|"]
+    for i, (name, color, count) in enumerate(zip(grid.names, grid.colors, grid.counts, strict=True)):
+        lines.append(f"| {i} | {name} | #{bytes(_rgb8(color)).hex()} | {count} |")
+    lines += [
+        "",
+        f"Uncertain ({int(grid.uncertain.sum())} points, class id + {len(grid.names)}, paler): "
+        f"{UNCERTAIN_RULE}.",
+        "",
+        f"Tensors under grid/: ({grid.param}, omega) = {grid.lle.shape}, both increasing; "
+        "the images have the largest value on top.",
+    ]
+    return "\n".join(lines)
+
+
+def _rgb8(rgb: np.ndarray) -> np.ndarray:
+    """Colours in 0-1 (..., 3) as uint8."""
+    return np.round(np.asarray(rgb) * 255).astype(np.uint8)
 
 
 def replay_indices(t: np.ndarray, force: np.ndarray, *, rate: float = REPLAY_RATE) -> np.ndarray:
