@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from vibro import cli_compare, cli_sweep
+from vibro import cli_compare, cli_map, cli_sweep
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -143,6 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_replay_parser(sub)
     cli_sweep.add_parsers(sub, _number, _integer, _state)
     cli_compare.add_parsers(sub, _number, _integer)
+    cli_map.add_parsers(sub)
     return parser
 
 
@@ -329,6 +330,7 @@ COMMANDS = {
     "sweep": cli_sweep.run_sweep_command,
     "figures": cli_sweep.run_figures,
     "compare": cli_compare.run_compare,
+    "map": cli_map.run_map,
 }
 
 

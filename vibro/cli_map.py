@@ -1,0 +1,54 @@
+"""``vibro map``: a 2-D sweep file as a two-panel figure (``vibro.plots.maps``), and in Rerun."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from vibro.errors import VibroError
+
+VIEWER_FORMATS = (".png", ".jpg", ".jpeg")  # figure files the Rerun viewer decodes
+
+
+def add_parsers(sub) -> None:
+    """Register ``map`` on the ``vibro`` subparsers."""
+    mp = sub.add_parser("map", help="draw a 2-D sweep (omega x a parameter): LLE and period/chaos label")
+    mp.add_argument("sweep", type=Path, metavar="SWEEP.npz", help="a file written by vibro sweep --param")
+    mp.add_argument("--out", type=Path, default=Path("map.png"), help="figure (default: map.png)")
+    mp.add_argument(
+        "--rrd",
+        type=Path,
+        help="also write the map and its grids for the Rerun viewer (the figure too if PNG or JPEG)",
+    )
+
+
+def run_map(args: argparse.Namespace) -> int:
+    from vibro.plots.maps import map_grid, plot_map, require_2d
+    from vibro.sweep import load_sweep
+
+    if not args.sweep.is_file():
+        raise VibroError(f"map: no sweep file {str(args.sweep)!r}")
+    _check_figure_path(args.out)
+    result = load_sweep(args.sweep)
+    require_2d(result, str(args.sweep))
+    try:
+        plot_map(args.out, result)
+    except OSError as exc:
+        raise VibroError(f"out: cannot write {str(args.out)!r}: {exc.strerror}") from None
+    print(args.out)
+    if args.rrd is not None:
+        from vibro.viz.rerun import write_map
+
+        figure = args.out if args.out.suffix.lower() in VIEWER_FORMATS else None
+        write_map(args.rrd, map_grid(result), figure=figure)
+        print(args.rrd)
+    return 0
+
+
+def _check_figure_path(path: Path) -> None:
+    """A one-line error unless matplotlib can write ``path``'s format (before any work)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if path.suffix[1:].lower() not in formats:
+        raise VibroError(f"out: {str(path)!r} is not an image file name; accepted: .{', .'.join(formats)}")
