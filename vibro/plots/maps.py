@@ -9,6 +9,7 @@ hatched. Each grid cell is one point, drawn between the midpoints to its neighbo
 
 from __future__ import annotations
 
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -162,7 +163,8 @@ def cell_edges(centres: np.ndarray) -> np.ndarray:
 
 
 def plot_map(path: Path, result: SweepResult) -> Path:
-    """The map of a 2-D sweep: (a) LLE, (b) label with the uncertain points hatched; PNG at ``path``."""
+    """The map of a 2-D sweep: (a) LLE, (b) label with the uncertain points hatched; written to
+    ``path`` (PNG, or the format of its suffix)."""
     grid = map_grid(result)
     x, y = cell_edges(grid.omega), cell_edges(grid.values)
     fig = Figure(figsize=(14, 5.4), layout="constrained")
@@ -195,13 +197,8 @@ def plot_map(path: Path, result: SweepResult) -> Path:
         Patch(facecolor=color, edgecolor="0.5", label=f"{name} ({count})")
         for name, color, count in zip(grid.names, grid.colors, grid.counts, strict=True)
     ]
-    handles.append(
-        Patch(
-            **hatch,
-            edgecolor="0.5",
-            label=f"uncertain ({int(grid.uncertain.sum())}):\n" + UNCERTAIN_RULE.replace(", or", ",\nor"),
-        )
-    )
+    rule = f"uncertain ({int(grid.uncertain.sum())}): {UNCERTAIN_RULE}"
+    handles.append(Patch(**hatch, edgecolor="0.5", label=textwrap.fill(rule, 42, break_on_hyphens=False)))
     ax_label.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     ax_label.set_title("(b) period / chaos label (vibro.analysis), uncertain hatched", fontsize=9)
 
