@@ -17,7 +17,7 @@ from vibro.sweep import SweepConfig, SweepResult, load_sweep, save_sweep
 
 # a tiny real 2-D sweep: 3 obstacle positions x 6 omegas, short runs (seconds with the reference)
 SWEEP = ["--engine", "reference", "--omega", "1:6:1", "--param", "B=0.02:0.03:0.005"]
-SHORT = ["--transient", "20", "--periods", "16", "--lyapunov", "--quiet"]
+SHORT = ["--transient", "20", "--periods", "16", "--lyapunov", "--threads", "1", "--quiet"]
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +115,7 @@ def test_plot_map_writes_a_png(sweep, tmp_path):
     assert grid.param_title == "B (m)" and grid.index.shape == grid.lle.shape == (3, 6)
     assert grid.counts.sum() == 18
     np.testing.assert_array_equal(grid.uncertain, uncertain(result))
-    for text in ("reference (exact, offset force)", "transient <= 20 s", "<= 16 section points"):
+    for text in ("reference (exact, offset force)", "transient <= 20 s", "16 section points kept"):
         assert text in grid.title
 
 

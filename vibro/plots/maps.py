@@ -21,8 +21,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from vibro.analysis import LLE_TOL, UNCERTAIN_RULE, classify, uncertain
+from vibro.analysis import UNCERTAIN_RULE, classify, uncertain
 from vibro.errors import VibroError
+from vibro.lyapunov import LLE_TOL
 from vibro.params import UNITS
 from vibro.plots.paper import sweep_label
 from vibro.sweep import SweepResult
@@ -102,22 +103,26 @@ def map_grid(result: SweepResult) -> MapGrid:
     grid = np.ix_(rows, cols)
     keys = np.where(result.status == "pending", "not computed", classify(result))[grid]
     index, names, colors = _categories(keys)
-    run = result.config.run
+    cfg = result.config
+    run = cfg.run
     defaults = type(run.params)().to_dict()
     changed = [
         f"{k} = {v:g} {UNITS[k]}".rstrip()
         for k, v in run.params.to_dict().items()
-        if k != result.config.param and v != defaults[k]
+        if k != cfg.param and v != defaults[k]
     ]
+    notes = ["periodic runs stop early"] if cfg.early_stop else []
+    if cfg.early_stop and cfg.lyapunov and cfg.extend > 1:  # the extension of ``vibro.sweep``
+        notes.append(f"undecided ones go on to {cfg.extend * run.periods} periods")
     title = (
-        f"{run.system}: LLE and label over omega x {result.config.param}, "
-        f"{result.values.size} x {result.omega.size} points; "
+        f"{run.system}: LLE and label over omega x {cfg.param}, {result.values.size} x "
+        f"{result.omega.size} points; "
         + (", ".join(changed) if changed else "the other parameters at their defaults")
-        + f"\n{sweep_label(result)}; transient <= {run.transient:g} s, <= {run.periods} section points "
-        "per run (periodic runs stop early)"
+        + f"\n{sweep_label(result)}; transient <= {run.transient:g} s, {run.periods} section points kept"
+        + (f" ({', '.join(notes)})" if notes else "")
     )
     return MapGrid(
-        param=result.config.param,
+        param=cfg.param,
         omega=result.omega[cols],
         values=result.values[rows],
         lle=result.lle[grid],
@@ -127,7 +132,7 @@ def map_grid(result: SweepResult) -> MapGrid:
         names=names,
         colors=tuple(to_rgb(c) for c in colors),
         title=title,
-        lyapunov=result.config.lyapunov,
+        lyapunov=cfg.lyapunov,
     )
 
 
