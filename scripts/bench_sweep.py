@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
-from vibro.analysis import category, classify
+from vibro.analysis import agreement, classify
 from vibro.engines import MujocoEngine
 from vibro.engines.mujoco import StepTally
 from vibro.figures import PAPER_OMEGA
@@ -165,16 +165,15 @@ def main() -> None:
         )
     speedup = one_core / runs["reference"][0]
     print(f"   reference on 1 core (--threads 1): {one_core:.1f} s, 1 -> 2 processes {speedup:.2f}x")
-    labels = {engine: classify(result) for engine, (_, result) in runs.items()}
-    omega = runs["mujoco"][1].omega
-    same = labels["mujoco"] == labels["reference"]
-    same_category = category(labels["mujoco"]) == category(labels["reference"])
+    mj, ref = runs["mujoco"][1], runs["reference"][1]
+    agree = agreement(mj, ref)
+    raw = classify(mj) == classify(ref)
     print(
-        f"   labels: MuJoCo = reference at {same.sum()}/{same.size} omegas, same category at "
-        f"{same_category.sum()}/{same.size}"
+        f"   labels: MuJoCo = reference at {agree.same.sum()}/{raw.size} omegas at their common "
+        f"resolution ({raw.sum()} as labelled), same category at {agree.same_category.sum()}/{raw.size}"
     )
-    for i in np.flatnonzero(~same):
-        print(f"     omega {omega[i]:.2f}: MuJoCo {labels['mujoco'][i]}, reference {labels['reference'][i]}")
+    for i in np.flatnonzero(~agree.same):
+        print(f"     omega {mj.omega[i]:.2f}: MuJoCo {agree.labels[0][i]}, reference {agree.labels[1][i]}")
 
 
 if __name__ == "__main__":

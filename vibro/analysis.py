@@ -11,6 +11,11 @@ Classification rule, per frequency (section points in m and m/s, LLE in 1/s):
   - "aperiodic" when no period was found and no LLE was computed.
 LLE_TOL (``vibro.lyapunov``) is the statistical spread of the LLE over ~100 periods (0.02 1/s).
 
+Two sweeps are compared at their common resolution (``agreement``): a period-k label whose k
+points repeat with a divisor d of k to the coarser engine's label tolerance counts as period-d,
+since that engine cannot tell the two apart (MuJoCo's tolerance, 2.3e-5 m at its sweep dt,
+merges the pairs of a period-10 orbit that split by less).
+
 Uncertain points (``uncertain``), whose label a longer run could change: the labels
 "periodic-slow", "quasi-periodic" and "aperiodic" (no period found within the kept points),
 and "chaotic" points with LLE <= 2 LLE_TOL (within LLE_TOL of the chaos threshold).
@@ -32,10 +37,12 @@ from vibro.sweep import SweepResult
 CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
 
 
-def classify(result: SweepResult) -> np.ndarray:
-    """Labels of a sweep, grid shape G = (n,) or (m, n) like its arrays (module docstring)."""
+def classify(result: SweepResult, period: np.ndarray | None = None) -> np.ndarray:
+    """Labels of a sweep, grid shape G = (n,) or (m, n) like its arrays (module docstring);
+    period (G): the periods to label with, if not the sweep's own."""
+    period = result.period if period is None else period
     labels = []
-    for k, lle, status in zip(result.period.flat, result.lle.flat, result.status.flat, strict=True):
+    for k, lle, status in zip(period.flat, result.lle.flat, result.status.flat, strict=True):
         if status != "ok":
             labels.append("failed")
             continue
@@ -66,6 +73,44 @@ def uncertain(result: SweepResult) -> np.ndarray:
 def category(labels: np.ndarray) -> np.ndarray:
     """Coarse categories: periodic (any period-k or periodic-slow), chaotic, quasi-periodic, failed."""
     return np.array([CATEGORY.get(label, "periodic") for label in labels])
+
+
+def coarsened_period(result: SweepResult, tol: np.ndarray) -> np.ndarray:
+    """G periods of a 1-D or 2-D sweep at a coarser tolerance tol (4,), m and m/s: each period k
+    becomes its smallest divisor d with which the latest 2k kept points repeat to tol."""
+    period = result.period.copy()
+    for index in zip(*np.nonzero(period > 1), strict=True):
+        k = period[index]
+        points = result.poincare[index][: result.count[index]][-2 * k :]
+        for d in (d for d in range(1, k) if k % d == 0):
+            if (np.abs(points[d:] - points[:-d]) < tol).all():
+                period[index] = d
+                break
+    return period
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """Labels of two sweeps of one grid, compared at their common resolution (module docstring).
+
+    labels: the two sweeps' labels (G each) at the coarser engine's label tolerance.
+    same: G, the labels agree; same_category: G, the categories agree.
+    """
+
+    labels: tuple[np.ndarray, np.ndarray]
+    same: np.ndarray
+    same_category: np.ndarray
+
+
+def agreement(a: SweepResult, b: SweepResult) -> Agreement:
+    """Compare two sweeps of the same grid at the coarser of their label tolerances."""
+    from vibro.poincare import label_tolerance
+    from vibro.simulate import make_engine
+
+    tolerances = [label_tolerance(make_engine(r.config.run, r.omega[:1])).max(axis=0) for r in (a, b)]
+    tol = np.maximum(*tolerances)
+    la, lb = (classify(r, coarsened_period(r, tol)) for r in (a, b))
+    return Agreement(labels=(la, lb), same=la == lb, same_category=category(la) == category(lb))
 
 
 @dataclass(frozen=True)
@@ -149,15 +194,25 @@ def claims_report(results: dict[str, SweepResult]) -> str:
         lines.append("")
     if len(results) == 2:
         (a, ra), (b, rb) = results.items()
-        same = category(classify(ra)) == category(classify(rb))
+        agree = agreement(ra, rb)
+        same, raw = agree.same_category, classify(ra) == classify(rb)
         lines += [
             "## Agreement",
             "",
             f"{a} and {b} give the same category (periodic / chaotic / quasi-periodic) at "
-            f"{same.sum()} of {same.size} frequencies ({100 * same.mean():.1f} %).",
+            f"{same.sum()} of {same.size} frequencies ({100 * same.mean():.1f} %), and the same label "
+            f"at {agree.same.sum()} ({100 * agree.same.mean():.1f} %) at their common resolution "
+            f"({raw.sum()} as labelled). They differ at: "
+            + (", ".join(f"{w:.2f} ({x} / {y})" for w, x, y in _differences(ra.omega, agree)) or "none")
+            + ".",
             "",
         ]
     return "\n".join(lines)
+
+
+def _differences(omega, agree: Agreement):
+    la, lb = agree.labels
+    return [(omega[i], la[i], lb[i]) for i in np.flatnonzero(~agree.same)]
 
 
 def _exceptions(omega, labels, mask) -> str:
