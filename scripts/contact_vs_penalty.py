@@ -35,7 +35,7 @@ from vibro.models import ModelOptions
 from vibro.params import VibroImpactParams
 from vibro.plots.compare import plot_convergence, plot_lle_dt, plot_single_impacts, plot_sweeps
 from vibro.poincare import stroboscopic
-from vibro.simulate import RunConfig, make_engine, simulate
+from vibro.simulate import DEFAULT_TRANSIENT, RunConfig, make_engine, simulate
 from vibro.sweep import SweepConfig, load_sweep, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -43,7 +43,7 @@ DOCS = ROOT / "docs"
 FIGURES = DOCS / "figures" / "contact-vs-penalty"
 OMEGAS = (1.3, 3.64, 4.64, 6.0)
 SWEEP_OMEGA = tuple(float(w) for w in np.round(0.5 + 0.02 * np.arange(326), 10))
-SWEEP_TRANSIENT, SWEEP_PERIODS = 150.0, 48
+SWEEP_TRANSIENT, SWEEP_PERIODS = DEFAULT_TRANSIENT, 48
 SWEEP_MIN_POINTS = 16  # periodic early stop after 16 kept points, whatever their time (as the cached sweeps)
 COARSE_DTS = {"euler-2e-3": 2e-3, "euler-1e-3": 1e-3, "euler-5e-4": 5e-4}  # name -> s
 CONVERGENCE_DTS = (1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6)
@@ -145,7 +145,7 @@ def stage_lle(cache: Path) -> None:
     """LLE (Benettin) against dt, Euler with the tuned contact, and the reference (tangent)."""
     out = {}
     for omega in LLE_OMEGAS:
-        base = dict(omega=omega, transient=150.0, periods=1, lyapunov_time=LLE_TIME)
+        base = dict(omega=omega, transient=DEFAULT_TRANSIENT, periods=1, lyapunov_time=LLE_TIME)
         ref = simulate(RunConfig(engine="reference", **base)).lle
         lles = []
         for dt in LLE_DTS:
@@ -162,7 +162,7 @@ def stage_d0(cache: Path) -> None:
     for name in D0_VARIANTS:
         config = cv.variants()[name].config(6.0, VibroImpactParams())
         engine = make_engine(config, np.array([6.0]))
-        sec = stroboscopic(engine, np.zeros(4), transient=150.0, periods=40)
+        sec = stroboscopic(engine, np.zeros(4), transient=DEFAULT_TRANSIENT, periods=40)
         lles = [float(benettin(engine, sec.points[:, -1], sec.q0 + 4 * 40, 100, d0=d0).lle[0]) for d0 in D0S]
         spread = float(np.ptp(sec.points[0, :, 2]))
         out[name] = {"d0": D0S, "lle": lles, "section_x2_spread_m": spread}

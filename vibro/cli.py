@@ -19,7 +19,7 @@ from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES, make_params, parse_overrides
-from vibro.simulate import LYAPUNOV_METHODS, RunConfig, save_run, simulate
+from vibro.simulate import DEFAULT_TRANSIENT, LYAPUNOV_METHODS, RunConfig, save_run, simulate
 from vibro.systems import SYSTEMS
 from vibro.systems.quarter_car import speed_to_omega
 
@@ -102,8 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--transient",
         type=_number,
-        default=150.0,
-        help="seconds discarded before the kept part (default: 150)",
+        default=DEFAULT_TRANSIENT,
+        help=f"seconds discarded before the kept part (default: {DEFAULT_TRANSIENT:g})",
     )
     sim.add_argument(
         "--periods",
@@ -244,7 +244,10 @@ def _add_replay_parser(sub) -> None:
     )
     _add_obstacle_args(rep)
     rep.add_argument(
-        "--transient", type=_number, default=150.0, help="seconds discarded before the replay (default: 150)"
+        "--transient",
+        type=_number,
+        default=DEFAULT_TRANSIENT,
+        help=f"seconds discarded before the replay (default: {DEFAULT_TRANSIENT:g})",
     )
     rep.add_argument("--periods", type=_integer, default=20, help="forcing periods replayed (default: 20)")
     rep.add_argument("--dt", type=_number, default=1e-4, help="MuJoCo target timestep, s (default: 1e-4)")

@@ -17,6 +17,7 @@ from pathlib import Path
 from vibro import compare
 from vibro.errors import VibroError
 from vibro.params import make_params, parse_overrides
+from vibro.simulate import DEFAULT_TRANSIENT
 from vibro.sweep import parse_range
 
 
@@ -39,7 +40,12 @@ def add_parsers(sub, number, integer) -> None:
     )
     cmp.add_argument("--out", type=Path, metavar="DIR", help="write compare.csv and the figures into DIR")
     cmp.add_argument("--rrd", type=Path, metavar="FILE", help="write all runs to one Rerun recording (.rrd)")
-    cmp.add_argument("--transient", type=number, default=150.0, help="seconds discarded (default: 150)")
+    cmp.add_argument(
+        "--transient",
+        type=number,
+        default=DEFAULT_TRANSIENT,
+        help=f"seconds discarded (default: {DEFAULT_TRANSIENT:g})",
+    )
     cmp.add_argument("--periods", type=integer, default=5, help="forcing periods measured (default: 5)")
     cmp.add_argument(
         "--lyapunov-time", type=number, default=100.0, help="LLE averaging time, s; 0: no LLE (default: 100)"

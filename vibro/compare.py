@@ -38,7 +38,7 @@ from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.params import VibroImpactParams
 from vibro.poincare import stroboscopic
-from vibro.simulate import RunConfig, RunResult, make_engine, simulate
+from vibro.simulate import DEFAULT_TRANSIENT, RunConfig, RunResult, make_engine, simulate
 from vibro.sweep import SweepResult
 from vibro.systems import VibroImpact
 
@@ -329,7 +329,7 @@ def compare(
     chosen: Mapping[str, Variant],
     *,
     params: VibroImpactParams | None = None,
-    transient: float = 150.0,
+    transient: float = DEFAULT_TRANSIENT,
     periods: int = 5,
     lyapunov_time: float = 100.0,
     initial_state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
@@ -421,7 +421,9 @@ def contact_time(params: VibroImpactParams) -> float:
 
 
 # -- convergence --------------------------------------------------------------------------
-def section_point(omega: float, *, params: VibroImpactParams | None = None, transient: float = 150.0):
+def section_point(
+    omega: float, *, params: VibroImpactParams | None = None, transient: float = DEFAULT_TRANSIENT
+):
     """The reference's section point (1, 4) after ``transient`` s from rest, and its quarter period (1,)."""
     engine = ReferenceEngine(VibroImpact(params or VibroImpactParams()), [omega])
     sec = stroboscopic(engine, np.zeros(4), transient=transient, periods=1)

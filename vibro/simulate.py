@@ -29,6 +29,9 @@ from vibro.systems.quarter_car import omega_to_speed
 LYAPUNOV_METHODS = ("benettin", "tangent")
 
 
+DEFAULT_TRANSIENT = 150.0  # s discarded before the kept part, everywhere it is not given
+
+
 @dataclass(frozen=True, kw_only=True)
 class RunConfig:
     """Everything that determines one run. Times in s, omega in rad/s.
@@ -50,7 +53,7 @@ class RunConfig:
     model: ModelOptions = field(default_factory=ModelOptions)
     coarse_dt: float | None = None
     obstacle_force: str = "offset"
-    transient: float = 150.0
+    transient: float = DEFAULT_TRANSIENT
     periods: int = 20
     sample_dt: float = 1e-3
     lyapunov_time: float = 0.0
