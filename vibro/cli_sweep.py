@@ -20,7 +20,7 @@ from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.params import OBSTACLE_FORCES
-from vibro.simulate import RunConfig
+from vibro.simulate import DEFAULT_TRANSIENT, RunConfig
 from vibro.sweep import EARLY_STOP_RTOL, EXTEND, SweepConfig, parse_range, run_sweep
 from vibro.systems import SYSTEMS
 
@@ -30,7 +30,7 @@ DEFAULTS: dict[str, Any] = {
     "engine": "mujoco",
     "obstacle": "contact",
     "obstacle_force": "offset",
-    "transient": 150.0,
+    "transient": DEFAULT_TRANSIENT,
     "periods": 100,
     "dt": "auto",
     "coarse_dt": "auto",
@@ -67,7 +67,9 @@ def add_parsers(sub, number, integer, state) -> None:
         metavar="NAME=VALUE|NAME=START:STOP:STEP",
         help="override a parameter; a range makes it the second sweep axis (one at most)",
     )
-    sw.add_argument("--transient", type=number, help="seconds discarded at most (default: 150)")
+    sw.add_argument(
+        "--transient", type=number, help=f"seconds discarded at most (default: {DEFAULT_TRANSIENT:g})"
+    )
     sw.add_argument("--periods", type=integer, help="section points kept at most (default: 100)")
     add_stepping_args(sw, number)
     sw.add_argument("--integrator", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)")
@@ -96,6 +98,13 @@ def add_parsers(sub, number, integer, state) -> None:
         type=integer,
         help="cores: worker processes, a chunk each (one chunk: batch threads); 0 for all (default: 0)",
     )
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run the chunks on this dask scheduler (tcp://HOST:8786)"
+    )
+    where.add_argument(
+        "--workers", type=integer, metavar="N", help="run the chunks on a dask LocalCluster of N processes"
+    )
     sw.add_argument("--initial-state", type=state, metavar="X1,V1,X2,V2", help="state at t = 0")
     sw.add_argument("--out", type=Path, help="results file, written after every chunk (default: sweep.npz)")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
@@ -109,6 +118,7 @@ def add_parsers(sub, number, integer, state) -> None:
     fig.add_argument("--quick", action="store_true", help="coarse grids and short runs (a smoke test)")
     fig.add_argument("--rrd", type=Path, help="also log the bifurcation diagrams for the Rerun viewer")
     fig.add_argument("--quiet", action="store_true", help="no progress output")
+    fig.add_argument("--maps", action="store_true", help="also the omega x B example map (MuJoCo)")
 
 
 def add_stepping_args(parser: argparse.ArgumentParser, number) -> None:
@@ -226,7 +236,15 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     config, merged = sweep_config(args)
     out = Path(merged["out"])
     progress = not args.quiet
-    result = run_sweep(config, out=out, resume=args.resume, progress=progress, yes=args.yes)
+    if args.scheduler is None and args.workers is None:
+        result = run_sweep(config, out=out, resume=args.resume, progress=progress, yes=args.yes)
+    else:
+        from vibro.cluster import connect
+
+        with connect(scheduler=args.scheduler, workers=args.workers) as client:
+            result = run_sweep(
+                config, out=out, resume=args.resume, progress=progress, yes=args.yes, client=client
+            )
     if args.rrd is not None:
         from vibro.figures import log_sweeps
 
@@ -243,7 +261,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
 def run_figures(args: argparse.Namespace) -> int:
     from vibro.figures import reproduce
 
-    files = reproduce(args.out, quick=args.quick, progress=not args.quiet, rrd=args.rrd)
+    files = reproduce(args.out, quick=args.quick, progress=not args.quiet, rrd=args.rrd, maps=args.maps)
     if not args.quiet:
         for f in files:
             print(f)

@@ -60,6 +60,7 @@ EARLY_STOP_REPEATS = 3  # ... once its last 4k points repeat with period k
 EARLY_STOP_RTOL = 3.4e-8
 EXTEND = 8  # undecided runs go on to this many times ``periods`` at most
 CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
+CHECKPOINT_SECONDS = 5.0  # the longest a kill can lose (a grid of 10^5 points is a big file)
 STATUS = ("pending", "ok", "diverged", "error")
 
 
@@ -387,8 +388,11 @@ def run_sweep(
     resume: bool = False,
     progress: bool = True,
     yes: bool = False,
+    client=None,
 ) -> SweepResult:
-    """Run (or resume) a sweep on ``config.nthread`` cores, writing ``out`` after every chunk.
+    """Run (or resume) a sweep on ``config.nthread`` cores, or on the ``distributed.Client``
+    client's cluster (``vibro.cluster``), checkpointing ``out`` as chunks finish (atomically, at
+    most every CHECKPOINT_SECONDS, and when the sweep ends or is interrupted).
 
     The chunks run in one single-threaded worker process per core, stored as they finish, in
     any order; a sweep of one chunk (or on one core) runs here, its batch on ``nthread`` threads.
@@ -415,13 +419,18 @@ def run_sweep(
     chunks = sweep_chunks(config, np.flatnonzero(result.status.reshape(-1) == "pending"))
     start = time.perf_counter() - result.wall_time
     bar = _progress(total, total - sum(c.cols.size for c in chunks), enabled=progress)
+    saved, unsaved = -math.inf, False
     try:
-        for done in _computed(config, chunks, bar):
+        for done in _computed(config, chunks, bar, client):
             _store(result, done)
             result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
-            if out is not None:
+            unsaved = True
+            if out is not None and time.monotonic() - saved >= CHECKPOINT_SECONDS:
                 save_sweep(result, out)
+                saved, unsaved = time.monotonic(), False
     finally:
+        if out is not None and unsaved:
+            save_sweep(result, out)
         bar.close()
     return result
 
@@ -437,8 +446,15 @@ def sweep_chunks(config: SweepConfig, todo: np.ndarray) -> list[Chunk]:
     return chunks
 
 
-def _computed(config: SweepConfig, chunks: list[Chunk], bar):
-    """Yield the chunks' results as they finish: here, or in worker processes."""
+def _computed(config: SweepConfig, chunks: list[Chunk], bar, client):
+    """Yield the chunks' results as they finish: here, in worker processes, or on a cluster."""
+    if client is not None:
+        from vibro.cluster import computed_on
+
+        for done in computed_on(client, config, chunks):
+            bar.update(done.chunk.cols.size)
+            yield done
+        return
     workers = min(config.nthread or os.cpu_count() or 1, len(chunks))
     if workers <= 1:
         for chunk in chunks:

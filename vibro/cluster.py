@@ -1,0 +1,145 @@
+"""Sweeps on a ``dask.distributed`` cluster: an existing scheduler, or a ``LocalCluster``.
+
+What travels to a worker is the sweep configuration and the chunk's indices, never a model
+file: each worker builds its engine from its own installed vibro (whose MJCF is package data).
+So every worker must run the same vibro, MuJoCo and NumPy as this machine; ``connect`` checks
+that before any work is sent. A ``RunConfig.model_path`` must be readable on the workers too
+(a point whose model a worker cannot read fails with that message, and is not lost: fix and
+``--resume``).
+
+Each chunk is one task (``vibro.sweep.compute_chunk``, on one thread). A worker that dies
+takes its tasks with it; the scheduler runs them again elsewhere, and since a point's result
+depends on nothing but its configuration, the file comes out the same. If every worker is
+gone for ``WORKER_GRACE`` s the sweep stops with a one-line error, keeping what finished.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import mujoco
+import numpy as np
+
+from vibro import __version__
+from vibro.errors import VibroError
+from vibro.sweep import Chunk, ChunkResult, SweepConfig, compute_chunk
+
+CONNECT_TIMEOUT = 10.0  # s to reach a scheduler and see its first worker
+WORKER_GRACE = 30.0  # s a sweep waits on a cluster with no workers before it stops
+POLL = 1.0  # s between checks of the cluster while waiting on chunks
+
+
+def versions() -> dict[str, str]:
+    """The package versions a worker must share with the coordinator."""
+    return {"vibro": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__}
+
+
+@contextmanager
+def connect(
+    *, scheduler: str | None = None, workers: int | None = None, timeout: float | None = None
+) -> Iterator:
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, or of a new ``LocalCluster``
+    of ``workers`` single-threaded worker processes; closed (and the cluster shut) on exit.
+    timeout: s to reach the scheduler and see a worker (None: CONNECT_TIMEOUT)."""
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise VibroError("scheduler: dask.distributed is not installed; pip install 'vibro[dask]'") from None
+    cluster = None
+    if scheduler is None:
+        if workers is None or workers < 1:
+            raise VibroError(f"workers: must be an integer >= 1, got {workers}")
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=logging.ERROR,
+        )
+        scheduler = cluster.scheduler_address
+    try:
+        client = Client(scheduler, timeout=f"{timeout}s")
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise VibroError(f"scheduler: cannot reach {scheduler} within {timeout:g} s ({exc})") from None
+    try:
+        check_workers(client, timeout=timeout)
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def check_workers(client, *, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Wait up to timeout s for a worker; every worker must run this machine's ``versions``."""
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except TimeoutError:
+        address = client.scheduler.address
+        raise VibroError(f"scheduler: no worker joined {address} within {timeout:g} s") from None
+    here = versions()
+    for address, theirs in client.run(versions).items():
+        if theirs != here:
+            diff = ", ".join(f"{k} {theirs.get(k)} (here {v})" for k, v in here.items() if theirs.get(k) != v)
+            raise VibroError(f"scheduler: worker {address} runs {diff}; install the same versions there")
+
+
+def computed_on(client, config: SweepConfig, chunks: list[Chunk], *, grace: float | None = None):
+    """Yield the chunks' results as the cluster finishes them, in any order; grace: s without
+    workers before it gives up (None: WORKER_GRACE)."""
+    from distributed import wait
+
+    grace = WORKER_GRACE if grace is None else grace
+    fingerprint = config.fingerprint()
+    pending = {
+        client.submit(
+            compute_chunk,
+            config,
+            chunk,
+            nthread=1,
+            key=f"vibro-{fingerprint}-{chunk.row}-{chunk.cols[0]}-{chunk.cols.size}",
+            pure=False,
+        )
+        for chunk in chunks
+    }
+    alone_since = None
+    try:
+        while pending:
+            try:
+                done, _ = wait(pending, timeout=POLL, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            for future in done:
+                pending.discard(future)
+                yield _result(future)
+            if client.scheduler_info().get("workers"):
+                alone_since = None
+            elif alone_since is None:
+                alone_since = time.monotonic()
+            elif time.monotonic() - alone_since > grace:
+                raise VibroError(
+                    f"scheduler: the cluster has had no workers for {grace:g} s; "
+                    f"{len(pending)} chunks left undone (finished ones are saved: --resume continues)"
+                )
+    finally:
+        client.cancel(list(pending))
+
+
+def _result(future) -> ChunkResult:
+    from distributed import KilledWorker
+
+    try:
+        result = future.result()
+    except KilledWorker:
+        raise VibroError(
+            f"scheduler: task {future.key} killed every worker that ran it; finished chunks are "
+            "saved (--resume continues)"
+        ) from None
+    future.release()
+    return result
