@@ -207,3 +207,16 @@ def test_map_errors_are_one_line(case, message, sweep, tmp_path, capsys):
     assert code == 2 and stdout == "" and not out.exists()
     assert err.count("\n") == 1 and err.startswith("vibro: error: ") and "Traceback" not in err
     assert message.format(path=path, out=out) in err
+
+
+def test_the_example_map_is_written_and_its_sweep_reused(tmp_path):
+    from vibro.figures import example_map, map_sweep
+
+    png = example_map(tmp_path, engine="reference", quick=True, progress=False)
+    assert png.name == "map_reference.png" and imread(png).shape[1] > 1000
+    saved = load_sweep(tmp_path / "sweep_map_reference.npz")
+    assert saved.config == map_sweep("reference", quick=True) and saved.ok.all()
+    assert saved.status.shape == (3, 6)
+    stamp = (tmp_path / "sweep_map_reference.npz").stat().st_mtime_ns
+    example_map(tmp_path, engine="reference", quick=True, progress=False)
+    assert (tmp_path / "sweep_map_reference.npz").stat().st_mtime_ns == stamp  # reused, not rerun

@@ -50,6 +50,18 @@ def paper_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
     return SweepConfig(run=run, omega=tuple(omega), lyapunov=True)
 
 
+# the shipped example map (``vibro figures --maps``): omega x B, the paper's omega range
+MAP_OMEGA, MAP_B = "0.5:7:0.1", "0.005:0.03:0.0025"  # 66 x 11 points; the paper's B = 0.03 m
+
+
+def map_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
+    """The omega x B sweep behind ``map_<engine>.png`` (quick: 6 x 3 points, for tests)."""
+    base = paper_sweep(engine, quick=quick)
+    omega = parse_range("0.5:7:1.3" if quick else MAP_OMEGA, name="omega")
+    values = parse_range("0.01:0.03:0.01" if quick else MAP_B, name="param B")
+    return dataclasses.replace(base, omega=tuple(omega), param="B", values=tuple(values))
+
+
 def sweep_cached(config: SweepConfig, path: Path, *, progress: bool) -> SweepResult:
     """Load ``path`` if it holds this finished sweep, resume it if unfinished, else run it."""
     if path.exists():
@@ -103,9 +115,15 @@ def _dense_samples(omega: np.ndarray) -> int:
 
 
 def reproduce(
-    out: Path, *, quick: bool = False, progress: bool = True, rrd: Path | None = None
+    out: Path,
+    *,
+    quick: bool = False,
+    progress: bool = True,
+    rrd: Path | None = None,
+    maps: bool = False,
 ) -> list[Path]:
-    """Write figs. 2-7, the windows CSV and the claims report into ``out``; returns the files."""
+    """Write figs. 2-7, the windows CSV and the claims report into ``out`` (maps: also the
+    omega x B example map, ``map_mujoco.png``); returns the files."""
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     written: list[Path] = []
@@ -136,10 +154,21 @@ def reproduce(
 
     _say("quarter car ...", progress)
     written += quarter_car_figures(out, quick=quick)
+    if maps:
+        written.append(example_map(out, quick=quick, progress=progress))
     if rrd is not None:
         log_sweeps(rrd, results)
     _say(f"figures: {len(written)} files in {out} ({time.perf_counter() - start:.0f} s)", progress)
     return written
+
+
+def example_map(out: Path, *, engine: str = "mujoco", quick: bool = False, progress: bool = True) -> Path:
+    """The omega x B map (``map_sweep``) into ``out``: its sweep file and ``map_<engine>.png``."""
+    from vibro.plots.maps import plot_map
+
+    _say(f"map: {engine} omega x B ...", progress)
+    result = sweep_cached(map_sweep(engine, quick=quick), out / f"sweep_map_{engine}.npz", progress=progress)
+    return plot_map(out / f"map_{engine}.png", result)
 
 
 def log_sweeps(path: Path, results: dict) -> None:
