@@ -3,6 +3,10 @@ checkpoints and resume, determinism, and the CLI's bad input."""
 
 import dataclasses
 import json
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -247,3 +251,29 @@ def test_cli_resume_of_corrupt_or_missing_file(capsys, tmp_path):
         "reference",
     )
     assert code == 2 and "resume" in err
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "kill"])
+def test_a_stopped_sweep_exits_at_once_keeps_what_finished_and_resumes(tmp_path, stop):
+    # a real `vibro sweep` on 2 worker processes, stopped by Ctrl-C or a kill after its first
+    # checkpoint: it terminates the chunks in flight, saves, and --resume finishes the grid
+    out = tmp_path / "s.npz"
+    argv = [sys.executable, "-m", "vibro", "sweep", "--engine", "reference", "--omega", "0.5:7:0.1"]
+    argv += ["--lyapunov", "--transient", "60", "--periods", "40", "--chunk", "2", "--threads", "2"]
+    argv += ["--out", str(out), "--quiet"]
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
+    start = time.monotonic()
+    while not out.exists():
+        assert proc.poll() is None and time.monotonic() - start < 60
+        time.sleep(0.05)
+    proc.send_signal(stop)
+    stopped = time.monotonic()
+    _, err = proc.communicate(timeout=30)
+    assert time.monotonic() - stopped < 5, "the chunks in flight were waited for"
+    assert proc.returncode == 130 and err.strip() == "vibro: interrupted"
+    partial = load_sweep(out)
+    assert 0 < (partial.status == "ok").sum() < partial.status.size
+    assert set(partial.status) <= {"ok", "pending"}
+    resumed = subprocess.run(argv + ["--resume"], capture_output=True, text=True, check=False)
+    assert resumed.returncode == 0, resumed.stderr
+    assert (load_sweep(out).status == "ok").all()

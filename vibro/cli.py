@@ -10,7 +10,9 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -337,7 +339,13 @@ COMMANDS = {
 }
 
 
+def _stop(signum, frame) -> None:
+    raise KeyboardInterrupt  # a kill (SIGTERM) stops like Ctrl-C: what finished is saved first
+
+
 def main(argv: list[str] | None = None) -> int:
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _stop)
     try:
         args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)

@@ -472,15 +472,30 @@ def _computed(config: SweepConfig, chunks: list[Chunk], bar, client):
             done = future.result()
             bar.update(done.chunk.cols.size)
             yield done
+    except BaseException:  # Ctrl-C, a kill, an error: stop the chunks in flight now
+        _terminate(pool)
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _terminate(pool) -> None:
+    """Kill a ProcessPoolExecutor's workers (``terminate_workers`` from Python 3.14)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    if hasattr(pool, "terminate_workers"):
+        pool.terminate_workers()
+        return
+    for process in list((pool._processes or {}).values()):
+        process.terminate()
+
+
 def _ignore_interrupts() -> None:
-    """Worker processes leave Ctrl-C to the coordinator, which keeps what has finished."""
+    """Worker processes leave Ctrl-C to the coordinator, which keeps what has finished, and
+    die at once when it terminates them."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def compute_chunk(
