@@ -41,6 +41,7 @@ DEFAULTS: dict[str, Any] = {
     "min_points": 8,
     "min_time": 30.0,
     "extend": EXTEND,
+    "follow": None,
     "chunk": 64,
     "threads": 0,
     "initial_state": [0.0, 0.0, 0.0, 0.0],
@@ -104,6 +105,12 @@ def add_parsers(sub, number, integer, state) -> None:
     )
     where.add_argument(
         "--workers", type=integer, metavar="N", help="run the chunks on a dask LocalCluster of N processes"
+    )
+    sw.add_argument(
+        "--follow",
+        choices=("up", "down", "both"),
+        help="hysteresis: each omega starts from the previous one's final state; both: up and down "
+        "batched, into OUT_up.npz, OUT_down.npz, OUT_hysteresis.png and the multistable windows",
     )
     sw.add_argument("--initial-state", type=state, metavar="X1,V1,X2,V2", help="state at t = 0")
     sw.add_argument("--out", type=Path, help="results file, written after every chunk (default: sweep.npz)")
@@ -199,6 +206,8 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
     else:
         raise VibroError("omega: give --omega start:stop:step (or --speed for the quarter car)")
 
+    if merged["follow"] not in (None, "up", "down", "both"):
+        raise VibroError(f"follow: {merged['follow']!r}; accepted: up, down, both")
     dt, coarse = stepping(system, merged["dt"], merged["coarse_dt"])
     state = merged["initial_state"]
     if not (isinstance(state, (list, tuple)) and all(isinstance(v, (int, float)) for v in state)):
@@ -226,6 +235,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         min_points=merged["min_points"],
         min_time=float(merged["min_time"]),
         extend=merged["extend"],
+        follow=merged["follow"] if merged["follow"] in ("up", "down") else None,
         chunk=merged["chunk"],
         nthread=merged["threads"],
     )
@@ -236,6 +246,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     config, merged = sweep_config(args)
     out = Path(merged["out"])
     progress = not args.quiet
+    if merged["follow"] == "both":
+        return _run_both_directions(config, out, args)
     if args.scheduler is None and args.workers is None:
         result = run_sweep(config, out=out, resume=args.resume, progress=progress, yes=args.yes)
     else:
@@ -256,6 +268,24 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if not args.quiet:
         _print_sweep_summary(result, out)
     return 0 if (result.status == "ok").all() else 1
+
+
+def _run_both_directions(config: SweepConfig, out: Path, args: argparse.Namespace) -> int:
+    """``--follow both``: the up and down sweeps, their overlay and the multistable windows."""
+    from vibro.hysteresis import follow_sweeps, multistable_windows
+    from vibro.plots.hysteresis import plot_hysteresis
+
+    if args.scheduler is not None or args.workers is not None:
+        raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
+    paths = {d: out.with_name(f"{out.stem}_{d}.npz") for d in ("up", "down")}
+    results = follow_sweeps(config, paths, resume=args.resume, progress=not args.quiet)
+    found = multistable_windows(results["up"], results["down"])
+    figure = plot_hysteresis(out.with_name(f"{out.stem}_hysteresis.png"), results["up"], results["down"])
+    if not args.quiet:
+        print(f"{paths['up']}, {paths['down']}, {figure}", file=sys.stderr)
+        windows = ", ".join(f"{a:g}-{b:g} ({k})" for a, b, k in found) or "none"
+        print(f"  multistable (up and down end on different attractors): {windows}", file=sys.stderr)
+    return 0 if all((r.status == "ok").all() for r in results.values()) else 1
 
 
 def run_figures(args: argparse.Namespace) -> int:

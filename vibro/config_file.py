@@ -41,6 +41,7 @@ KEYS: dict[str, tuple[type, ...]] = {
     "min_points": (int,),
     "min_time": NUMBER,
     "extend": (int,),
+    "follow": (str,),
     "chunk": (int,),
     "threads": (int,),
     "initial_state": (list,),

@@ -95,6 +95,8 @@ class SweepConfig:
     early_stop, tol (a fraction of the state scale), min_points, min_time (s): the periodic early
       stop; extend: the longest extension of undecided runs, in multiples of ``run.periods``
       (1: none) (module docstring).
+    follow: None, or "up" / "down": a hysteresis sweep (``vibro.hysteresis``), each omega in
+      that order starting from the previous one's final state.
     chunk: frequencies per batch; nthread: cores (0: all): worker processes, or the batch's
       threads when there is one chunk. Neither changes results, and neither is part of the
       ``fingerprint``.
@@ -110,6 +112,7 @@ class SweepConfig:
     min_points: int = 8
     min_time: float = 30.0
     extend: int = EXTEND
+    follow: str | None = None
     chunk: int = 64
     nthread: int = 0
     d0: float = DEFAULT_D0
@@ -134,6 +137,10 @@ class SweepConfig:
             raise VibroError(f"min-points: must be >= 1, got {self.min_points}")
         if not (math.isfinite(self.min_time) and self.min_time >= 0):
             raise VibroError(f"min-time: must be >= 0 s, got {self.min_time}")
+        if self.follow not in (None, "up", "down"):
+            raise VibroError(f"follow: {self.follow!r}; accepted: up, down")
+        if self.follow and self.param is not None:
+            raise VibroError("follow: a hysteresis sweep is 1-D (omega only); drop the --param range")
         if self.extend < 1:
             raise VibroError(f"extend: must be >= 1 (1: no extension), got {self.extend}")
         if self.chunk < 1:
@@ -159,6 +166,7 @@ class SweepConfig:
         if "coarse_dt" in d:  # written before coarse_dt moved into the run config
             run["coarse_dt"] = d.pop("coarse_dt")
         d.setdefault("extend", 1)  # written before undecided runs were extended
+        d.setdefault("follow", None)
         d["run"] = RunConfig.from_dict(run)
         d["omega"], d["values"] = tuple(d["omega"]), tuple(d["values"])
         return cls(**d)
@@ -240,6 +248,7 @@ def orbit_points(
     d0: float = DEFAULT_D0,
     method: str | None = None,
     on_finish: Callable[[int], object] | None = None,
+    q0: int | np.ndarray = 0,
 ) -> _Orbits:
     """Section points, period label and LLE of n runs, one forcing period per engine call.
 
@@ -253,6 +262,7 @@ def orbit_points(
       lyapunov, method, d0: the LLE over the kept part (``vibro.lyapunov``; method None: the
         engine's default).
       on_finish: called with the number of runs that finished after each call.
+      q0: (n,) or one, where state0 is: 0 at t = 0, or 1 at the first section (phase pi / 2).
     """
     omega = engine.omega
     n = len(omega)
@@ -260,7 +270,9 @@ def orbit_points(
     tracker = perturbations(engine, method, d0=d0) if lyapunov else None
     stop_tol = tol * state_scale(engine.system)
     state = np.array(np.broadcast_to(state0, (n, 4)), dtype=float)
-    q = np.zeros(n, dtype=np.int64)
+    q = np.array(np.broadcast_to(q0, (n,)), dtype=np.int64)
+    if not np.isin(q, (0, 1)).all():
+        raise VibroError(f"q0: a run starts at t = 0 (q0 = 0) or at its first section (1), got {q0}")
     q_keep = first_section(omega, transient)
     limit = periods * (extend if early_stop and lyapunov else 1)  # the most periods a run keeps
     label_tol = label_tolerance(engine)
@@ -401,28 +413,23 @@ def run_sweep(
     and small rollouts leave a second thread idle (measured on 2 cores, 66 omegas of the paper's
     range in 11 chunks: 189 s threaded, 106 s in 2 processes).
     """
+    if config.follow is not None:
+        from vibro.hysteresis import follow_sweeps
+
+        return follow_sweeps(config, {config.follow: out}, resume=resume, progress=progress)[config.follow]
     total = int(np.prod(config.shape))
     if total > MAX_POINTS_WITHOUT_YES and not yes:
         raise VibroError(f"sweep: {total} points is more than {MAX_POINTS_WITHOUT_YES}; pass --yes to run it")
     out = Path(out) if out is not None else None
-    if resume:
-        if out is None or not out.exists():
-            raise VibroError(f"resume: no sweep file {str(out)!r} to resume")
-        result = load_sweep(out)
-        if result.config.fingerprint() != config.fingerprint():
-            raise VibroError(f"resume: {str(out)!r} was made by a different sweep configuration")
-    else:
-        result = _empty_result(config)
-    if out is not None:
-        _check_writable(out)
+    result = starting_result(config, out, resume=resume)
 
     chunks = sweep_chunks(config, np.flatnonzero(result.status.reshape(-1) == "pending"))
     start = time.perf_counter() - result.wall_time
-    bar = _progress(total, total - sum(c.cols.size for c in chunks), enabled=progress)
+    bar = progress_bar(total, total - sum(c.cols.size for c in chunks), enabled=progress)
     saved, unsaved = -math.inf, False
     try:
         for done in _computed(config, chunks, bar, client):
-            _store(result, done)
+            store(result, done)
             result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
             unsaved = True
             if out is not None and time.monotonic() - saved >= CHECKPOINT_SECONDS:
@@ -432,6 +439,22 @@ def run_sweep(
         if out is not None and unsaved:
             save_sweep(result, out)
         bar.close()
+    return result
+
+
+def starting_result(config: SweepConfig, out: Path | None, *, resume: bool) -> SweepResult:
+    """The results a sweep starts from: ``out``'s when resuming (it must be this configuration's),
+    else all pending; ``out`` must be writable."""
+    if resume:
+        if out is None or not out.exists():
+            raise VibroError(f"resume: no sweep file {str(out)!r} to resume")
+        result = load_sweep(out)
+        if result.config.fingerprint() != config.fingerprint():
+            raise VibroError(f"resume: {str(out)!r} was made by a different sweep configuration")
+    else:
+        result = empty_result(config)
+    if out is not None:
+        _check_writable(out)
     return result
 
 
@@ -542,6 +565,11 @@ def compute_chunk(
         d0=config.d0,
         on_finish=on_finish,
     )
+    return chunk_result(chunk, orbits, engine)
+
+
+def chunk_result(chunk: Chunk, orbits: _Orbits, engine: Engine) -> ChunkResult:
+    """The ``ChunkResult`` of ``orbit_points`` run on the chunk's points."""
     return ChunkResult(
         chunk=chunk,
         poincare=orbits.points,
@@ -555,7 +583,8 @@ def compute_chunk(
     )
 
 
-def _store(result: SweepResult, done: ChunkResult) -> None:
+def store(result: SweepResult, done: ChunkResult) -> None:
+    """Write a chunk's results into the sweep's arrays."""
     index = done.chunk.index
     for name in ("poincare", "count", "lle", "status", "message", "period", "dt", "sim_time"):
         getattr(result, name)[index] = getattr(done, name)
@@ -580,7 +609,8 @@ def balanced_chunks(omega: np.ndarray, size: int, *, spread: float = CHUNK_SPREA
     return chunks
 
 
-def _empty_result(config: SweepConfig) -> SweepResult:
+def empty_result(config: SweepConfig) -> SweepResult:
+    """A result with every point pending."""
     g = config.shape
     return SweepResult(
         config=config,
@@ -672,7 +702,8 @@ def _check_writable(path: Path) -> None:
         raise VibroError(f"out: cannot write {str(path)!r}: directory {str(parent)!r} does not exist")
 
 
-def _progress(total: int, initial: int, *, enabled: bool):
+def progress_bar(total: int, initial: int, *, enabled: bool):
+    """A tqdm bar of points on stderr, shown only on a terminal."""
     from tqdm import tqdm
 
     return tqdm(
