@@ -57,7 +57,7 @@ def test_an_interrupted_pair_resumes_to_the_same_files(pair, tmp_path, monkeypat
     _, whole = pair
     paths = {d: tmp_path / f"{d}.npz" for d in ("up", "down")}
     calls = []
-    real = hysteresis.orbit_points
+    real = hysteresis.sweep_orbits
 
     def interrupted(*args, **kw):
         calls.append(1)
@@ -65,11 +65,11 @@ def test_an_interrupted_pair_resumes_to_the_same_files(pair, tmp_path, monkeypat
             raise KeyboardInterrupt
         return real(*args, **kw)
 
-    monkeypatch.setattr(hysteresis, "orbit_points", interrupted)
+    monkeypatch.setattr(hysteresis, "sweep_orbits", interrupted)
     with pytest.raises(KeyboardInterrupt):
         hysteresis.follow_sweeps(config(), paths, progress=False)
     assert (load_sweep(paths["up"]).status == "ok").sum() == 2
-    monkeypatch.setattr(hysteresis, "orbit_points", real)
+    monkeypatch.setattr(hysteresis, "sweep_orbits", real)
     resumed = hysteresis.follow_sweeps(config(), paths, resume=True, progress=False)
     for d in paths:
         for name in ("poincare", "lle", "period", "status"):

@@ -30,12 +30,11 @@ from vibro.sweep import (
     Chunk,
     SweepConfig,
     SweepResult,
-    chunk_result,
-    orbit_points,
     progress_bar,
     save_sweep,
     starting_result,
     store,
+    sweep_orbits,
 )
 
 DIRECTIONS = ("up", "down")
@@ -66,23 +65,9 @@ def follow_sweeps(
                 break
             index = [int(order[d][step[d]]) for d in going]
             state, q0 = zip(*(_handed_on(results[d], order[d], step[d]) for d in going), strict=True)
-            run = config.run
-            engine = make_engine(run, np.asarray(config.omega)[index], nthread=config.nthread)
-            orbits = orbit_points(
-                engine,
-                np.array(state),
-                transient=run.transient,
-                periods=run.periods,
-                lyapunov=config.lyapunov,
-                early_stop=config.early_stop,
-                tol=config.tol,
-                min_points=config.min_points,
-                min_time=config.min_time,
-                extend=config.extend,
-                d0=config.d0,
-                q0=np.array(q0),
-            )
-            done = chunk_result(Chunk(None, np.array(index)), orbits, engine)
+            engine = make_engine(config.run, np.asarray(config.omega)[index], nthread=config.nthread)
+            chunk = Chunk(None, np.array(index))
+            done = sweep_orbits(config, engine, chunk, np.array(state), q0=np.array(q0))
             for j, d in enumerate(going):
                 one = dataclasses.replace(
                     done,

@@ -498,18 +498,20 @@ def _computed(config: SweepConfig, chunks: list[Chunk], bar, client):
     except BaseException:  # Ctrl-C, a kill, an error: stop the chunks in flight now
         _terminate(pool)
         raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    pool.shutdown(wait=True)
 
 
 def _terminate(pool) -> None:
-    """Kill a ProcessPoolExecutor's workers (``terminate_workers`` from Python 3.14)."""
+    """Kill a ProcessPoolExecutor's workers (``terminate_workers`` from Python 3.14) without
+    waiting for their chunks."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
-    if hasattr(pool, "terminate_workers"):
-        pool.terminate_workers()
-        return
-    for process in list((pool._processes or {}).values()):
+    for process in processes:
         process.terminate()
+    for process in processes:
+        process.join(timeout=2.0)
+        if process.is_alive():
+            process.kill()
 
 
 def _ignore_interrupts() -> None:
@@ -551,11 +553,25 @@ def compute_chunk(
             dt=np.full(k, np.nan),
             sim_time=np.zeros(k),
         )
+    return sweep_orbits(config, engine, chunk, np.array(run.initial_state), on_finish=on_finish)
+
+
+def sweep_orbits(
+    config: SweepConfig,
+    engine: Engine,
+    chunk: Chunk,
+    state0: np.ndarray,
+    *,
+    q0: int | np.ndarray = 0,
+    on_finish: Callable[[int], object] | None = None,
+) -> ChunkResult:
+    """``orbit_points`` of the chunk's points with the sweep's settings, from state0 (4,) or
+    (k, 4) at q0 (``orbit_points``), as a ``ChunkResult``."""
     orbits = orbit_points(
         engine,
-        np.array(run.initial_state),
-        transient=run.transient,
-        periods=periods,
+        state0,
+        transient=config.run.transient,
+        periods=config.run.periods,
         lyapunov=config.lyapunov,
         early_stop=config.early_stop,
         tol=config.tol,
@@ -564,12 +580,8 @@ def compute_chunk(
         extend=config.extend,
         d0=config.d0,
         on_finish=on_finish,
+        q0=q0,
     )
-    return chunk_result(chunk, orbits, engine)
-
-
-def chunk_result(chunk: Chunk, orbits: _Orbits, engine: Engine) -> ChunkResult:
-    """The ``ChunkResult`` of ``orbit_points`` run on the chunk's points."""
     return ChunkResult(
         chunk=chunk,
         poincare=orbits.points,
