@@ -160,6 +160,16 @@ def test_a_slowly_converging_orbit_runs_until_its_period_shows():
     assert long.sim_time[1] == short.sim_time[1]
 
 
+def test_an_alternating_convergence_is_not_a_period_doubling():
+    # omega = 2.10: a stable period-1 orbit with a multiplier ~ -0.92 (shooting, vibro.shooting):
+    # over 64 kept points the points repeat with period 2 (to 1.3e-8 m) before period 1 (1.2e-7
+    # m), and it was labelled period-2. 2.80 lies between the period doublings at 2.784 and 2.830:
+    # a real period-2 orbit
+    ref = ReferenceEngine(VibroImpact(), [2.10, 2.80])
+    orbits = orbit_points(ref, np.zeros(4), transient=100.0, periods=64, lyapunov=True)
+    assert orbits.period.tolist() == [1, 2]
+
+
 def test_stepping_error_is_not_a_period_doubling():
     # omega = 4.0: the exact orbit is period-1 with one shallow impact (penetration 5e-5 m,
     # entry speed 0.037 m/s). MuJoCo's map at the sweep's fine dt has a period-2 orbit whose two

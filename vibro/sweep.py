@@ -21,7 +21,10 @@ forcing period per engine call, so the driver can stop it early:
 The period label is the smallest k whose points repeat to the label tolerance
 (``vibro.poincare.label_tolerance``: never below the engine's own error), over the
 latest ``periods`` points, or, for a run that stopped early, over the points that
-stopped it (so a period found by the early stop is never lost). The LLE is the
+stopped it (so a period found by the early stop is never lost); then the shortest
+period its latest 4k points show, if shorter. A period-1 orbit with a multiplier
+near -1 converges alternating: over a window its points repeat with period 2 well
+before they do with period 1 (measured at omega = 2.10, 2.12 rad/s: mu ~ -0.92). The LLE is the
 engine's default method (``vibro.lyapunov``) averaged over all kept periods. A run's result
 depends only on its own configuration: not on the other runs of its chunk, the
 chunk size or the thread count. Results are written to the output file after
@@ -347,8 +350,12 @@ def orbit_points(
             found[i] = detect_period(
                 history[i], tol=label_tol[i], max_period=stop_period[i], repeats=EARLY_STOP_REPEATS
             )
-        else:
-            found[i] = detect_period(points[i, : count[i]], tol=label_tol[i])
+        else:  # over all kept points, then the shortest period its latest points already show
+            k = detect_period(points[i, : count[i]], tol=label_tol[i])
+            latest = detect_period(
+                points[i, : count[i]], tol=label_tol[i], max_period=k, repeats=EARLY_STOP_REPEATS
+            )
+            found[i] = latest or k
     sim_time = q * T / 4
     return _Orbits(points, count, found, lle, failed, reason.astype(str), sim_time, stopped, q.copy(), kept)
 
