@@ -1,0 +1,215 @@
+"""Periodic orbits by shooting: fixed points of the k-period stroboscopic map, P^k(x) = x.
+
+P advances a state by one forcing period from a section, q = 1 + 4j quarter periods
+(``vibro.engines.base``, ``vibro.poincare``); the flow is T-periodic, so P^k is the same map
+from every section and the shooting starts at q = 1. Newton's method solves
+F(x) = P^k(x) - x with the Jacobian M - I, M = DP^k the monodromy matrix, carried by an
+engine's tangent flow (``TangentEngine``: the exact engine, saltation matrices included) as
+4 copies of each state with tangents e_1..e_4. The Floquet multipliers are M's eigenvalues;
+the orbit is stable when all |mu| < 1. A stroboscopic section needs no phase condition.
+
+The orbit's distance to the obstacle is read from samples of it (``orbit_gaps``): the gap's
+cubic Hermite interpolant (gap and rate at both ends of each sample interval) at every local
+minimum of the gap, i.e. every peak towards the obstacle, in contact (gap < 0) or not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vibro.engines.base import Engine, TangentEngine, period
+from vibro.errors import VibroError
+from vibro.systems.base import state_scale
+
+# residual |P^k(x) - x| of a converged orbit, in units of the state scale
+NEWTON_TOL = 1e-12
+MAX_NEWTON = 25
+# an orbit whose peak nearest to the obstacle is within this fraction of the state scale of it
+# grazes (1e-7 m for the paper's oscillator): its map is not smooth there
+GRAZING_RTOL = 3.4e-6
+# longest spacing of the samples the gaps are read from, s: the Hermite interpolant's error at a
+# free-flight peak is ~ (16 rad/s * h)^4 / 384 of the amplitude, 3e-9 m at h = 5 ms
+GAP_SAMPLE_DT = 5e-3
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """Period-k orbits of the stroboscopic map at n frequencies.
+
+    omega: (n,) rad/s.
+    period: k, forcing periods per orbit.
+    state: (n, 4) the section point at q = 1 (x1, x1', x2, x2'), m and m/s.
+    multipliers: (n, 4) complex Floquet multipliers, the eigenvalues of the monodromy
+      matrix DP^k, largest |mu| first.
+    monodromy: (n, 4, 4) DP^k at ``state``.
+    min_gap: (n,) smallest distance to the obstacle over the orbit, m (< 0: in contact).
+    peak_gap: (n,) the gap at the orbit's peak nearest to the obstacle (signed), m: 0 at grazing.
+    impacts: (n,) peaks in contact per orbit.
+    residual: (n,) |P^k(x) - x| in units of the state scale.
+    iterations: (n,) Newton iterations taken.
+    """
+
+    omega: np.ndarray
+    period: int
+    state: np.ndarray
+    multipliers: np.ndarray
+    monodromy: np.ndarray
+    min_gap: np.ndarray
+    peak_gap: np.ndarray
+    impacts: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
+
+    @property
+    def stable(self) -> np.ndarray:
+        """(n,) True where every multiplier is inside the unit circle."""
+        return np.abs(self.multipliers).max(axis=1) < 1.0
+
+    @property
+    def floquet_exponent(self) -> np.ndarray:
+        """(n,) leading Floquet exponent log|mu_1| / (k T), 1/s: the orbit's LLE."""
+        return np.log(np.abs(self.multipliers[:, 0])) / (self.period * period(self.omega))
+
+
+def monodromy(
+    engine: Engine, state: np.ndarray, k: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """P^k and its Jacobian at n states (n, 4), one per frequency of ``engine``.
+
+    Returns P^k(state) (n, 4), the monodromy matrices DP^k (n, 4, 4), and failed, reason (n,).
+    """
+    _require_tangent(engine)
+    n = len(engine.omega)
+    copies: TangentEngine = engine.with_omega(np.repeat(engine.omega, 4))  # type: ignore[assignment]
+    seg, tangent = copies.advance_tangent(
+        np.repeat(np.asarray(state, dtype=float), 4, axis=0),
+        np.ones(4 * n, dtype=np.int64),
+        4 * k,
+        np.tile(np.eye(4), (n, 1)),
+    )
+    # copy 4i + j carries e_j: column j of M
+    matrix = tangent.reshape(n, 4, 4).transpose(0, 2, 1)
+    failed = seg.failed.reshape(n, 4).any(axis=1)
+    return seg.last[::4], matrix, failed, seg.reason[::4]
+
+
+def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
+    """The gaps of the orbits through states (n, 4) over k periods (``System.impact_gap``).
+
+    Returns min_gap (n,) m, peak_gap (n,) m (the signed gap of the peak nearest to the obstacle),
+    impacts (n,) peaks in contact, and returns (n, k, 4) P^j(state), j = 1..k.
+    """
+    n = len(engine.omega)
+    per_period = int(np.ceil(period(engine.omega).max() / GAP_SAMPLE_DT))
+    seg = engine.advance(state, np.ones(n, dtype=np.int64), 4 * k, samples=k * per_period)
+    states = np.concatenate([np.asarray(state, dtype=float)[:, None], seg.state], axis=1)
+    gap = engine.system.impact_gap(states)  # (n, s + 1)
+    moved = states.copy()
+    moved[..., 0::2] += states[..., 1::2]
+    h = period(engine.omega)[:, None] / per_period
+    step = (engine.system.impact_gap(moved) - gap) * h  # the gap is affine: rate * h
+    # Hermite cubic on each interval: p(s) = a s^3 + b s^2 + c s + d, s in [0, 1]
+    g0, g1, r0, r1 = gap[:, :-1], gap[:, 1:], step[:, :-1], step[:, 1:]
+    a, b = 2 * g0 - 2 * g1 + r0 + r1, -3 * g0 + 3 * g1 - 2 * r0 - r1
+    peak = (r0 < 0) & (r1 >= 0)  # the gap turns from falling to rising: a peak of x2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        disc = np.sqrt(np.maximum(b**2 - 3 * a * r0, 0.0))
+        # the root of p' = 3a s^2 + 2b s + c with p'' > 0, in the stable form
+        s = np.where(np.abs(a) > 1e-300, (-b + disc) / (3 * a), -r0 / (2 * b))
+        s = np.where(b > 0, -r0 / (b + disc), s)
+    s = np.clip(np.nan_to_num(s, nan=0.5), 0.0, 1.0)
+    value = ((a * s + b) * s + r0) * s + g0
+    peaks = np.where(peak, np.minimum(value, np.minimum(g0, g1)), np.inf)
+    nearest = np.argmin(np.abs(peaks), axis=1)
+    peak_gap = peaks[np.arange(n), nearest]
+    min_gap = np.minimum(gap.min(axis=1), peaks.min(axis=1))
+    impacts = (peaks < 0).sum(axis=1)
+    return min_gap, peak_gap, impacts, seg.state[:, per_period - 1 :: per_period]
+
+
+def shoot(
+    engine: Engine,
+    state0: np.ndarray,
+    *,
+    period: int = 1,
+    tol: float = NEWTON_TOL,
+    max_iter: int = MAX_NEWTON,
+    grazing_rtol: float = GRAZING_RTOL,
+) -> Orbit:
+    """Period-k orbits by Newton's method on P^k(x) - x, at each of the engine's n frequencies.
+
+    Args:
+      engine: a ``TangentEngine`` (the reference) with n frequencies.
+      state0: (4,) or (n, 4) initial guesses of the section point at q = 1, m and m/s.
+      period: k, forcing periods per orbit.
+      tol: convergence, |P^k(x) - x| in units of the state scale (``state_scale``).
+      max_iter: Newton iterations before giving up.
+      grazing_rtol: an orbit with a peak this close to the obstacle (in units of the state
+        scale) is an error; 0 accepts every orbit.
+    Raises VibroError naming the frequency when Newton diverges or the orbit grazes.
+    """
+    if not (isinstance(period, int | np.integer) and period >= 1):
+        raise VibroError(f"period: must be an integer >= 1, got {period!r}")
+    n = len(engine.omega)
+    scale = state_scale(engine.system)
+    x = np.array(np.broadcast_to(state0, (n, 4)), dtype=float)
+    residual = np.full(n, np.inf)
+    iterations = np.zeros(n, dtype=np.int64)
+    matrix = np.zeros((n, 4, 4))
+    todo = np.ones(n, dtype=bool)
+    for it in range(max_iter + 1):
+        end, m, failed, reason = monodromy(engine, x, period)
+        if failed.any():
+            i = int(np.argmax(failed))
+            raise VibroError(f"shooting: omega={engine.omega[i]:g} rad/s: the run failed ({reason[i]})")
+        f = end - x
+        res = np.abs(f / scale).max(axis=1)
+        matrix[todo], residual[todo], iterations[todo] = m[todo], res[todo], it
+        todo &= ~(res < tol)
+        if not todo.any() or it == max_iter:
+            break
+        dx = np.linalg.solve(m[todo] - np.eye(4), -f[todo][:, :, None])[:, :, 0]
+        x[todo] += dx
+    if todo.any():
+        i = int(np.argmax(todo))
+        raise VibroError(
+            f"shooting: Newton diverged at omega={engine.omega[i]:g} rad/s (period {period}): "
+            f"residual {residual[i]:.1e} of the state scale after {max_iter} iterations"
+        )
+    min_gap, peak_gap, impacts, _ = orbit_gaps(engine, x, period)
+    grazing = np.abs(peak_gap) < grazing_rtol * scale[0]
+    if grazing.any():
+        i = int(np.argmax(grazing))
+        raise VibroError(
+            f"shooting: the orbit at omega={engine.omega[i]:g} rad/s grazes the obstacle "
+            f"(peak gap {peak_gap[i]:.1e} m): its map is not smooth there"
+        )
+    return Orbit(
+        omega=engine.omega.copy(),
+        period=int(period),
+        state=x,
+        multipliers=sorted_eigenvalues(matrix),
+        monodromy=matrix,
+        min_gap=min_gap,
+        peak_gap=peak_gap,
+        impacts=impacts,
+        residual=residual,
+        iterations=iterations,
+    )
+
+
+def sorted_eigenvalues(matrix: np.ndarray) -> np.ndarray:
+    """(..., 4) eigenvalues of matrices (..., 4, 4), largest modulus first."""
+    mu = np.linalg.eigvals(matrix)
+    order = np.argsort(-np.abs(mu), axis=-1, kind="stable")
+    return np.take_along_axis(mu, order, axis=-1)
+
+
+def _require_tangent(engine: Engine) -> None:
+    if "tangent" not in engine.lyapunov_methods:
+        raise VibroError(
+            f"engine: shooting needs the tangent map (Jacobians); the {engine.name} engine has none, "
+            "use the reference engine"
+        )
