@@ -101,10 +101,17 @@ def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, .
     Returns min_gap (n,) m, peak_gap (n,) m (the signed gap of the peak nearest to the obstacle),
     impacts (n,) peaks in contact, and returns (n, k, 4) P^j(state), j = 1..k.
     """
-    n = len(engine.omega)
-    per_period = int(np.ceil(period(engine.omega).max() / GAP_SAMPLE_DT))
-    seg = engine.advance(state, np.ones(n, dtype=np.int64), 4 * k, samples=k * per_period)
-    states = np.concatenate([np.asarray(state, dtype=float)[:, None], seg.state], axis=1)
+    n, quarters = len(engine.omega), 4 * k
+    per_quarter = int(np.ceil(period(engine.omega).max() / (4 * GAP_SAMPLE_DT)))
+    state = np.asarray(state, dtype=float)
+    # the quarter periods' starts, then every quarter sampled at once: one simulation each
+    starts = engine.advance(state, np.ones(n, dtype=np.int64), quarters, samples=quarters).state
+    starts = np.concatenate([state[:, None], starts[:, :-1]], axis=1)  # (n, 4k, 4)
+    parts = engine.with_omega(np.repeat(engine.omega, quarters))
+    q0 = np.tile(1 + np.arange(quarters), n)
+    seg = parts.advance(starts.reshape(-1, 4), q0, 1, samples=per_quarter)
+    states = np.concatenate([state[:, None], seg.state.reshape(n, quarters * per_quarter, 4)], axis=1)
+    per_period = 4 * per_quarter
     gap = engine.system.impact_gap(states)  # (n, s + 1)
     moved = states.copy()
     moved[..., 0::2] += states[..., 1::2]
@@ -126,7 +133,7 @@ def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, .
     peak_gap = peaks[np.arange(n), nearest]
     min_gap = np.minimum(gap.min(axis=1), peaks.min(axis=1))
     impacts = (peaks < 0).sum(axis=1)
-    return min_gap, peak_gap, impacts, seg.state[:, per_period - 1 :: per_period]
+    return min_gap, peak_gap, impacts, states[:, per_period::per_period]
 
 
 def shoot(
