@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from vibro import cli_compare, cli_map, cli_sweep
+from vibro import cli_compare, cli_continue, cli_map, cli_sweep
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -144,6 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_sweep.add_parsers(sub, _number, _integer, _state)
     cli_compare.add_parsers(sub, _number, _integer)
     cli_map.add_parsers(sub)
+    cli_continue.add_parsers(sub, _number, _integer, _state)
     return parser
 
 
@@ -334,6 +335,7 @@ COMMANDS = {
     "figures": cli_sweep.run_figures,
     "compare": cli_compare.run_compare,
     "map": cli_map.run_map,
+    "continue": cli_continue.run_continue,
 }
 
 

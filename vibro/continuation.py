@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -45,7 +46,12 @@ LOCATE_TOL = 1e-9  # bifurcation points to this fraction of the parameter scale
 LOCATE_ITER = 60
 # a period-2k orbit whose halves coincide to this fraction of the state scale has returned to
 # the period-k branch (a period-halving point, found on that branch)
-COLLAPSE_RTOL = 1e-5
+COLLAPSE_RTOL = 1e-6
+# branch switching at a period doubling: parameter shifts (parameter scale) and displacements
+# along the -1 eigenvector (state scale) tried as starts of the period-2k orbit
+SWITCH_SHIFTS = (1e-3, 1e-2)
+SWITCH_AMPLITUDES = (1e-4, 1e-3, 1e-2, 0.1)
+SWITCH_ITER = 40  # Newton iterations of a switch: P^2k - I is nearly singular near the point
 KINDS = ("fold", "branch-point", "period-doubling", "neimark-sacker", "grazing")
 
 
@@ -99,7 +105,8 @@ class Branch:
     """One branch of period-k orbits, m points in order of arclength.
 
     param: the continuation parameter; values (m,) its values (rad/s for omega, SI units).
-    state: (m, 4) section points at q = 1; multipliers (m, 4), largest |mu| first; stable (m,).
+    state: (m, 4) section points at q = 1; points: (m, k, 4) the orbit's k section points
+      P^j(state), j = 1..k (the last is state); multipliers (m, 4), largest |mu| first; stable (m,).
     min_gap, peak_gap: (m,) m (``vibro.shooting.Orbit``); impacts: (m,) per orbit.
     bifurcations: located on this branch; end: why the continuation stopped.
     """
@@ -108,6 +115,7 @@ class Branch:
     period: int
     values: np.ndarray
     state: np.ndarray
+    points: np.ndarray
     multipliers: np.ndarray
     stable: np.ndarray
     min_gap: np.ndarray
@@ -175,11 +183,13 @@ class _Problem:
         point = _Point(x=x, p=p, y=y.copy(), jac=jac, m=m[0], mu=sorted_eigenvalues(m[0]))
         return (end[0] - x) / self.xs, point
 
-    def correct(self, y_pred: np.ndarray, normal: np.ndarray) -> tuple[_Point, int] | None:
+    def correct(
+        self, y_pred: np.ndarray, normal: np.ndarray, *, max_iter: int = CORRECTOR_ITER
+    ) -> tuple[_Point, int] | None:
         """Newton on [F; normal . (y - y_pred)] = 0 from y_pred; None if it does not converge."""
         y = y_pred.copy()
         previous = np.inf
-        for it in range(CORRECTOR_ITER):
+        for it in range(max_iter):
             try:
                 f, point = self.evaluate(y)
             except VibroError:
@@ -187,7 +197,7 @@ class _Problem:
             res = np.abs(f).max()
             if res < NEWTON_TOL:
                 return point, it
-            if not res < 10 * previous:
+            if not res < 10 * previous and max_iter == CORRECTOR_ITER:
                 return None
             previous = res
             lhs = np.vstack([point.jac, normal])
@@ -269,14 +279,16 @@ def follow(
         point = seed[0]
         t = prob.tangent(point, t)
     points, tangents = [prob.with_gaps(point)], [t]
-    ds, end, far = step, "max-points", False
+    ds, end = step, "max-points"
+    far = collapse and _spread(point, period // 2, prob.xs) > 10 * COLLAPSE_RTOL
     while len(points) < max_points:
         ds = min(ds, _grazing_limit(points, prob, max_step), max_step)
         ds = max(ds, min_step)
         point, t = points[-1], tangents[-1]
         result = prob.correct(point.y + ds * t, t)
         new_t = None if result is None else prob.tangent(result[0], t)
-        if result is None or new_t @ t < np.cos(MAX_TURN):
+        # a sharp turn is a jump to another branch, unless the step is already the shortest (grazing)
+        if result is None or (new_t @ t < np.cos(MAX_TURN) and ds > min_step):
             if ds <= min_step:
                 end = f"step below {min_step:g} at {family.param} = {point.p:.6g}"
                 break
@@ -289,7 +301,7 @@ def follow(
             end = "left the range"
             break
         if collapse:
-            spread = np.abs(new.gaps[3][0, period // 2 - 1] - new.x).max() / prob.xs.max()
+            spread = _spread(new, period // 2, prob.xs)
             far |= spread > 10 * COLLAPSE_RTOL
             if far and spread < COLLAPSE_RTOL:
                 end = f"returned to period {period // 2} at {family.param} = {new.p:.6g}"
@@ -299,6 +311,11 @@ def follow(
     for a, b, ta, tb in zip(points[:-1], points[1:], tangents[:-1], tangents[1:], strict=True):
         found.extend(_events(prob, a, b, ta, tb))
     return _branch(prob, points, tuple(found), end)
+
+
+def _spread(point: _Point, k: int, xs: np.ndarray) -> float:
+    """|P^k(x) - x| of a point's orbit, in units of the state scale (0: it has period k)."""
+    return float(np.abs((point.gaps[3][0, k - 1] - point.x) / xs).max())
 
 
 def _grazing_limit(points: list[_Point], prob: _Problem, max_step: float) -> float:
@@ -373,6 +390,7 @@ def _branch(prob: _Problem, points: list[_Point], found: tuple[Bifurcation, ...]
         period=prob.k,
         values=np.array([p.p for p in points]),
         state=np.array([p.x for p in points]),
+        points=np.array([p.gaps[3][0] for p in points]),
         multipliers=mu,
         stable=np.abs(mu).max(axis=1) < 1,
         min_gap=np.array([p.gaps[0][0] for p in points]),
@@ -423,42 +441,45 @@ def continue_orbits(
             new = _switch(family, bif, **options)
             if new is None:
                 continue
-            end_value = new.values[-1]
-            if new.end.startswith("returned"):
-                done.append(end_value)
-                done.extend(b.value for b in branch.bifurcations if abs(b.value - end_value) < 1e-3)
+            if "returned" in new.end:  # the period doublings it joins are covered
+                for end_value in (new.values[0], new.values[-1]):
+                    done.extend(b.value for b in branch.bifurcations if abs(b.value - end_value) < 1e-3)
             branches.append(new)
             queue.append(new)
     return Continuation(family.param, tuple(branches), time.perf_counter() - start)
 
 
 def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
-    """The period-2k branch born at a period doubling, started along the -1 eigenvector."""
+    """The period-2k branch born at a period doubling: shooting at P^2k, at parameters just either
+    side of it, from the point displaced along the -1 eigenvector; then followed both ways."""
     k = bif.period
-    engine = family.engine(bif.value)
-    _, m, _, _ = monodromy(engine, bif.state[None], k)
+    prob = _Problem(family, 2 * k, bif.value)
+    _, m, _, _ = monodromy(family.engine(bif.value), bif.state[None], k)
     mu, vectors = np.linalg.eig(m[0])
-    v = vectors[:, np.argmin(np.abs(mu + 1))].real
-    xs = state_scale(engine.system)
-    direction = np.append(v / xs, 0.0)
-    try:
-        return follow(
-            family,
-            bif.state,
-            bif.value,
-            period=2 * k,
-            direction=direction,
-            step=1e-3,
-            collapse=True,
-            **options,
-        )
-    except VibroError:
-        return None
+    v = vectors[:, np.argmin(np.abs(mu + 1))].real / prob.xs
+    y_star = np.append(bif.state / prob.xs, bif.value / prob.ps)
+    fixed = np.eye(5)[4]
+    for shift, amplitude, side in itertools.product(SWITCH_SHIFTS, SWITCH_AMPLITUDES, (-1, 1)):
+        guess = y_star + np.append(amplitude * v / np.linalg.norm(v), side * shift)
+        result = prob.correct(guess, fixed, max_iter=SWITCH_ITER)
+        if result is None:
+            continue
+        point = prob.with_gaps(result[0])
+        if _spread(point, k, prob.xs) > 10 * COLLAPSE_RTOL:
+            try:
+                halves = [
+                    follow(family, point.x, point.p, period=2 * k, direction=d, collapse=True, **options)
+                    for d in (-1.0, 1.0)
+                ]
+            except VibroError:
+                return None
+            return _join(*halves)
+    return None
 
 
 def _join(back: Branch, ahead: Branch) -> Branch:
     """One branch from two halves that start at the same point (back reversed, then ahead)."""
-    fields = ("values", "state", "multipliers", "stable", "min_gap", "peak_gap", "impacts")
+    fields = ("values", "state", "points", "multipliers", "stable", "min_gap", "peak_gap", "impacts")
     joined = {f: np.concatenate([getattr(back, f)[::-1], getattr(ahead, f)[1:]]) for f in fields}
     return Branch(
         param=back.param,

@@ -1,0 +1,151 @@
+"""Periodic orbits: shooting, Floquet multipliers, continuation and bifurcations (``vibro.shooting``,
+``vibro.continuation``), cross-checked against the sweeps and a closed form."""
+
+import numpy as np
+import pytest
+
+from vibro.cli import main
+from vibro.continuation import Family, continue_orbits, save_continuation
+from vibro.engines.base import period
+from vibro.engines.reference import ReferenceEngine
+from vibro.errors import VibroError
+from vibro.params import VibroImpactParams
+from vibro.shooting import shoot
+from vibro.sweep import orbit_points
+from vibro.systems import VibroImpact
+from vibro.systems.base import state_scale
+
+SYSTEM = VibroImpact()
+OMEGA = np.array([1.3, 3.64])
+
+
+@pytest.fixture(scope="module")
+def sweep_orbits():
+    """The sweep's runs (reference engine, its default early stop and LLE) at 1.3 and 3.64 rad/s."""
+    engine = ReferenceEngine(SYSTEM, OMEGA)
+    return engine, orbit_points(engine, np.zeros(4), transient=100.0, periods=64, lyapunov=True)
+
+
+def test_floquet_exponent_is_the_sweeps_lle(sweep_orbits):
+    engine, runs = sweep_orbits
+    assert (runs.period == 1).all()
+    orbit = shoot(engine, runs.points[np.arange(2), runs.count - 1])
+    assert orbit.stable.all()
+    # The sweep averages log |M^j v| over the N - 2 kept periods after the first 2. The leading
+    # multipliers are a complex pair r exp(+-i theta) (the others ~1e-7 and below), so
+    # |M^j v| / r^j stays between the extreme singular values of the pair's real eigenvector
+    # basis [Re w, Im w]: the average is within log(cond) / ((N - 2) T) of log r / T.
+    mu, w = np.linalg.eig(orbit.monodromy)
+    lead = np.argmax(np.abs(mu), axis=1)
+    basis = np.stack([w[np.arange(2), :, lead].real, w[np.arange(2), :, lead].imag], axis=2)
+    spread = np.log(np.linalg.cond(basis)) / ((runs.kept - 2) * period(OMEGA))
+    assert np.all(np.abs(orbit.multipliers[:, 1]) == pytest.approx(np.abs(orbit.multipliers[:, 0])))
+    assert np.all(np.abs(runs.lle - orbit.floquet_exponent) <= spread + 1e-3)
+    assert orbit.floquet_exponent == pytest.approx([-0.4054, -0.3424], abs=1e-4)
+    assert runs.lle == pytest.approx([-0.40, -0.33], abs=0.02)  # as the sweeps measure them
+
+
+def test_shooting_fixed_point_is_the_sweeps_section_point(sweep_orbits):
+    engine, runs = sweep_orbits
+    last = runs.points[np.arange(2), runs.count - 1]
+    orbit = shoot(engine, last)
+    scale = state_scale(SYSTEM)
+    assert (orbit.residual < 1e-12).all()
+    # the sweep stopped once its points repeated to 3.4e-8 of the state scale (1e-9 m); the
+    # orbit contracts by |mu| < 0.6 per period, so the last point is within ~ 3.4e-8 / (1 - 0.6),
+    # times the eigenbasis' conditioning (< 10), of the fixed point
+    assert np.abs((orbit.state - last) / scale).max() < 1e-6
+    assert orbit.impacts.tolist() == [0, 1]  # 1.3: no impact (8e-5 m clear), 3.64: one per period
+
+
+def test_linear_oscillator_matches_the_closed_form():
+    p = VibroImpactParams(B=10.0, a1=50.0)  # the obstacle far away: a linear 2-DOF oscillator
+    system = VibroImpact(p)
+    omega = np.array([0.9, 2.5, 11.0])
+    orbit = shoot(ReferenceEngine(system, omega), np.zeros(4))
+    mass = np.diag([p.m1, p.m2])
+    stiff = np.array([[p.c1 + p.c2, -p.c2], [-p.c2, p.c2]])
+    damp = np.array([[p.b1 + p.b2, -p.b2], [-p.b2, p.b2]])
+    force = np.array([p.a1, p.a2])
+    scale = state_scale(system)
+    for w, x, mu in zip(omega, orbit.state, orbit.multipliers, strict=True):
+        # x(t) = Im(X exp(i w t)), X = (K - w^2 M + i w C)^-1 F; the section is w t = pi / 2
+        amp = np.linalg.solve(stiff - w**2 * mass + 1j * w * damp, force)
+        expected = np.array([amp[0].real, -w * amp[0].imag, amp[1].real, -w * amp[1].imag])
+        assert np.abs((x - expected) / scale).max() < 1e-10  # Newton's 1e-12, rounding
+        # multipliers exp(lambda T) of the free system's eigenvalues lambda
+        a = np.zeros((4, 4))
+        a[0, 1] = a[2, 3] = 1.0
+        minv = np.linalg.inv(mass)
+        a[1::2, 0::2], a[1::2, 1::2] = -minv @ stiff, -minv @ damp
+        exact = np.exp(np.linalg.eigvals(a) * 2 * np.pi / w)
+        exact, mu = (
+            np.sort_complex(m)[np.argsort(-np.abs(np.sort_complex(m)), kind="stable")] for m in (exact, mu)
+        )
+        assert np.abs(mu - exact).max() < 1e-9 * np.abs(exact).max() + 1e-15
+    assert (orbit.impacts == 0).all() and (orbit.iterations <= 2).all()
+
+
+def test_shooting_fails_in_one_line():
+    engine = ReferenceEngine(SYSTEM, [3.64])
+    with pytest.raises(VibroError, match=r"Newton diverged at omega=3.64") as info:
+        shoot(engine, np.array([0.05, 1.0, 0.05, 1.0]), max_iter=1)
+    assert "\n" not in str(info.value)
+    with pytest.raises(VibroError, match="period: must be an integer"):
+        shoot(engine, np.zeros(4), period=0)
+
+
+@pytest.fixture(scope="module")
+def transition():
+    """The period-1 branch through 1.37 rad/s followed over 1.36-1.46 rad/s."""
+    engine = ReferenceEngine(SYSTEM, [1.37])
+    # from rest Newton diverges here (its first step lands near grazing); 40 periods settle
+    settled = engine.advance(np.zeros((1, 4)), np.zeros(1, dtype=np.int64), 1 + 4 * 40).last
+    start = shoot(engine, settled).state[0]
+    return continue_orbits(Family(), start, 1.37, bounds=(1.36, 1.46), max_period=1)
+
+
+def test_the_period_2_window_is_a_grazing_induced_period_doubling(transition):
+    """The sweep's period-2 at 1.40-1.42: the period-1 orbit grazes the obstacle at 1.38404 rad/s,
+    and a multiplier passes -1 within 1e-6 rad/s after it (the map's Jacobian changes like the
+    square root of the penetration); the period-1 orbit is stable again after a second period
+    doubling at 1.4311. In between the sweep's attractor is a stable period-2 orbit."""
+    events = [(b.kind, round(b.value, 4)) for _, b in transition.bifurcations]
+    assert events == [("grazing", 1.384), ("period-doubling", 1.384), ("period-doubling", 1.4311)]
+    graze, flip, _ = (b for _, b in transition.bifurcations)
+    assert 0 < flip.value - graze.value < 1e-6
+    main = transition.branches[0]
+    inside = (main.values > flip.value) & (main.values < 1.4310)
+    assert inside.sum() > 5 and not main.stable[inside].any()
+    assert main.stable[main.values < graze.value].all() and main.stable[main.values > 1.4312].all()
+    engine = ReferenceEngine(SYSTEM, [1.40, 1.42])
+    runs = orbit_points(engine, np.zeros(4), transient=100.0, periods=64, lyapunov=False)
+    assert (runs.period == 2).all()
+    doubled = shoot(engine, runs.points[np.arange(2), runs.count - 1], period=2)
+    assert doubled.stable.all() and (doubled.impacts == 1).all()  # one impact every other period
+
+
+def test_branch_files(transition, tmp_path):
+    paths = save_continuation(transition, tmp_path)
+    with np.load(paths[0]) as f:
+        assert f["values"].shape == (sum(len(b.values) for b in transition.branches),)
+        assert set(f["bif_kind"]) == {"grazing", "period-doubling"}
+    assert paths[2].read_text().splitlines()[0].startswith("kind,omega,period")
+
+
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["--omega-range", "7:0.5", "--omega", "1.3"], "omega-range"),
+        (["--omega-range", "0.5", "--omega", "1.3"], "omega-range"),
+        (["--omega-range", "0.5:7", "--omega", "9"], "omega"),
+        (["--omega-range", "0.5:7", "--omega", "1.3", "--state", "1,2"], "state"),
+        (["--omega-range", "0.5:7", "--omega", "1.3", "--period", "0"], "period"),
+        (["--omega-range", "0.5:7", "--from-sweep", "/nonexistent.npz"], "from-sweep"),
+        (["--omega-range", "0.5:7", "--omega", "1.3", "--param", "m1=-1"], "m1"),
+    ],
+)
+def test_continue_bad_input_is_one_line(capsys, tmp_path, argv, field):
+    code = main(["continue", *argv, "--out", str(tmp_path / "out")])
+    _, err = capsys.readouterr()
+    assert code == 2 and err.count("\n") == 1 and err.startswith("vibro: error:") and field in err
