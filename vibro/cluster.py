@@ -15,6 +15,7 @@ gone for ``WORKER_GRACE`` s the sweep stops with a one-line error, keeping what 
 
 from __future__ import annotations
 
+import itertools
 import logging
 import time
 from collections.abc import Iterator
@@ -30,6 +31,7 @@ from vibro.sweep import Chunk, ChunkResult, SweepConfig, compute_chunk
 CONNECT_TIMEOUT = 10.0  # s to reach a scheduler and see its first worker
 WORKER_GRACE = 30.0  # s a sweep waits on a cluster with no workers before it stops
 POLL = 1.0  # s between checks of the cluster while waiting on chunks
+IN_FLIGHT_PER_WORKER = 4  # tasks queued per worker
 
 
 def versions() -> dict[str, str]:
@@ -97,19 +99,17 @@ def computed_on(client, config: SweepConfig, chunks: list[Chunk], *, grace: floa
 
     grace = WORKER_GRACE if grace is None else grace
     fingerprint = config.fingerprint()
-    pending = {
-        client.submit(
-            compute_chunk,
-            config,
-            chunk,
-            nthread=1,
-            key=f"vibro-{fingerprint}-{chunk.row}-{chunk.cols[0]}-{chunk.cols.size}",
-            pure=False,
-        )
-        for chunk in chunks
-    }
+    queue = iter(chunks)
+    pending: set = set()
+
+    def submit(count: int) -> None:
+        for chunk in itertools.islice(queue, count):
+            key = f"vibro-{fingerprint}-{chunk.row}-{chunk.cols[0]}-{chunk.cols.size}"
+            pending.add(client.submit(compute_chunk, config, chunk, nthread=1, key=key, pure=False))
+
     alone_since = None
     try:
+        submit(_in_flight(client))
         while pending:
             try:
                 done, _ = wait(pending, timeout=POLL, return_when="FIRST_COMPLETED")
@@ -118,6 +118,7 @@ def computed_on(client, config: SweepConfig, chunks: list[Chunk], *, grace: floa
             for future in done:
                 pending.discard(future)
                 yield _result(future)
+            submit(_in_flight(client) - len(pending))
             if client.scheduler_info().get("workers"):
                 alone_since = None
             elif alone_since is None:
@@ -129,6 +130,13 @@ def computed_on(client, config: SweepConfig, chunks: list[Chunk], *, grace: floa
                 )
     finally:
         client.cancel(list(pending))
+
+
+def _in_flight(client) -> int:
+    """Tasks kept on the cluster at once: enough to keep every worker busy, and few enough that
+    the coordinator's and the scheduler's memory do not grow with the grid."""
+    workers = client.scheduler_info().get("workers", {})
+    return IN_FLIGHT_PER_WORKER * max(len(workers), 1)
 
 
 def _result(future) -> ChunkResult:
