@@ -125,7 +125,9 @@ def add_parsers(sub, number, integer, state) -> None:
     fig.add_argument("--quick", action="store_true", help="coarse grids and short runs (a smoke test)")
     fig.add_argument("--rrd", type=Path, help="also log the bifurcation diagrams for the Rerun viewer")
     fig.add_argument("--quiet", action="store_true", help="no progress output")
-    fig.add_argument("--maps", action="store_true", help="also the omega x B example map (MuJoCo)")
+    fig.add_argument(
+        "--maps", action="store_true", help="also the omega x B example map (exact engine, 66 x 11 points)"
+    )
 
 
 def add_stepping_args(parser: argparse.ArgumentParser, number) -> None:

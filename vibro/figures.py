@@ -50,8 +50,9 @@ def paper_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
     return SweepConfig(run=run, omega=tuple(omega), lyapunov=True)
 
 
-# the shipped example map (``vibro figures --maps``): omega x B, the paper's omega range
-MAP_OMEGA, MAP_B = "0.5:7:0.1", "0.005:0.03:0.0025"  # 66 x 11 points; the paper's B = 0.03 m
+# the shipped example map (``vibro figures --maps``, docs/figures/map_reference.png): omega x B
+# over the paper's omega range, 66 x 11 points (the paper's B = 0.03 m is the top row)
+MAP_OMEGA, MAP_B = "0.5:7:0.1", "0.005:0.03:0.0025"
 
 
 def map_sweep(engine: str, *, quick: bool = False) -> SweepConfig:
@@ -123,7 +124,7 @@ def reproduce(
     maps: bool = False,
 ) -> list[Path]:
     """Write figs. 2-7, the windows CSV and the claims report into ``out`` (maps: also the
-    omega x B example map, ``map_mujoco.png``); returns the files."""
+    omega x B example map of the exact engine, ``map_reference.png``); returns the files."""
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     written: list[Path] = []
@@ -162,7 +163,7 @@ def reproduce(
     return written
 
 
-def example_map(out: Path, *, engine: str = "mujoco", quick: bool = False, progress: bool = True) -> Path:
+def example_map(out: Path, *, engine: str = "reference", quick: bool = False, progress: bool = True) -> Path:
     """The omega x B map (``map_sweep``) into ``out``: its sweep file and ``map_<engine>.png``."""
     from vibro.plots.maps import plot_map
 
