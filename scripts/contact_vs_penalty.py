@@ -61,11 +61,11 @@ SEED_CHAOS = (3.644, 7.0)  # rad/s: the seed's "chaotic from 3.644 to 7"
 
 def stage_compare(cache: Path) -> None:
     """Every variant at OMEGAS: compare.csv, the figures, the rrd-free outputs of ``vibro compare``."""
-    from vibro.cli_compare import write_outputs
+    from vibro.plots.compare import write_comparison
 
     chosen = {n: v for n, v in cv.variants().items() if n != "reference"}
     rows, runs = cv.compare(OMEGAS, chosen, on_run=lambda r: print(f"  {r.omega:g} {r.variant}", flush=True))
-    write_outputs(rows, runs, FIGURES, chosen, VibroImpactParams())
+    write_comparison(rows, runs, FIGURES, chosen, VibroImpactParams())
     cv.write_csv(rows, cache / "compare.csv")
     (cache / "reference_lle.json").write_text(
         json.dumps({f"{w:g}": by["reference"].lle for w, by in runs.items()})

@@ -89,7 +89,10 @@ def run_compare(args: argparse.Namespace) -> int:
     )
     print(compare.format_table(rows))
     if args.out is not None:
-        write_outputs(rows, runs, args.out, chosen, params)
+        from vibro.plots.compare import write_comparison
+
+        files = write_comparison(rows, runs, args.out, chosen, params)
+        print(f"wrote {len(files)} files into {args.out}")
     if args.rrd is not None:
         from vibro.viz.rerun import write_runs
 
@@ -100,18 +103,3 @@ def run_compare(args: argparse.Namespace) -> int:
         )
         print(f"wrote {args.rrd}")
     return 1 if any(row.status != "ok" for row in rows) else 0
-
-
-def write_outputs(rows, runs, out: Path, chosen, params) -> None:
-    """compare.csv, per-omega figures, and the single-impact experiment (CSV and figure) into out."""
-    from vibro.plots.compare import plot_runs, plot_single_impacts
-
-    out.mkdir(exist_ok=True)
-    compare.write_csv(rows, out / "compare.csv")
-    for omega, by_name in runs.items():
-        plot_runs(by_name, out / f"compare_omega{omega:g}.png")
-    shots = {compare.REFERENCE: compare.single_impact(compare.variants()[compare.REFERENCE], params=params)}
-    shots.update({name: compare.single_impact(v, params=params) for name, v in chosen.items()})
-    compare.write_single_impacts(shots, out / "single_impact.csv")
-    plot_single_impacts(shots, out / "single_impact.png", speed=1.0, B=params.B)
-    print(f"wrote {out}/compare.csv, single_impact.csv and {len(runs) + 1} figures")

@@ -147,3 +147,23 @@ def plot_sweeps(sweeps: Mapping[str, SweepResult], path: Path | str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def write_comparison(rows, runs, out: Path, chosen, params) -> list[Path]:
+    """``vibro compare --out``'s files into out: compare.csv, a figure per omega of runs
+    (omega -> variant -> RunResult), and the single-impact experiment of the chosen variants
+    (CSV and figure); returns their paths."""
+    from vibro import compare
+
+    out.mkdir(exist_ok=True)
+    files = [out / "compare.csv"]
+    compare.write_csv(rows, files[0])
+    for omega, by_name in runs.items():
+        files.append(out / f"compare_omega{omega:g}.png")
+        plot_runs(by_name, files[-1])
+    shots = {REFERENCE: compare.single_impact(compare.variants()[REFERENCE], params=params)}
+    shots.update({name: compare.single_impact(v, params=params) for name, v in chosen.items()})
+    compare.write_single_impacts(shots, out / "single_impact.csv")
+    files += [out / "single_impact.csv", out / "single_impact.png"]
+    plot_single_impacts(shots, files[-1], speed=1.0, B=params.B)
+    return files
