@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from vibro import cli_compare, cli_continue, cli_map, cli_sweep
+from vibro.cli_args import integer, number, state
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -33,27 +34,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # type: ignore[override]
         raise VibroError(message)
-
-
-def _number(text: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-
-
-def _integer(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-
-
-def _state(text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected x1,x1',x2,x2', got {text!r}") from None
 
 
 def _add_obstacle_args(parser: argparse.ArgumentParser) -> None:
@@ -73,7 +53,7 @@ def _add_state_args(parser: argparse.ArgumentParser) -> None:
     """--initial-state and --param, shared by simulate and replay."""
     parser.add_argument(
         "--initial-state",
-        type=_state,
+        type=state,
         default=(0.0, 0.0, 0.0, 0.0),
         metavar="X1,V1,X2,V2",
         help="state at t = 0 of every engine run (default: at rest)",
@@ -97,36 +77,36 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--engine", default="mujoco", choices=ENGINES, help="default: mujoco")
     _add_obstacle_args(sim)
     drive = sim.add_mutually_exclusive_group(required=True)
-    drive.add_argument("--omega", type=_number, help="excitation frequency, rad/s")
+    drive.add_argument("--omega", type=number, help="excitation frequency, rad/s")
     drive.add_argument(
-        "--speed", type=_number, help="quarter car: vehicle speed v, m/s (omega = 2 pi v / L, L a --param)"
+        "--speed", type=number, help="quarter car: vehicle speed v, m/s (omega = 2 pi v / L, L a --param)"
     )
     sim.add_argument(
         "--transient",
-        type=_number,
+        type=number,
         default=DEFAULT_TRANSIENT,
         help=f"seconds discarded before the kept part (default: {DEFAULT_TRANSIENT:g})",
     )
     sim.add_argument(
         "--periods",
-        type=_integer,
+        type=integer,
         default=20,
         help="forcing periods kept, one section point each (default: 20)",
     )
-    cli_sweep.add_stepping_args(sim, _number)
+    cli_sweep.add_stepping_args(sim)
     sim.add_argument(
         "--integrator", default="Euler", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)"
     )
     sim.add_argument(
         "--sample-dt",
-        type=_number,
+        type=number,
         default=1e-3,
         help="spacing of saved trajectory samples, s (default: 1e-3)",
     )
     sim.add_argument("--lyapunov", action="store_true", help="compute the largest Lyapunov exponent")
     sim.add_argument(
         "--lyapunov-time",
-        type=_number,
+        type=number,
         default=DEFAULT_LYAPUNOV_TIME,
         help=f"LLE averaging time, s (default: {DEFAULT_LYAPUNOV_TIME:g})",
     )
@@ -143,10 +123,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     sim.add_argument("--rrd", type=Path, help="also write the run for the Rerun viewer (.rrd)")
     _add_replay_parser(sub)
-    cli_sweep.add_parsers(sub, _number, _integer, _state)
-    cli_compare.add_parsers(sub, _number, _integer)
+    cli_sweep.add_parsers(sub)
+    cli_compare.add_parsers(sub)
     cli_map.add_parsers(sub)
-    cli_continue.add_parsers(sub, _number, _integer, _state)
+    cli_continue.add_parsers(sub)
     return parser
 
 
@@ -237,7 +217,7 @@ def _add_replay_parser(sub) -> None:
     rep = sub.add_parser(
         "replay", help="run the engines at one omega from the same state and replay them in Rerun"
     )
-    rep.add_argument("--omega", type=_number, required=True, help="excitation frequency, rad/s")
+    rep.add_argument("--omega", type=number, required=True, help="excitation frequency, rad/s")
     rep.add_argument(
         "--engines",
         type=_engines,
@@ -248,12 +228,12 @@ def _add_replay_parser(sub) -> None:
     _add_obstacle_args(rep)
     rep.add_argument(
         "--transient",
-        type=_number,
+        type=number,
         default=DEFAULT_TRANSIENT,
         help=f"seconds discarded before the replay (default: {DEFAULT_TRANSIENT:g})",
     )
-    rep.add_argument("--periods", type=_integer, default=20, help="forcing periods replayed (default: 20)")
-    rep.add_argument("--dt", type=_number, default=1e-4, help="MuJoCo target timestep, s (default: 1e-4)")
+    rep.add_argument("--periods", type=integer, default=20, help="forcing periods replayed (default: 20)")
+    rep.add_argument("--dt", type=number, default=1e-4, help="MuJoCo target timestep, s (default: 1e-4)")
     _add_state_args(rep)
     rep.add_argument("--rrd", type=Path, metavar="FILE", help="write the recording to this .rrd file")
     rep.add_argument(

@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from vibro import compare
+from vibro.cli_args import integer, number
 from vibro.errors import VibroError
 from vibro.params import make_params, parse_overrides
 from vibro.simulate import DEFAULT_TRANSIENT
@@ -28,7 +29,7 @@ def _names(text: str) -> tuple[str, ...]:
     return names
 
 
-def add_parsers(sub, number, integer) -> None:
+def add_parsers(sub) -> None:
     """Register ``compare`` on the ``vibro`` subparsers (number, integer: the CLI's argument types)."""
     cmp = sub.add_parser("compare", help="MuJoCo's obstacle variants and integrators against the reference")
     cmp.add_argument("--omega", required=True, help="rad/s: a number, a list a,b,c or start:stop:step")

@@ -9,11 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
+from vibro.cli_args import integer, number, state
 from vibro.errors import VibroError
 
 
-def add_parsers(sub, number, integer, state) -> None:
-    """Register ``continue`` on the ``vibro`` subparsers (number, integer, state: the argument types)."""
+def add_parsers(sub) -> None:
+    """Register ``continue`` on the ``vibro`` subparsers."""
     co = sub.add_parser("continue", help="follow periodic orbits in omega: Floquet multipliers, bifurcations")
     co.add_argument("--omega-range", required=True, metavar="LO:HI", help="omega bounds, rad/s")
     start = co.add_mutually_exclusive_group(required=True)

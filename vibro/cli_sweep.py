@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from vibro.analysis import category, classify, write_windows_csv
+from vibro.cli_args import integer, number, state
 from vibro.config_file import load_config, range_text
 from vibro.engines import ENGINES
 from vibro.errors import VibroError
@@ -49,7 +50,7 @@ DEFAULTS: dict[str, Any] = {
 }
 
 
-def add_parsers(sub, number, integer, state) -> None:
+def add_parsers(sub) -> None:
     """Register ``sweep`` and ``figures`` on the ``vibro`` subparsers."""
     sw = sub.add_parser("sweep", help="bifurcation diagram and LLE over omega (and one more parameter)")
     sw.add_argument("--config", type=Path, help="a TOML file with the same keys (see vibro.config_file)")
@@ -72,7 +73,7 @@ def add_parsers(sub, number, integer, state) -> None:
         "--transient", type=number, help=f"seconds discarded at most (default: {DEFAULT_TRANSIENT:g})"
     )
     sw.add_argument("--periods", type=integer, help="section points kept at most (default: 100)")
-    add_stepping_args(sw, number)
+    add_stepping_args(sw)
     sw.add_argument("--integrator", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)")
     sw.add_argument("--lyapunov", action=argparse.BooleanOptionalAction, help="compute the LLE per point")
     sw.add_argument(
@@ -130,7 +131,7 @@ def add_parsers(sub, number, integer, state) -> None:
     )
 
 
-def add_stepping_args(parser: argparse.ArgumentParser, number) -> None:
+def add_stepping_args(parser: argparse.ArgumentParser) -> None:
     """--dt and --coarse-dt, whose defaults are the system's ``mujoco_stepping``."""
     parser.add_argument(
         "--dt", type=number, help="MuJoCo timestep, s (default: the system's; 2.5e-5 for vibro-impact)"
