@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from vibro import cli_compare, cli_continue, cli_map, cli_sweep
-from vibro.cli_args import integer, number, state
+from vibro.cli_args import integer, number, parameter_names, state
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -63,8 +63,7 @@ def _add_state_args(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="override a physical parameter, repeatable: vibro-impact m1 m2 c1 c2 b1 b2 a1 a2 B "
-        "stiffness_factor; quarter-car m1 m2 c1 c2 b_rebound b_compression a L bump_stiffness clearance",
+        help=f"override a physical parameter (SI units), repeatable: {parameter_names()}",
     )
 
 

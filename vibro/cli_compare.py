@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from vibro import compare
-from vibro.cli_args import integer, number
+from vibro.cli_args import integer, number, parameter_names
 from vibro.errors import VibroError
 from vibro.params import make_params, parse_overrides
 from vibro.simulate import DEFAULT_TRANSIENT
@@ -59,7 +59,7 @@ def add_parsers(sub) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="override a physical parameter (m1 m2 c1 c2 b1 b2 a1 a2 B stiffness_factor), repeatable",
+        help=f"override a physical parameter (SI units), repeatable: {parameter_names('vibro-impact')}",
     )
 
 
