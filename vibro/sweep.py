@@ -32,15 +32,17 @@ continues it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
 import os
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -368,9 +370,10 @@ class Chunk:
 
 @dataclass(frozen=True)
 class ChunkResult:
-    """``SweepResult``'s arrays for the k points of ``chunk``, each (k, ...)."""
+    """``SweepResult``'s arrays for the k points of ``chunk``, each (k, ...); chunk: a ``Chunk``, or
+    any task with an ``index`` into the result arrays."""
 
-    chunk: Chunk
+    chunk: Any
     poincare: np.ndarray
     count: np.ndarray
     lle: np.ndarray
@@ -414,24 +417,19 @@ def run_sweep(
     else:
         result = _empty_result(config)
     if out is not None:
-        _check_writable(out)
+        check_writable(out)
 
     chunks = sweep_chunks(config, np.flatnonzero(result.status.reshape(-1) == "pending"))
     start = time.perf_counter() - result.wall_time
-    bar = _progress(total, total - sum(c.cols.size for c in chunks), enabled=progress)
-    saved, unsaved = -math.inf, False
-    try:
-        for done in _computed(config, chunks, bar, client):
-            _store(result, done)
-            result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
-            unsaved = True
-            if out is not None and time.monotonic() - saved >= CHECKPOINT_SECONDS:
-                save_sweep(result, out)
-                saved, unsaved = time.monotonic(), False
-    finally:
-        if out is not None and unsaved:
-            save_sweep(result, out)
-        bar.close()
+    bar = progress_bar(total, total - sum(c.cols.size for c in chunks), enabled=progress)
+
+    def store(done: ChunkResult) -> None:
+        nonlocal result
+        store_chunk(result, done)
+        result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
+
+    save = None if out is None else (lambda: save_sweep(result, out))
+    checkpointed(_computed(config, chunks, bar, client), store=store, save=save, bar=bar)
     return result
 
 
@@ -455,10 +453,50 @@ def _computed(config: SweepConfig, chunks: list[Chunk], bar, client):
             bar.update(done.chunk.cols.size)
             yield done
         return
-    workers = min(config.nthread or os.cpu_count() or 1, len(chunks))
+    compute = functools.partial(compute_chunk, config)
+    yield from in_processes(compute, chunks, bar, nthread=config.nthread, size=lambda c: c.cols.size)
+
+
+def checkpointed(
+    results: Iterable[Any],
+    *,
+    store: Callable[[Any], object],
+    save: Callable[[], object] | None,
+    bar,
+    every: float = CHECKPOINT_SECONDS,
+) -> None:
+    """Store each finished task's result, calling ``save`` (an atomic write) at most every
+    ``every`` s and once more at the end, also when interrupted (Ctrl-C, a kill, an error)."""
+    saved, unsaved = -math.inf, False
+    try:
+        for done in results:
+            store(done)
+            unsaved = True
+            if save is not None and time.monotonic() - saved >= every:
+                save()
+                saved, unsaved = time.monotonic(), False
+    finally:
+        if save is not None and unsaved:
+            save()
+        bar.close()
+
+
+def in_processes(
+    compute: Callable[..., Any],
+    tasks: list[Any],
+    bar,
+    *,
+    nthread: int,
+    size: Callable[[Any], int],
+):
+    """Yield ``compute(task, nthread=..., on_finish=...)`` for each task as it finishes: here (one
+    task, or one core: the engine on ``nthread`` threads), else in one single-threaded worker
+    process per core, which a Ctrl-C or a kill terminates at once. ``size(task)``: its points,
+    for the progress bar."""
+    workers = min(nthread or os.cpu_count() or 1, len(tasks))
     if workers <= 1:
-        for chunk in chunks:
-            yield compute_chunk(config, chunk, nthread=config.nthread, on_finish=bar.update)
+        for task in tasks:
+            yield compute(task, nthread=nthread, on_finish=bar.update)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -467,12 +505,12 @@ def _computed(config: SweepConfig, chunks: list[Chunk], bar, client):
     context = multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupts)
     try:
-        futures = [pool.submit(compute_chunk, config, chunk, nthread=1) for chunk in chunks]
+        futures = {pool.submit(compute, task, nthread=1): task for task in tasks}
         for future in as_completed(futures):
             done = future.result()
-            bar.update(done.chunk.cols.size)
+            bar.update(size(futures[future]))
             yield done
-    except BaseException:  # Ctrl-C, a kill, an error: stop the chunks in flight now
+    except BaseException:  # Ctrl-C, a kill, an error: stop the tasks in flight now
         _terminate(pool)
         raise
     finally:
@@ -511,7 +549,25 @@ def compute_chunk(
     if chunk.row is not None:
         run = dataclasses.replace(run, params=run.params.replace(**{config.param: config.values[chunk.row]}))
     omega = np.asarray(config.omega)[chunk.cols]
-    k, periods = chunk.cols.size, run.periods
+    return chunk_result(
+        config, chunk, run, omega, np.array(run.initial_state), nthread=nthread, on_finish=on_finish
+    )
+
+
+def chunk_result(
+    config: SweepConfig,
+    chunk: Any,
+    run: RunConfig,
+    omega: np.ndarray,
+    state0: np.ndarray,
+    *,
+    nthread: int = 1,
+    on_finish: Callable[[int], object] | None = None,
+) -> ChunkResult:
+    """``orbit_points`` of k runs of ``run`` at omega (k,) rad/s from state0 ((4,) or (k, 4), at
+    t = 0), with ``config``'s orbit options, as the ChunkResult of the task ``chunk`` (an engine
+    that cannot be built fails all k runs with status "error")."""
+    k, periods = len(omega), run.periods
     try:
         engine = make_engine(run, omega, nthread=nthread)
     except VibroError as exc:
@@ -530,7 +586,7 @@ def compute_chunk(
         )
     orbits = orbit_points(
         engine,
-        np.array(run.initial_state),
+        state0,
         transient=run.transient,
         periods=periods,
         lyapunov=config.lyapunov,
@@ -555,7 +611,8 @@ def compute_chunk(
     )
 
 
-def _store(result: SweepResult, done: ChunkResult) -> None:
+def store_chunk(result: Any, done: ChunkResult) -> None:
+    """Write a chunk's arrays into a result's (arrays of the same names, at ``done.chunk.index``)."""
     index = done.chunk.index
     for name in ("poincare", "count", "lle", "status", "message", "period", "dt", "sim_time"):
         getattr(result, name)[index] = getattr(done, name)
@@ -631,6 +688,11 @@ def save_sweep(result: SweepResult, path: Path | str) -> None:
     if cfg.param:
         arrays[cfg.param] = np.asarray(cfg.values)
         arrays["values"] = np.asarray(cfg.values)
+    write_npz(path, arrays)
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write an .npz atomically: to ``path.partial``, then renamed (a kill leaves the previous file)."""
     tmp = path.with_name(path.name + ".partial")
     try:
         with tmp.open("wb") as f:
@@ -666,20 +728,21 @@ def load_sweep(path: Path | str) -> SweepResult:
         raise VibroError(f"sweep file {str(path)!r}: corrupt or not a vibro sweep ({exc})") from None
 
 
-def _check_writable(path: Path) -> None:
+def check_writable(path: Path) -> None:
     parent = path.expanduser().resolve().parent
     if not parent.is_dir():
         raise VibroError(f"out: cannot write {str(path)!r}: directory {str(parent)!r} does not exist")
 
 
-def _progress(total: int, initial: int, *, enabled: bool):
+def progress_bar(total: int, initial: int, *, enabled: bool, desc: str = "sweep"):
+    """A tqdm bar on stderr (off unless enabled and stderr is a terminal)."""
     from tqdm import tqdm
 
     return tqdm(
         total=total,
         initial=initial,
         unit="pt",
-        desc="sweep",
+        desc=desc,
         file=sys.stderr,
         disable=not enabled or not sys.stderr.isatty(),
         smoothing=0.1,
