@@ -1,0 +1,124 @@
+"""Attractor identification (synthetic runs with known attractors, and real runs), basin maps,
+basin fractions across omega and the ``vibro basins`` command."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vibro.attractors import DIVERGED, UNSETTLED, Attractor, continue_attractors, identify
+
+SCALE = np.array([0.03, 1.0, 0.03, 1.0])  # m, m/s
+TOL = 1e-6 * SCALE
+P = 24  # kept points per run
+
+
+class Runs:
+    """Synthetic runs: each a list of section points with a period label and an LLE."""
+
+    def __init__(self) -> None:
+        self.points, self.period, self.lle, self.failed, self.truth = [], [], [], [], []
+
+    def add(self, pts, *, period=0, lle=-0.3, failed=False, truth):
+        pts = np.asarray(pts, dtype=float)
+        self.points.append(np.vstack([pts, np.full((P - len(pts), 4), np.nan)]))
+        self.period.append(period)
+        self.lle.append(lle)
+        self.failed.append(failed)
+        self.truth.append(truth)
+
+    def orbit(self, orbit, *, shift, noise, rng, truth):
+        k = len(orbit)
+        pts = np.array([orbit[(j + shift) % k] for j in range(P)])
+        self.add(pts + noise * rng.uniform(-1, 1, pts.shape) * TOL, period=k, truth=truth)
+
+    def identify(self):
+        return identify(
+            np.array(self.points),
+            np.array([np.isfinite(p[:, 0]).sum() for p in self.points]),
+            np.array(self.period),
+            np.array(self.lle),
+            np.array(self.failed),
+            tol=TOL,
+            scale=SCALE,
+        )
+
+
+def _state(x2, v2):
+    return np.array([0.5 * x2, 0.5 * v2, x2, v2])
+
+
+def synthetic(rng):
+    """Two period-1 orbits, two period-2 orbits (one 1e-5 m from the other's points: distinct),
+    each entered at both phases, two chaotic clouds, a quasi-periodic curve, diverged and unsettled
+    runs."""
+    runs = Runs()
+    p1a, p1b = [_state(0.02, 0.1)], [_state(-0.01, -0.2)]
+    p2a = [_state(0.01, 0.3), _state(0.025, -0.1)]
+    p2b = [p + np.array([0, 0, 1e-5, 0]) for p in p2a]  # 10 tol away from p2a: another orbit
+    for truth, orbit in (("p1a", p1a), ("p1b", p1b), ("p2a", p2a), ("p2b", p2b)):
+        for r in range(4):
+            runs.orbit(orbit, shift=r, noise=0.3, rng=rng, truth=truth)
+    for truth, centre in (("chaos-a", (0.0, 0.0)), ("chaos-b", (0.02, 0.4))):
+        for _ in range(6):  # clouds of 6 runs, each 24 points, about 4 x 4 cells wide
+            pts = [_state(centre[0] + 0.006 * u, centre[1] + 0.2 * v) for u, v in rng.random((P, 2))]
+            runs.add(pts, lle=0.3 + 0.05 * rng.random(), truth=truth)
+    for _ in range(3):
+        phase = rng.random(P) * 2 * np.pi
+        runs.add(
+            [_state(-0.02 + 0.005 * np.cos(a), -0.4 + 0.05 * np.sin(a)) for a in phase], lle=0.001, truth="qp"
+        )
+    runs.add(np.full((P, 4), np.nan), failed=True, truth="diverged")
+    runs.add(np.full((P, 4), np.nan), failed=True, truth="diverged")
+    # contracting without a period: not settled, even with points on chaos-a's cloud
+    runs.add([_state(0.001 * j / P, 0.0) for j in range(P)], lle=-0.2, truth="unsettled")
+    runs.add([_state(0.001, 0.01)] * P, lle=np.nan, truth="unsettled")  # no LLE, no period
+    return runs
+
+
+def test_identify_recovers_known_attractors():
+    runs = synthetic(np.random.default_rng(1))
+    found = runs.identify()
+    truth = np.array(runs.truth)
+    assert (found.labels[truth == "diverged"] == DIVERGED).all()
+    assert (found.labels[truth == "unsettled"] == UNSETTLED).all()
+    for name in set(runs.truth) - {"diverged", "unsettled"}:
+        labels = found.labels[truth == name]
+        assert len(set(labels)) == 1 and labels[0] >= 0, name  # one attractor, phases merged
+        others = found.labels[(truth != name)]
+        assert labels[0] not in others, name  # and no other run on it
+    kinds = sorted(a.name for a in found.attractors)
+    assert kinds == ["chaotic", "chaotic", "period-1", "period-1", "period-2", "period-2", "quasi-periodic"]
+    assert found.fractions.sum() + found.diverged + found.unsettled == pytest.approx(1.0)
+    assert found.diverged == pytest.approx(2 / len(truth))
+    chaos = [a for a in found.attractors if a.kind == "chaotic"]
+    assert all(0.3 <= a.lle <= 0.35 and a.runs == 6 for a in chaos)
+
+
+def test_runs_off_the_orbit_by_more_than_the_tolerance_are_another_orbit():
+    runs = Runs()
+    rng = np.random.default_rng(2)
+    orbit = [_state(0.02, 0.1)]
+    runs.orbit(orbit, shift=0, noise=0.0, rng=rng, truth="a")
+    runs.orbit([orbit[0] + 0.5 * TOL], shift=0, noise=0.0, rng=rng, truth="a")
+    runs.orbit([orbit[0] + 2.0 * TOL], shift=0, noise=0.0, rng=rng, truth="b")
+    labels = runs.identify().labels
+    assert labels[0] == labels[1] != labels[2]
+
+
+def test_continuation_matches_attractors_across_omega():
+    def orbit(x2, k=1):
+        return Attractor(
+            kind="periodic",
+            period=k,
+            points=np.array([_state(x2 + 0.001 * j, 0) for j in range(k)]),
+            lle=-0.3,
+            runs=1,
+        )
+
+    cloud = Attractor(kind="chaotic", period=0, points=np.array([_state(0.0, 0.1)] * 3), lle=0.2, runs=1)
+    found = [[orbit(0.02), orbit(-0.01)], [orbit(-0.0105), cloud, orbit(0.0201)], [orbit(0.02, k=2), cloud]]
+    ids = continue_attractors(found, scale=SCALE)
+    assert ids[0].tolist() == [0, 1]
+    assert ids[1].tolist() == [1, 2, 0]  # matched by nearest points, the new cloud gets a new id
+    assert ids[2].tolist() == [3, 2]  # a period-2 orbit is not the period-1 orbit it replaced

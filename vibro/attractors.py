@@ -1,0 +1,216 @@
+"""Attractors from a set of runs: which runs ended on the same attractor, and across omega.
+
+Identification rule (``identify``), per run of one omega (section points in m and m/s, LLE in 1/s):
+
+- **diverged** (label ``DIVERGED``): the engine failed or the run ran away. Never an attractor.
+- **periodic orbit**: the run's period label k > 0 (``vibro.sweep.orbit_points``: its points
+  repeat with period k to the label tolerance, ``vibro.poincare.label_tolerance``). Its orbit is
+  its latest k section points. Two runs are on the same orbit when they have the same k and
+  their k points are equal up to a cyclic shift (the phase at which each run entered the orbit),
+  every component within the label tolerance.
+- **chaotic set**: no period, and LLE > ``LLE_TOL``. **Quasi-periodic set**: no period and
+  |LLE| <= LLE_TOL (no period, no exponential divergence: an invariant curve). Runs of one of
+  these two kinds whose section points overlap in the (x2, x2') plane, cut into cells of
+  ``CELL_RTOL`` of the state scale, are on one set: two runs that share a cell are merged, and
+  merging is transitive (the connected components of "shares a cell").
+- **unsettled** (label ``UNSETTLED``): no period and LLE < -LLE_TOL (contracting, but not
+  converged within the budget), or no finite LLE. Never merged into an attractor.
+
+Limits of the rule: two distinct chaotic sets whose (x2, x2') projections interleave on one
+cell are merged; a chaotic transient longer than the run's budget is called chaotic (the LLE and
+the points are of the kept part only); two periodic orbits closer than the label tolerance are
+one.
+
+Across omega (``continue_attractors``, as Attractors.jl's seed-continue-match): the attractors
+of neighbouring omegas are matched greedily, nearest first, within kind: periodic orbits of the
+same period by the largest component distance of their points (best cyclic shift), sets by the
+distance of their centroids, both in units of the state scale and below ``MATCH_RTOL``. A
+matched attractor keeps its identity; an unmatched one is new.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from vibro.lyapunov import LLE_TOL
+
+DIVERGED = -1  # label of a run that diverged or failed
+UNSETTLED = -2  # label of a run that had not settled within its budget
+KINDS = ("periodic", "chaotic", "quasi-periodic")
+CELL_RTOL = 0.05  # cell size of the overlap test, a fraction of the state scale (x2, x2')
+MAX_SET_POINTS = 4096  # section points kept per chaotic or quasi-periodic set
+MATCH_RTOL = 0.2  # the largest distance (a fraction of the state scale) matched across omega
+
+
+@dataclass(frozen=True)
+class Attractor:
+    """One attractor of a set of runs.
+
+    kind: one of KINDS; period: k for a periodic orbit, 0 for a set.
+    points: (k, 4) the orbit's section points (x1, x1', x2, x2'), m and m/s, of its first run;
+      for a set, (m, 4) section points of its runs, m <= MAX_SET_POINTS.
+    lle: mean LLE of its runs, 1/s (NaN if none computed); runs: how many runs ended on it.
+    """
+
+    kind: str
+    period: int
+    points: np.ndarray
+    lle: float
+    runs: int
+
+    @property
+    def name(self) -> str:
+        """ "period-k", "chaotic" or "quasi-periodic"."""
+        return f"period-{self.period}" if self.kind == "periodic" else self.kind
+
+
+@dataclass(frozen=True)
+class Identification:
+    """labels: (n,) attractor index per run, or DIVERGED / UNSETTLED; attractors: by index."""
+
+    labels: np.ndarray
+    attractors: tuple[Attractor, ...]
+
+    @property
+    def fractions(self) -> np.ndarray:
+        """(len(attractors),) share of the runs that ended on each attractor."""
+        n = max(1, self.labels.size)
+        return np.array([(self.labels == i).sum() / n for i in range(len(self.attractors))])
+
+    @property
+    def diverged(self) -> float:
+        """Share of the runs that diverged."""
+        return float((self.labels == DIVERGED).mean()) if self.labels.size else 0.0
+
+    @property
+    def unsettled(self) -> float:
+        """Share of the runs that had not settled."""
+        return float((self.labels == UNSETTLED).mean()) if self.labels.size else 0.0
+
+
+def identify(
+    points: np.ndarray,
+    count: np.ndarray,
+    period: np.ndarray,
+    lle: np.ndarray,
+    failed: np.ndarray,
+    *,
+    tol: np.ndarray,
+    scale: np.ndarray,
+) -> Identification:
+    """Group n runs of one omega into attractors (module docstring).
+
+    Args:
+      points: (n, P, 4) each run's kept section points, oldest first, NaN-padded.
+      count: (n,) points kept; period: (n,) period label (0: none); lle: (n,) 1/s (NaN: none).
+      failed: (n,) diverged or failed runs.
+      tol: (4,) or (n, 4) the label tolerance, m and m/s; scale: (4,) the state scale.
+    """
+    n = len(count)
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), (n, 4))
+    labels = np.full(n, UNSETTLED, dtype=np.int64)
+    labels[failed] = DIVERGED
+    attractors: list[Attractor] = []
+    members: list[list[int]] = []
+    periodic = ~failed & (period > 0)
+    for i in np.flatnonzero(periodic):
+        k = int(period[i])
+        orbit = points[i, count[i] - k : count[i]]
+        for a, att in enumerate(attractors):
+            if att.period == k and _orbit_distance(orbit, att.points, tol[i]) < 1:
+                members[a].append(i)
+                break
+        else:
+            attractors.append(Attractor(kind="periodic", period=k, points=orbit, lle=np.nan, runs=0))
+            members.append([i])
+    aperiodic = ~failed & (period == 0) & np.isfinite(lle)
+    cell = CELL_RTOL * np.asarray(scale, dtype=float)[2:]
+    for kind, mask in (("chaotic", lle > LLE_TOL), ("quasi-periodic", np.abs(lle) <= LLE_TOL)):
+        runs = np.flatnonzero(aperiodic & mask)
+        for group in _overlapping([points[i, : count[i], 2:] for i in runs], cell):
+            cloud = np.concatenate([points[runs[j], : count[runs[j]]] for j in group])
+            step = max(1, len(cloud) // MAX_SET_POINTS)
+            attractors.append(Attractor(kind=kind, period=0, points=cloud[::step], lle=np.nan, runs=0))
+            members.append([int(runs[j]) for j in group])
+    for a, runs in enumerate(members):
+        labels[runs] = a
+        finite = lle[runs][np.isfinite(lle[runs])]
+        mean = float(finite.mean()) if finite.size else np.nan
+        attractors[a] = _with(attractors[a], lle=mean, runs=len(runs))
+    return Identification(labels=labels, attractors=tuple(attractors))
+
+
+def _with(att: Attractor, *, lle: float, runs: int) -> Attractor:
+    return Attractor(kind=att.kind, period=att.period, points=att.points, lle=lle, runs=runs)
+
+
+def _orbit_distance(a: np.ndarray, b: np.ndarray, unit: np.ndarray) -> float:
+    """The smallest, over cyclic shifts, largest component distance of orbits a, b (k, 4) in units
+    (4,) (m and m/s)."""
+    return min(float((np.abs(np.roll(a, s, axis=0) - b) / unit).max()) for s in range(len(a)))
+
+
+def _overlapping(clouds: Sequence[np.ndarray], cell: np.ndarray) -> list[list[int]]:
+    """The groups of clouds (each (m, 2) points) connected by shared cells of size ``cell`` (2,)."""
+    parent = list(range(len(clouds)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    owner: dict[tuple[int, int], int] = {}
+    for i, cloud in enumerate(clouds):
+        for key in map(tuple, np.floor(cloud / cell).astype(np.int64)):
+            j = owner.setdefault(key, i)
+            parent[root(i)] = root(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(len(clouds)):
+        groups.setdefault(root(i), []).append(i)
+    return sorted(groups.values(), key=lambda g: g[0])
+
+
+def attractor_distance(a: Attractor, b: Attractor, scale: np.ndarray) -> float:
+    """Distance of two attractors in units of the state scale (4,); inf if of different kinds or
+    periods: orbits by their points (best cyclic shift), sets by their centroids."""
+    if a.kind != b.kind or a.period != b.period:
+        return np.inf
+    if a.kind == "periodic":
+        return _orbit_distance(a.points, b.points, scale)
+    return float((np.abs(a.points.mean(axis=0) - b.points.mean(axis=0)) / scale).max())
+
+
+def continue_attractors(
+    found: Sequence[Sequence[Attractor]], *, scale: np.ndarray, threshold: float = MATCH_RTOL
+) -> list[np.ndarray]:
+    """Global ids of the attractors found at successive omegas (module docstring).
+
+    found: per omega, its attractors in order. Returns per omega an int array of their ids: the
+    id of the attractor matched at the previous omega (nearest first, distance < threshold in
+    units of ``scale``), else a new id.
+    """
+    ids: list[np.ndarray] = []
+    previous: Sequence[Attractor] = ()
+    prev_ids = np.zeros(0, dtype=np.int64)
+    next_id = 0
+    for current in found:
+        cur_ids = np.full(len(current), -1, dtype=np.int64)
+        pairs = sorted(
+            (attractor_distance(p, c, scale), i, j)
+            for i, p in enumerate(previous)
+            for j, c in enumerate(current)
+        )
+        used = set()
+        for d, i, j in pairs:
+            if d < threshold and i not in used and cur_ids[j] < 0:
+                cur_ids[j] = prev_ids[i]
+                used.add(i)
+        for j in np.flatnonzero(cur_ids < 0):
+            cur_ids[j], next_id = next_id, next_id + 1
+        ids.append(cur_ids)
+        previous, prev_ids = current, cur_ids
+    return ids
