@@ -73,6 +73,10 @@ def synthetic(rng):
     # contracting without a period: not settled, even with points on chaos-a's cloud
     runs.add([_state(0.001 * j / P, 0.0) for j in range(P)], lle=-0.2, truth="unsettled")
     runs.add([_state(0.001, 0.01)] * P, lle=np.nan, truth="unsettled")  # no LLE, no period
+    # a weakly chaotic set: its runs' LLEs scatter about LLE_TOL, their mean is above it
+    for lle in (0.01, 0.05, 0.03, 0.04):
+        pts = [_state(0.02 + 0.004 * u, -0.3 + 0.1 * v) for u, v in rng.random((P, 2))]
+        runs.add(pts, lle=lle, truth="weak-chaos")
     return runs
 
 
@@ -88,11 +92,21 @@ def test_identify_recovers_known_attractors():
         others = found.labels[(truth != name)]
         assert labels[0] not in others, name  # and no other run on it
     kinds = sorted(a.name for a in found.attractors)
-    assert kinds == ["chaotic", "chaotic", "period-1", "period-1", "period-2", "period-2", "quasi-periodic"]
+    assert kinds == [
+        "chaotic",
+        "chaotic",
+        "chaotic",
+        "period-1",
+        "period-1",
+        "period-2",
+        "period-2",
+        "quasi-periodic",
+    ]
     assert found.fractions.sum() + found.diverged + found.unsettled == pytest.approx(1.0)
     assert found.diverged == pytest.approx(2 / len(truth))
     chaos = [a for a in found.attractors if a.kind == "chaotic"]
-    assert all(0.3 <= a.lle <= 0.35 and a.runs == 6 for a in chaos)
+    assert sorted(a.runs for a in chaos) == [4, 6, 6]
+    assert all(0.3 <= a.lle <= 0.35 for a in chaos if a.runs == 6)
 
 
 def test_runs_off_the_orbit_by_more_than_the_tolerance_are_another_orbit():

@@ -8,11 +8,14 @@ Identification rule (``identify``), per run of one omega (section points in m an
   its latest k section points. Two runs are on the same orbit when they have the same k and
   their k points are equal up to a cyclic shift (the phase at which each run entered the orbit),
   every component within the label tolerance.
-- **chaotic set**: no period, and LLE > ``LLE_TOL``. **Quasi-periodic set**: no period and
-  |LLE| <= LLE_TOL (no period, no exponential divergence: an invariant curve). Runs of one of
-  these two kinds whose section points overlap in the (x2, x2') plane, cut into cells of
-  ``CELL_RTOL`` of the state scale, are on one set: two runs that share a cell are merged, and
-  merging is transitive (the connected components of "shares a cell").
+- **aperiodic set**: the runs with no period and LLE >= -LLE_TOL whose section points overlap
+  in the (x2, x2') plane, cut into cells of ``CELL_RTOL`` of the state scale, are on one set:
+  two runs that share a cell are merged, and merging is transitive (the connected components of
+  "shares a cell"). The set is **chaotic** if the mean LLE of its runs is > ``LLE_TOL``, else
+  **quasi-periodic** (no period, no exponential divergence: an invariant curve). The kind is
+  decided on the pooled LLE, not run by run: one run's LLE over its kept periods scatters by
+  about LLE_TOL, so a weakly chaotic set (measured: omega = 3.36, LLE 0.03 1/s) would otherwise
+  split into a "chaotic" and a "quasi-periodic" set with the same points.
 - **unsettled** (label ``UNSETTLED``): no period and LLE < -LLE_TOL (contracting, but not
   converged within the budget), or no finite LLE. Never merged into an attractor.
 
@@ -20,6 +23,10 @@ Limits of the rule: two distinct chaotic sets whose (x2, x2') projections interl
 cell are merged; a chaotic transient longer than the run's budget is called chaotic (the LLE and
 the points are of the kept part only); two periodic orbits closer than the label tolerance are
 one.
+A chaotic set is chaotic over the kept periods of its runs: where transient chaos outlives the
+budget (measured: omega = 4.46, where the chaotic share of one grid falls from 85 % after a
+60 s transient to 33 % after 400 s, the rest ending on the period-1 orbit), it is a chaotic
+saddle, not an attractor; only a fraction that does not change with the budget tells them apart.
 
 Across omega (``continue_attractors``, as Attractors.jl's seed-continue-match): the attractors
 of neighbouring omegas are matched greedily, nearest first, within kind: periodic orbits of the
@@ -126,15 +133,15 @@ def identify(
         else:
             attractors.append(Attractor(kind="periodic", period=k, points=orbit, lle=np.nan, runs=0))
             members.append([i])
-    aperiodic = ~failed & (period == 0) & np.isfinite(lle)
+    with np.errstate(invalid="ignore"):
+        runs = np.flatnonzero(~failed & (period == 0) & (lle >= -LLE_TOL))
     cell = CELL_RTOL * np.asarray(scale, dtype=float)[2:]
-    for kind, mask in (("chaotic", lle > LLE_TOL), ("quasi-periodic", np.abs(lle) <= LLE_TOL)):
-        runs = np.flatnonzero(aperiodic & mask)
-        for group in _overlapping([points[i, : count[i], 2:] for i in runs], cell):
-            cloud = np.concatenate([points[runs[j], : count[runs[j]]] for j in group])
-            step = max(1, len(cloud) // MAX_SET_POINTS)
-            attractors.append(Attractor(kind=kind, period=0, points=cloud[::step], lle=np.nan, runs=0))
-            members.append([int(runs[j]) for j in group])
+    for group in _overlapping([points[i, : count[i], 2:] for i in runs], cell):
+        cloud = np.concatenate([points[runs[j], : count[runs[j]]] for j in group])
+        kind = "chaotic" if lle[runs[group]].mean() > LLE_TOL else "quasi-periodic"
+        step = max(1, len(cloud) // MAX_SET_POINTS)
+        attractors.append(Attractor(kind=kind, period=0, points=cloud[::step], lle=np.nan, runs=0))
+        members.append([int(runs[j]) for j in group])
     for a, runs in enumerate(members):
         labels[runs] = a
         finite = lle[runs][np.isfinite(lle[runs])]
