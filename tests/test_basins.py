@@ -136,3 +136,129 @@ def test_continuation_matches_attractors_across_omega():
     assert ids[0].tolist() == [0, 1]
     assert ids[1].tolist() == [1, 2, 0]  # matched by nearest points, the new cloud gets a new id
     assert ids[2].tolist() == [3, 2]  # a period-2 orbit is not the period-1 orbit it replaced
+
+
+# --- real runs (the exact reference engine: fast, and the truth MuJoCo is checked against) ---
+
+from vibro.basins import BasinConfig, load_basins, run_basins  # noqa: E402
+from vibro.cli import main  # noqa: E402
+from vibro.simulate import RunConfig  # noqa: E402
+from vibro.sweep import SweepConfig  # noqa: E402
+
+PERIOD1_446 = (0.01594, -0.01722)  # x2, x2' of the period-1 orbit at omega = 4.46 (reference)
+
+
+def _config(omega=(4.46,), *, axes=(), box=(), samples=0, transient=60.0, periods=30):
+    run = RunConfig(engine="reference", transient=transient, periods=periods)
+    sweep = SweepConfig(run=run, omega=omega, chunk=16, nthread=1)
+    return BasinConfig(sweep=sweep, axes=axes, box=box, samples=samples)
+
+
+@pytest.fixture(scope="module")
+def map446():
+    axes = (("x2", (-0.025, -0.0225, 0.0, 0.01)), ("v2", (-0.1, 0.0, 0.3)))
+    return run_basins(_config(axes=axes), progress=False)
+
+
+def test_real_runs_at_446_are_a_period1_orbit_and_a_chaotic_set(map446):
+    found = map446.identification(0)
+    names = sorted(a.name for a in found.attractors)
+    assert names == ["chaotic", "period-1"]
+    orbit = next(a for a in found.attractors if a.kind == "periodic")
+    assert orbit.points[0, 2:] == pytest.approx(PERIOD1_446, abs=2e-5)
+    assert orbit.lle < -0.1
+    chaos = next(a for a in found.attractors if a.kind == "chaotic")
+    assert chaos.lle > 0.1 and chaos.runs >= 1
+    assert found.fractions.sum() == pytest.approx(1.0)  # none diverged or unsettled here
+    # each periodic run's latest point is on the orbit it was put on
+    for i in np.flatnonzero(found.labels == found.attractors.index(orbit)):
+        assert map446.poincare[0, i, map446.count[0, i] - 1, 2:] == pytest.approx(PERIOD1_446, abs=2e-5)
+
+
+def test_a_run_is_the_same_alone_or_in_a_map(map446):
+    alone = run_basins(_config(axes=(("x2", (-0.025, 0.01)), ("v2", (-0.1, 0.3)))), progress=False)
+    big = {(x, v): j for j, (x, v) in enumerate(map446.config.initial_states()[:, 2:].tolist())}
+    for j, (x, v) in enumerate(alone.config.initial_states()[:, 2:].tolist()):
+        k = big[(x, v)]
+        assert alone.period[0, j] == map446.period[0, k]
+        assert alone.lle[0, j] == map446.lle[0, k]
+
+
+def test_fractions_sample_the_box_with_the_saved_seed(tmp_path):
+    box = (("x2", -0.05, 0.03), ("v2", -0.5, 0.5))
+    config = _config(omega=(1.3, 1.32), box=box, samples=6, transient=30.0, periods=12)
+    states = config.initial_states()
+    assert states.shape == (6, 4) and (states[:, [0, 1]] == 0).all()
+    assert (states[:, 2] >= -0.05).all() and (states[:, 2] <= 0.03).all()
+    result = run_basins(config, out=tmp_path / "f.npz", progress=False)
+    for found in result.identifications():  # periodic below 1.41 from every state: one orbit
+        assert [a.name for a in found.attractors] == ["period-1"] and found.fractions[0] == 1.0
+    with np.load(tmp_path / "f.npz") as f:
+        assert f["attractor_id"].tolist() == [0, 0]  # the same orbit, continued across omega
+        assert f["attractor_fraction"].tolist() == [1.0, 1.0]
+        assert (f["initial_states"] == states).all()
+    assert load_basins(tmp_path / "f.npz").config.fingerprint() == config.fingerprint()
+
+
+GRID = [
+    "basins",
+    "--omega",
+    "4.46",
+    "--grid",
+    "x2=-0.025:0.01:0.035,v2=-0.1:0.3:0.4",
+    "--engine",
+    "reference",
+]
+
+
+def test_cli_map_with_figure_rrd_and_resume(tmp_path, capsys):
+    out, fig, rrd = tmp_path / "b.npz", tmp_path / "b.png", tmp_path / "b.rrd"
+    files = ["--out", str(out), "--figure", str(fig), "--rrd", str(rrd), "--quiet", "--chunk", "2"]
+    assert main([*GRID, *files, "--threads", "1"]) == 0
+    assert fig.stat().st_size > 10_000 and rrd.stat().st_size > 1000
+    with np.load(out) as f:
+        grid, kinds, fractions = f["label_grid"], list(f["attractor_kind"]), f["attractor_fraction"]
+        assert grid.shape == (2, 2) and f["x2"] == pytest.approx([-0.025, 0.01])
+        assert fractions.sum() == pytest.approx(1.0) and set(kinds) <= {"periodic", "chaotic"}
+    before = load_basins(out)
+    assert main([*GRID, *files, "--resume"]) == 0  # complete: nothing to run, the same results
+    after = load_basins(out)
+    assert (after.period == before.period).all() and after.wall_time == pytest.approx(before.wall_time, abs=1)
+    code = main(
+        [*GRID[:4], "x2=-0.025:0.01:0.035,v2=-0.1:0.3:0.2", "--engine", "reference", *files, "--resume"]
+    )
+    assert code == 2 and "different basins configuration" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["--omega", "4.46"], "grid"),  # neither --grid nor --samples: argparse's one line
+        (["--omega", "4.3:4.5:0.1", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5"], "omega"),
+        (["--omega", "4.46", "--grid", "x3=0:0.01:0.005,v2=0:1:0.5"], "grid"),
+        (["--omega", "4.46", "--grid", "x2=0:0.01,v2=0:1:0.5"], "grid x2"),
+        (["--omega", "4.46", "--grid", "x2=0:0.01:0.005"], "grid"),
+        (["--omega", "4.46", "--grid", "x2=0:0.01:0.005,x2=0:1:0.5"], "grid"),
+        (["--omega", "4.46", "--grid", "x2=0.01:0:0.005,v2=0:1:0.5"], "grid x2"),
+        (["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--state", "x2=0"], "state"),
+        (["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--state", "v1=abc"], "state v1"),
+        (["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--figure", "b.txt"], "figure"),
+        (
+            ["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--resume", "--out", "none.npz"],
+            "resume",
+        ),
+        (["--omega", "4.46", "--samples", "0"], "samples"),
+        (["--omega", "4.46", "--samples", "4", "--box", "x2=0.03:-0.05"], "box"),
+        (["--omega", "4.46", "--samples", "4", "--box", "x2=0"], "box x2"),
+        (["--omega", "0", "--samples", "4"], "omega"),
+        (["--omega", "4.46", "--samples", "4", "--periods", "0"], "periods"),
+        (["--omega", "4.46", "--samples", "4", "--param", "m2=-1"], "m2"),
+    ],
+)
+def test_bad_input_is_one_line_naming_the_field(tmp_path, monkeypatch, capsys, argv, field):
+    monkeypatch.chdir(tmp_path)
+    code = main(["basins", *argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("vibro: error:")
+    assert field in err

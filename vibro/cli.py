@@ -16,7 +16,7 @@ import threading
 import time
 from pathlib import Path
 
-from vibro import cli_compare, cli_map, cli_sweep
+from vibro import cli_basins, cli_compare, cli_map, cli_sweep
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -146,6 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_sweep.add_parsers(sub, _number, _integer, _state)
     cli_compare.add_parsers(sub, _number, _integer)
     cli_map.add_parsers(sub)
+    cli_basins.add_parsers(sub, _number, _integer)
     return parser
 
 
@@ -336,6 +337,7 @@ COMMANDS = {
     "figures": cli_sweep.run_figures,
     "compare": cli_compare.run_compare,
     "map": cli_map.run_map,
+    "basins": cli_basins.run_basins_command,
 }
 
 

@@ -28,7 +28,7 @@ def run_map(args: argparse.Namespace) -> int:
 
     if not args.sweep.is_file():
         raise VibroError(f"map: no sweep file {str(args.sweep)!r}")
-    _check_figure_path(args.out)
+    check_figure_path(args.out)
     result = load_sweep(args.sweep)
     require_2d(result, str(args.sweep))
     try:
@@ -45,10 +45,11 @@ def run_map(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_figure_path(path: Path) -> None:
+def check_figure_path(path: Path, *, field: str = "out") -> None:
     """A one-line error unless matplotlib can write ``path``'s format (before any work)."""
     from matplotlib.backend_bases import FigureCanvasBase
 
     formats = FigureCanvasBase.get_supported_filetypes()
     if path.suffix[1:].lower() not in formats:
-        raise VibroError(f"out: {str(path)!r} is not an image file name; accepted: .{', .'.join(formats)}")
+        accepted = ", .".join(formats)
+        raise VibroError(f"{field}: {str(path)!r} is not an image file name; accepted: .{accepted}")

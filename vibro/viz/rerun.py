@@ -27,6 +27,8 @@ Public functions (``rec`` is a ``rerun.RecordingStream``)::
         the rendered PNG ``figure`` if given
     write_map(path, grid, *, prefix="map", figure=None, spawn=False) -> None
         open + blueprint + log_map + close: ``vibro map --rrd``
+    write_basins(path, labels (ny, nx), classes, *, legend, figure=None, prefix="basins") -> None
+        a basin map (``vibro basins --rrd``): its figure, class-id image and legend, static
     replay_indices(t (S,), force (S,), *, rate: float = REPLAY_RATE) -> (m,) int
         the trajectory samples that are logged
 
@@ -367,6 +369,35 @@ def write_map(
     rec = open_recording(path, spawn=spawn)
     send_blueprint(rec, maps=[prefix])
     log_map(rec, grid, prefix=prefix, figure=figure)
+    close_recording(rec)
+
+
+def write_basins(
+    path: Path | str,
+    labels: np.ndarray,
+    classes: Sequence[tuple[str, tuple[float, float, float]]],
+    *,
+    legend: str,
+    figure: Path | str | None = None,
+    prefix: str = "basins",
+) -> None:
+    """Write a basin map to the .rrd ``path`` under ``/{prefix}`` (static): ``figure`` (the PNG of
+    ``vibro.plots.basins.plot_basin_map``), ``labels`` (ny, nx) class ids (row 0 the lowest
+    value of the second axis) as a segmentation image with the (name, RGB 0-1) ``classes``, and
+    the markdown ``legend``; ``grid/labels`` as a tensor."""
+    rr = _rerun()
+    rec = open_recording(path)
+    p = f"/{prefix}"
+    if figure is not None:
+        rec.log(f"{p}/figure", rr.EncodedImage(path=figure), static=True)
+    info = [
+        rr.AnnotationInfo(id=i, label=name, color=tuple(int(v) for v in _rgb8(c)))
+        for i, (name, c) in enumerate(classes)
+    ]
+    rec.log(f"{p}/labels", rr.AnnotationContext(info), static=True)
+    rec.log(f"{p}/labels", rr.SegmentationImage(labels[::-1].astype(np.uint16)), static=True)
+    rec.log(f"{p}/legend", rr.TextDocument(legend, media_type=rr.MediaType.MARKDOWN), static=True)
+    rec.log(f"{p}/grid/labels", rr.Tensor(labels, dim_names=("row", "column")), static=True)
     close_recording(rec)
 
 

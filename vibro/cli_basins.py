@@ -1,0 +1,198 @@
+"""``vibro basins``: a basin map at one omega, or basin fractions across omega (``vibro.basins``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from vibro.basins import CHUNK, STATE_NAMES, STEPPING, BasinConfig, BasinResult, run_basins
+from vibro.cli_map import VIEWER_FORMATS, check_figure_path
+from vibro.engines import ENGINE_KINDS, ENGINES
+from vibro.errors import VibroError
+from vibro.models import OBSTACLES, ModelOptions
+from vibro.params import make_params, parse_overrides
+from vibro.simulate import RunConfig
+from vibro.sweep import EXTEND, SweepConfig, parse_range
+
+TRANSIENT = 60.0  # s, the most discarded before the kept part
+PERIODS = 30  # section points kept at most
+
+
+def add_parsers(sub, number, integer) -> None:
+    """Register ``basins`` on the ``vibro`` subparsers."""
+    bs = sub.add_parser("basins", help="basins of attraction: a map at one omega, or fractions across omega")
+    bs.add_argument("--omega", required=True, help="rad/s: one number (a map), or start:stop:step / a,b,c")
+    what = bs.add_mutually_exclusive_group(required=True)
+    what.add_argument(
+        "--grid",
+        metavar="NAME=START:STOP:STEP,NAME=START:STOP:STEP",
+        help=f"a basin map over two state components ({', '.join(STATE_NAMES)}; m, m/s)",
+    )
+    what.add_argument("--samples", type=integer, help="fractions: random initial states per omega")
+    bs.add_argument(
+        "--box",
+        default="x2=-0.05:0.03,v2=-0.5:0.5",
+        metavar="NAME=LOW:HIGH,...",
+        help="fractions: the box the states are drawn from (default: x2=-0.05:0.03,v2=-0.5:0.5)",
+    )
+    bs.add_argument("--seed", type=integer, default=0, help="fractions: the sampling seed (default: 0)")
+    bs.add_argument(
+        "--state",
+        default="",
+        metavar="NAME=VALUE,...",
+        help="the other state components at t = 0 (default: 0)",
+    )
+    bs.add_argument("--engine", default="mujoco", choices=ENGINES, help="default: mujoco")
+    bs.add_argument(
+        "--obstacle", default="contact", choices=OBSTACLES, help="MuJoCo obstacle (default: contact)"
+    )
+    bs.add_argument(
+        "--dt", type=number, default=STEPPING[0], help=f"MuJoCo timestep, s (default: {STEPPING[0]:g})"
+    )
+    bs.add_argument(
+        "--coarse-dt",
+        type=number,
+        default=STEPPING[1],
+        help=f"MuJoCo free-flight timestep, s (default: {STEPPING[1]:g})",
+    )
+    bs.add_argument(
+        "--transient",
+        type=number,
+        default=TRANSIENT,
+        help=f"seconds discarded at most (default: {TRANSIENT:g})",
+    )
+    bs.add_argument(
+        "--periods", type=integer, default=PERIODS, help=f"points kept at most (default: {PERIODS})"
+    )
+    bs.add_argument(
+        "--extend",
+        type=integer,
+        default=EXTEND,
+        help=f"undecided runs go on to this many times --periods (default: {EXTEND})",
+    )
+    bs.add_argument(
+        "--param", action="append", default=[], metavar="NAME=VALUE", help="a fixed physical parameter"
+    )
+    bs.add_argument("--chunk", type=integer, default=CHUNK, help=f"runs per batch (default: {CHUNK})")
+    bs.add_argument("--threads", type=integer, default=0, help="cores, worker processes (default: 0, all)")
+    bs.add_argument("--out", type=Path, default=Path("basins.npz"), help="results (default: basins.npz)")
+    bs.add_argument("--figure", type=Path, default=Path("basins.png"), help="figure (default: basins.png)")
+    bs.add_argument("--rrd", type=Path, help="also write a map for the Rerun viewer (.rrd)")
+    bs.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
+    bs.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    bs.add_argument("--yes", action="store_true", help="allow more than 10^6 runs")
+
+
+def _components(text: str, field: str) -> list[tuple[str, str]]:
+    """NAME=TEXT,NAME=TEXT as (state component, text) pairs."""
+    out = []
+    for item in filter(None, (t.strip() for t in text.split(","))):
+        name, sep, value = (part.strip() for part in item.partition("="))
+        if not sep or name not in STATE_NAMES:
+            raise VibroError(
+                f"{field}: expected NAME=..., NAME one of {', '.join(STATE_NAMES)}; got {item!r}"
+            )
+        if name in (n for n, _ in out):
+            raise VibroError(f"{field}: {name} twice")
+        out.append((name, value))
+    return out
+
+
+def _numbers(text: str, field: str, count: int, form: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(":")]
+    except ValueError:
+        values = []
+    if len(values) != count:
+        raise VibroError(f"{field}: expected {form}, got {text!r}")
+    return values
+
+
+def basin_config(args: argparse.Namespace) -> BasinConfig:
+    """The BasinConfig of the options."""
+    omega = parse_range(args.omega, name="omega")
+    state = [0.0] * 4
+    fixed = _components(args.state, "state")
+    for name, text in fixed:
+        state[STATE_NAMES.index(name)] = _numbers(text, f"state {name}", 1, "a number")[0]
+    axes: tuple = ()
+    box: tuple = ()
+    if args.grid is not None:
+        for name, text in _components(args.grid, "grid"):
+            _numbers(text, f"grid {name}", 3, "START:STOP:STEP")
+            axes += ((name, tuple(parse_range(text, name=f"grid {name}").tolist())),)
+        swept = {name for name, _ in axes}
+    else:
+        for name, text in _components(args.box, "box"):
+            box += ((name, *_numbers(text, f"box {name}", 2, "LOW:HIGH")),)
+        swept = {name for name, _, _ in box}
+    for name, _ in fixed:
+        if name in swept:
+            raise VibroError(f"state: {name} is also a grid or box component")
+    mujoco = ENGINE_KINDS[args.engine].mujoco_model
+    run = RunConfig(
+        engine=args.engine,
+        params=make_params(parse_overrides(args.param)),
+        model=ModelOptions(obstacle=args.obstacle, timestep=args.dt),
+        coarse_dt=args.coarse_dt if mujoco else None,
+        transient=args.transient,
+        periods=args.periods,
+        initial_state=tuple(state),
+    )
+    sweep = SweepConfig(
+        run=run, omega=tuple(omega.tolist()), extend=args.extend, chunk=args.chunk, nthread=args.threads
+    )
+    return BasinConfig(sweep=sweep, axes=axes, box=box, samples=args.samples or 0, seed=args.seed)
+
+
+def run_basins_command(args: argparse.Namespace) -> int:
+    config = basin_config(args)
+    check_figure_path(args.figure, field="figure")
+    result = run_basins(config, out=args.out, resume=args.resume, progress=not args.quiet, yes=args.yes)
+    from vibro.plots.basins import plot_basin_map, plot_fractions
+
+    try:
+        (plot_basin_map if config.axes else plot_fractions)(args.figure, result)
+    except OSError as exc:
+        raise VibroError(f"figure: cannot write {str(args.figure)!r}: {exc.strerror}") from None
+    if args.rrd is not None:
+        if not config.axes:
+            raise VibroError("rrd: only a basin map (--grid) is logged to Rerun")
+        _write_rrd(args.rrd, result, args.figure)
+    if not args.quiet:
+        _summary(result, args.out, args.figure)
+    return 0 if (result.status == "ok").all() else 1
+
+
+def _write_rrd(path: Path, result: BasinResult, figure: Path) -> None:
+    from vibro.plots.basins import basin_classes, run_title
+    from vibro.viz.rerun import write_basins
+
+    ids, classes = basin_classes(result)
+    (_, xs), (_, ys) = result.config.axes
+    legend = "\n".join(
+        [f"**Basins at omega = {result.config.omega[0]:g} rad/s**  ", run_title(result), ""]
+        + [f"- class {i}: {name}" for i, (name, _) in enumerate(classes)]
+    )
+    figure_path = figure if figure.suffix.lower() in VIEWER_FORMATS else None
+    write_basins(path, ids.reshape(len(ys), len(xs)), classes, legend=legend, figure=figure_path)
+
+
+def _summary(result: BasinResult, out: Path, figure: Path) -> None:
+    cfg = result.config
+    rate = result.steps() / max(result.wall_time, 1e-9) / 1e6
+    speed = "" if ENGINE_KINDS[cfg.sweep.run.engine].exact else f" ({rate:.2f} M sim-steps/s at dt)"
+    print(
+        f"basins {cfg.sweep.run.engine}: {result.status.size} runs at {len(cfg.omega)} omega(s), "
+        f"{result.wall_time:.1f} s{speed} -> {out}, {figure}",
+        file=sys.stderr,
+    )
+    for w, found in zip(cfg.omega, result.identifications(), strict=True):
+        parts = [
+            f"{a.name} {100 * fr:.1f} % (LLE {a.lle:+.3f})"
+            for a, fr in zip(found.attractors, found.fractions, strict=True)
+        ]
+        parts += [f"unsettled {100 * found.unsettled:.1f} %"] * bool(found.unsettled)
+        parts += [f"diverged {100 * found.diverged:.1f} %"] * bool(found.diverged)
+        print(f"  omega {w:g}: " + ", ".join(parts), file=sys.stderr)
