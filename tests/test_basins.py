@@ -59,6 +59,7 @@ def synthetic(rng):
     for truth, orbit in (("p1a", p1a), ("p1b", p1b), ("p2a", p2a), ("p2b", p2b)):
         for r in range(4):
             runs.orbit(orbit, shift=r, noise=0.3, rng=rng, truth=truth)
+    runs.orbit(p1a * 3, shift=0, noise=0.3, rng=rng, truth="p1a")  # labelled period 3: p1a yet
     for truth, centre in (("chaos-a", (0.0, 0.0)), ("chaos-b", (0.02, 0.4))):
         for _ in range(6):  # clouds of 6 runs, each 24 points, about 4 x 4 cells wide
             pts = [_state(centre[0] + 0.006 * u, centre[1] + 0.2 * v) for u, v in rng.random((P, 2))]

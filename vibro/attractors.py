@@ -7,7 +7,10 @@ Identification rule (``identify``), per run of one omega (section points in m an
   repeat with period k to the label tolerance, ``vibro.poincare.label_tolerance``). Its orbit is
   its latest k section points. Two runs are on the same orbit when they have the same k and
   their k points are equal up to a cyclic shift (the phase at which each run entered the orbit),
-  every component within the label tolerance.
+  every component within the label tolerance. A period-k label whose latest k points repeat
+  with a divisor d of k to that tolerance is an orbit of period d (measured: MuJoCo runs at
+  omega = 4.46 still spiralling onto the period-1 orbit, labelled period 3 and 4 with their
+  latest points within 1e-9 m of it).
 - **aperiodic set**: the runs with no period and LLE >= -LLE_TOL whose section points overlap
   in the (x2, x2') plane, cut into cells of ``CELL_RTOL`` of the state scale, are on one set:
   two runs that share a cell are merged, and merging is transitive (the connected components of
@@ -97,6 +100,16 @@ class Identification:
         """Share of the runs that had not settled."""
         return float((self.labels == UNSETTLED).mean()) if self.labels.size else 0.0
 
+    def summary(self) -> str:
+        """One line: each attractor's type, basin fraction and LLE, then unsettled and diverged."""
+        parts = [
+            f"{a.name} {100 * f:.1f} % (LLE {a.lle:+.3f} 1/s)"
+            for a, f in zip(self.attractors, self.fractions, strict=True)
+        ]
+        parts += [f"unsettled {100 * self.unsettled:.1f} %"] * bool(self.unsettled)
+        parts += [f"diverged {100 * self.diverged:.1f} %"] * bool(self.diverged)
+        return ", ".join(parts)
+
 
 def identify(
     points: np.ndarray,
@@ -124,8 +137,8 @@ def identify(
     members: list[list[int]] = []
     periodic = ~failed & (period > 0)
     for i in np.flatnonzero(periodic):
-        k = int(period[i])
-        orbit = points[i, count[i] - k : count[i]]
+        orbit = _reduced(points[i, count[i] - period[i] : count[i]], tol[i])
+        k = len(orbit)
         for a, att in enumerate(attractors):
             if att.period == k and _orbit_distance(orbit, att.points, tol[i]) < 1:
                 members[a].append(i)
@@ -152,6 +165,16 @@ def identify(
 
 def _with(att: Attractor, *, lle: float, runs: int) -> Attractor:
     return Attractor(kind=att.kind, period=att.period, points=att.points, lle=lle, runs=runs)
+
+
+def _reduced(orbit: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """The orbit (k, 4) as its smallest period d | k: its latest d points, if all k repeat with d
+    to tol (4,)."""
+    k = len(orbit)
+    for d in (d for d in range(1, k) if k % d == 0):
+        if (np.abs(orbit[d:] - orbit[:-d]) < tol).all():
+            return orbit[-d:]
+    return orbit
 
 
 def _orbit_distance(a: np.ndarray, b: np.ndarray, unit: np.ndarray) -> float:

@@ -189,10 +189,4 @@ def _summary(result: BasinResult, out: Path, figure: Path) -> None:
         file=sys.stderr,
     )
     for w, found in zip(cfg.omega, result.identifications(), strict=True):
-        parts = [
-            f"{a.name} {100 * fr:.1f} % (LLE {a.lle:+.3f})"
-            for a, fr in zip(found.attractors, found.fractions, strict=True)
-        ]
-        parts += [f"unsettled {100 * found.unsettled:.1f} %"] * bool(found.unsettled)
-        parts += [f"diverged {100 * found.diverged:.1f} %"] * bool(found.diverged)
-        print(f"  omega {w:g}: " + ", ".join(parts), file=sys.stderr)
+        print(f"  omega {w:g}: {found.summary()}", file=sys.stderr)

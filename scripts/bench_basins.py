@@ -1,0 +1,99 @@
+"""Basin map speed, against raw ``mujoco.batch.Batch.step`` measured in the same process.
+
+    python scripts/bench_basins.py                      # 200 x 200 at omega = 4.46, MuJoCo
+    python scripts/bench_basins.py --size 20 --threads 1   # a quick check
+
+Prints:
+  1. raw Batch.step on the contact model, impacting: Euler at the basins' dt and RK4 at their
+     free-flight step, on the same threads;
+  2. the basin map (``vibro.basins.run_basins``, MuJoCo, worker processes): its wall time, the
+     runs' simulated seconds, and the equivalent sim-steps/s at dt (simulated seconds / dt: what
+     a uniform-dt engine would have to step; the LLE twins not counted) against raw Euler;
+  3. the attractors found and their basin fractions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_sweep import cpu_name  # noqa: E402
+
+from vibro.basins import STEPPING, BasinConfig, run_basins  # noqa: E402
+from vibro.models import ModelOptions  # noqa: E402
+from vibro.simulate import RunConfig  # noqa: E402
+from vibro.sweep import SweepConfig  # noqa: E402
+from vibro.systems import VibroImpact  # noqa: E402
+
+
+def raw_batch(
+    integrator: int, timestep: float, nthread: int, *, nsim: int = 512, seconds: float = 2.0
+) -> float:
+    """sim-steps/s of Batch.step on the contact model, the masses moving into the wall."""
+    model = VibroImpact().build_model(ModelOptions(timestep=timestep))
+    model.opt.integrator = integrator
+    batch = Batch(model, nsim=nsim, nthread=nthread)
+    batch.qvel[:, 1] = np.linspace(0.1, 0.5, nsim)
+    batch.step(nstep=10)
+    nstep = max(10, round(seconds / timestep))
+    start = time.perf_counter()
+    batch.step(nstep=nstep)
+    return nsim * nstep / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--omega", type=float, default=4.46, help="rad/s (default: 4.46)")
+    parser.add_argument("--size", type=int, default=200, help="grid points per axis (default: 200)")
+    parser.add_argument("--transient", type=float, default=60.0, help="s (default: 60)")
+    parser.add_argument("--periods", type=int, default=30, help="kept at most (default: 30)")
+    parser.add_argument("--threads", type=int, default=0, help="worker processes (default: 0, all cores)")
+    parser.add_argument("--out", type=Path, help="keep the basins file here")
+    args = parser.parse_args()
+    threads = args.threads or os.cpu_count() or 1
+    dt, coarse = STEPPING
+    print(f"machine: {os.cpu_count()} cores, {cpu_name()}; mujoco {mujoco.__version__}")
+    euler = raw_batch(int(mujoco.mjtIntegrator.mjINT_EULER), dt, threads)
+    rk4 = raw_batch(int(mujoco.mjtIntegrator.mjINT_RK4), coarse, threads, seconds=20.0)
+    print(
+        f"1. raw Batch.step, 512 sims, {threads} thread(s): Euler dt={dt:g} {euler / 1e6:.3f} M steps/s; "
+        f"RK4 dt={coarse:g} {rk4 / 1e6:.3f} M steps/s ({rk4 * coarse:.0f} sim-s/s)"
+    )
+    axis = np.linspace(-0.05, 0.03, args.size), np.linspace(-0.5, 0.5, args.size)
+    run = RunConfig(
+        engine="mujoco",
+        model=ModelOptions(timestep=dt),
+        coarse_dt=coarse,
+        transient=args.transient,
+        periods=args.periods,
+    )
+    config = BasinConfig(
+        sweep=SweepConfig(run=run, omega=(args.omega,), chunk=500, nthread=args.threads),
+        axes=(("x2", tuple(axis[0].tolist())), ("v2", tuple(axis[1].tolist()))),
+    )
+    start = time.perf_counter()
+    result = run_basins(config, out=args.out, progress=False)
+    wall = time.perf_counter() - start
+    sim = float(result.sim_time.sum())
+    rate = result.steps() / wall
+    print(
+        f"2. basin map {args.size} x {args.size} at omega = {args.omega:g} rad/s (transient <= "
+        f"{args.transient:g} s, <= {args.periods} periods kept, early stop, LLE), {threads} process(es): "
+        f"{wall:.1f} s = {wall / 60:.1f} min\n"
+        f"   {sim:.3g} simulated s ({sim / result.status.size:.1f} s per run, LLE twins not counted), "
+        f"{sim / wall:.0f} sim-s/s; equivalent {rate / 1e6:.2f} M sim-steps/s at dt={dt:g} "
+        f"= {rate / euler:.1f}x raw Euler Batch.step, {sim / wall / (rk4 * coarse):.0%} of raw RK4's sim-s/s"
+    )
+    print(f"3. {result.identification(0).summary()}")
+
+
+if __name__ == "__main__":
+    main()
