@@ -41,6 +41,7 @@ class Runs:
             np.array(self.failed),
             tol=TOL,
             scale=SCALE,
+            T=1.0,
         )
 
 

@@ -7,10 +7,15 @@ Identification rule (``identify``), per run of one omega (section points in m an
   repeat with period k to the label tolerance, ``vibro.poincare.label_tolerance``). Its orbit is
   its latest k section points. Two runs are on the same orbit when they have the same k and
   their k points are equal up to a cyclic shift (the phase at which each run entered the orbit),
-  every component within the label tolerance. A period-k label whose latest k points repeat
-  with a divisor d of k to that tolerance is an orbit of period d (measured: MuJoCo runs at
-  omega = 4.46 still spiralling onto the period-1 orbit, labelled period 3 and 4 with their
-  latest points within 1e-9 m of it).
+  every component within the label tolerance plus each run's estimated distance to its limit:
+  its latest change over k periods divided by 1 - exp((LLE + LLE_TOL) k T), T the forcing
+  period (a linear contraction at the LLE, less its statistical spread), capped at CELL_RTOL of
+  the state scale (also when LLE + LLE_TOL >= 0). Near a bifurcation a run converges slowly
+  and stops within the label tolerance per return but farther from the orbit (measured:
+  omega = 4.1, LLE -0.009 1/s, runs of one period-2 orbit 5e-4 m apart). A period-k label
+  whose latest k points repeat with a divisor d of k to that tolerance is an orbit of period d
+  (measured: MuJoCo runs at omega = 4.46 still spiralling onto the period-1 orbit, labelled
+  period 3 and 4 with their latest points within 1e-9 m of it).
 - **aperiodic set**: the runs with no period and LLE >= -LLE_TOL whose section points overlap
   in the (x2, x2') plane, cut into cells of ``CELL_RTOL`` of the state scale, are on one set:
   two runs that share a cell are merged, and merging is transitive (the connected components of
@@ -25,7 +30,7 @@ Identification rule (``identify``), per run of one omega (section points in m an
 Limits of the rule: two distinct chaotic sets whose (x2, x2') projections interleave on one
 cell are merged; a chaotic transient longer than the run's budget is called chaotic (the LLE and
 the points are of the kept part only); two periodic orbits closer than the label tolerance are
-one.
+one, and two closer than the cap are one when a run on them has not converged.
 A chaotic set is chaotic over the kept periods of its runs: where transient chaos outlives the
 budget (measured: omega = 4.46, where the chaotic share of one grid falls from 85 % after a
 60 s transient to 33 % after 400 s, the rest ending on the period-1 orbit), it is a chaotic
@@ -120,6 +125,7 @@ def identify(
     *,
     tol: np.ndarray,
     scale: np.ndarray,
+    T: float,
 ) -> Identification:
     """Group n runs of one omega into attractors (module docstring).
 
@@ -128,6 +134,7 @@ def identify(
       count: (n,) points kept; period: (n,) period label (0: none); lle: (n,) 1/s (NaN: none).
       failed: (n,) diverged or failed runs.
       tol: (4,) or (n, 4) the label tolerance, m and m/s; scale: (4,) the state scale.
+      T: the forcing period, s.
     """
     n = len(count)
     tol = np.broadcast_to(np.asarray(tol, dtype=float), (n, 4))
@@ -135,17 +142,20 @@ def identify(
     labels[failed] = DIVERGED
     attractors: list[Attractor] = []
     members: list[list[int]] = []
-    periodic = ~failed & (period > 0)
-    for i in np.flatnonzero(periodic):
+    slack: list[np.ndarray] = []  # the first run's distance to its limit, per attractor (4,)
+    cap = CELL_RTOL * np.asarray(scale, dtype=float)
+    for i in np.flatnonzero(~failed & (period > 0)):
         orbit = _reduced(points[i, count[i] - period[i] : count[i]], tol[i])
         k = len(orbit)
+        own = _to_limit(points[i, : count[i]], k, lle[i] + LLE_TOL, T, cap)
         for a, att in enumerate(attractors):
-            if att.period == k and _orbit_distance(orbit, att.points, tol[i]) < 1:
+            if att.period == k and _orbit_distance(orbit, att.points, tol[i] + own + slack[a]) < 1:
                 members[a].append(i)
                 break
         else:
             attractors.append(Attractor(kind="periodic", period=k, points=orbit, lle=np.nan, runs=0))
             members.append([i])
+            slack.append(own)
     with np.errstate(invalid="ignore"):
         runs = np.flatnonzero(~failed & (period == 0) & (lle >= -LLE_TOL))
     cell = CELL_RTOL * np.asarray(scale, dtype=float)[2:]
@@ -175,6 +185,15 @@ def _reduced(orbit: np.ndarray, tol: np.ndarray) -> np.ndarray:
         if (np.abs(orbit[d:] - orbit[:-d]) < tol).all():
             return orbit[-d:]
     return orbit
+
+
+def _to_limit(points: np.ndarray, k: int, rate: float, T: float, cap: np.ndarray) -> np.ndarray:
+    """(4,) estimated distance of a run's latest point (points (c, 4)) to the limit of its period-k
+    orbit, contracting at ``rate`` 1/s (>= 0, NaN: no bound, the cap), at most cap (4,)."""
+    if len(points) <= k or not rate < 0:
+        return cap
+    change = np.abs(points[-1] - points[-1 - k])
+    return np.minimum(change / -np.expm1(rate * k * T), cap)
 
 
 def _orbit_distance(a: np.ndarray, b: np.ndarray, unit: np.ndarray) -> float:

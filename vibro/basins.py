@@ -32,6 +32,7 @@ import numpy as np
 
 from vibro import __version__
 from vibro.attractors import Identification, continue_attractors, identify
+from vibro.engines.base import period
 from vibro.errors import VibroError
 from vibro.poincare import label_tolerance
 from vibro.simulate import make_engine
@@ -206,6 +207,7 @@ class BasinResult:
             self.status[row] != "ok",
             tol=label_tolerance(engine)[0],
             scale=state_scale(engine.system),
+            T=float(period(engine.omega)[0]),
         )
 
     def identifications(self) -> list[Identification]:
