@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_sweep import cpu_name  # noqa: E402
 
 from vibro.basins import STEPPING, BasinConfig, run_basins  # noqa: E402
+from vibro.cli_basins import EARLY_STOP_RTOL  # noqa: E402
 from vibro.models import ModelOptions  # noqa: E402
 from vibro.simulate import RunConfig  # noqa: E402
 from vibro.sweep import SweepConfig  # noqa: E402
@@ -76,7 +77,7 @@ def main() -> None:
         periods=args.periods,
     )
     config = BasinConfig(
-        sweep=SweepConfig(run=run, omega=(args.omega,), chunk=500, nthread=args.threads),
+        sweep=SweepConfig(run=run, omega=(args.omega,), tol=EARLY_STOP_RTOL, chunk=500, nthread=args.threads),
         axes=(("x2", tuple(axis[0].tolist())), ("v2", tuple(axis[1].tolist()))),
     )
     start = time.perf_counter()

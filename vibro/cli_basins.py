@@ -12,10 +12,14 @@ from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import OBSTACLES, ModelOptions
 from vibro.params import make_params, parse_overrides
+from vibro.poincare import PERIOD_RTOL
 from vibro.simulate import RunConfig
 from vibro.sweep import EXTEND, SweepConfig, parse_range
 
 TRANSIENT = 60.0  # s, the most discarded before the kept part
+# runs stop early once their last 4k points repeat to 1e-6 m (the reference's label tolerance),
+# not the sweeps' 1e-9 m: which orbit a run is on needs no more (``vibro.attractors``)
+EARLY_STOP_RTOL = PERIOD_RTOL
 PERIODS = 30  # section points kept at most
 
 
@@ -141,7 +145,12 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
         initial_state=tuple(state),
     )
     sweep = SweepConfig(
-        run=run, omega=tuple(omega.tolist()), extend=args.extend, chunk=args.chunk, nthread=args.threads
+        run=run,
+        omega=tuple(omega.tolist()),
+        tol=EARLY_STOP_RTOL,
+        extend=args.extend,
+        chunk=args.chunk,
+        nthread=args.threads,
     )
     return BasinConfig(sweep=sweep, axes=axes, box=box, samples=args.samples or 0, seed=args.seed)
 
