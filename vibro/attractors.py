@@ -57,7 +57,7 @@ UNSETTLED = -2  # label of a run that had not settled within its budget
 KINDS = ("periodic", "chaotic", "quasi-periodic")
 CELL_RTOL = 0.05  # cell size of the overlap test, a fraction of the state scale (x2, x2')
 MAX_SET_POINTS = 4096  # section points kept per chaotic or quasi-periodic set
-MATCH_RTOL = 0.2  # the largest distance (a fraction of the state scale) matched across omega
+MATCH_RTOL = 1.0  # the largest distance matched across omega, in state scales (Attractors.jl: inf)
 
 
 @dataclass(frozen=True)
