@@ -13,10 +13,12 @@ from vibro.errors import VibroError
 from vibro.models import OBSTACLES, ModelOptions
 from vibro.params import make_params, parse_overrides
 from vibro.poincare import PERIOD_RTOL
-from vibro.simulate import RunConfig
+from vibro.simulate import DEFAULT_TRANSIENT, RunConfig
 from vibro.sweep import EXTEND, SweepConfig, parse_range
 
-TRANSIENT = 60.0  # s, the most discarded before the kept part
+# s, the most discarded before the kept part: at omega = 3.4 and 6 every run of the exact engine
+# from the default box settles by 130 s (docs/basins.md)
+TRANSIENT = DEFAULT_TRANSIENT
 # runs stop early once their last 4k points repeat to 1e-6 m (the reference's label tolerance),
 # not the sweeps' 1e-9 m: which orbit a run is on needs no more (``vibro.attractors``)
 EARLY_STOP_RTOL = PERIOD_RTOL
