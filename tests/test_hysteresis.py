@@ -1,5 +1,5 @@
-"""Hysteresis sweeps: each omega starts from the one before, the up and down sweeps find the
-coexisting attractors at omega = 4.46, and an interrupted pair resumes to the same files."""
+"""Hysteresis sweeps: each omega starts from the one before, the up and down sweeps differ at
+omega = 4.46, and an interrupted pair resumes to the same files."""
 
 import dataclasses
 
@@ -43,9 +43,10 @@ def test_each_omega_starts_from_the_previous_final_state(pair):
     np.testing.assert_array_equal(results["down"].poincare[-1], plain.poincare[0])
 
 
-def test_up_and_down_end_on_the_coexisting_attractors_at_4_46(pair):
-    # from below, the period-1 orbit is followed through 4.46; from above, the chaotic attractor
-    # (a run from rest at 4.46 lands on either, depending on x2(0) at the 1e-7 m level)
+def test_up_and_down_end_differently_at_4_46(pair):
+    # from below, the period-1 orbit is followed through 4.46; from above, the run is still on
+    # the chaotic saddle when the budget ends (its lifetime is ~350 s, docs/basins.md): within
+    # the sweep's budget the two differ, as a run from rest does with a 1e-7 m change of x2(0)
     _, results = pair
     labels = {d: classify(r) for d, r in results.items()}
     assert labels["up"][3] == "period-1" and labels["down"][3] == "chaotic"

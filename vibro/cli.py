@@ -16,7 +16,7 @@ import threading
 import time
 from pathlib import Path
 
-from vibro import cli_compare, cli_continue, cli_map, cli_sweep
+from vibro import cli_basins, cli_compare, cli_continue, cli_map, cli_sweep
 from vibro.cli_args import integer, number, parameter_names, state
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
@@ -126,6 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_compare.add_parsers(sub)
     cli_map.add_parsers(sub)
     cli_continue.add_parsers(sub)
+    cli_basins.add_parsers(sub)
     return parser
 
 
@@ -317,6 +318,7 @@ COMMANDS = {
     "compare": cli_compare.run_compare,
     "map": cli_map.run_map,
     "continue": cli_continue.run_continue,
+    "basins": cli_basins.run_basins_command,
 }
 
 

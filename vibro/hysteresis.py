@@ -33,7 +33,7 @@ from vibro.sweep import (
     progress_bar,
     save_sweep,
     starting_result,
-    store,
+    store_chunk,
     sweep_orbits,
 )
 
@@ -67,14 +67,14 @@ def follow_sweeps(
             state, q0 = zip(*(_handed_on(results[d], order[d], step[d]) for d in going), strict=True)
             engine = make_engine(config.run, np.asarray(config.omega)[index], nthread=config.nthread)
             chunk = Chunk(None, np.array(index))
-            done = sweep_orbits(config, engine, chunk, np.array(state), q0=np.array(q0))
+            done = sweep_orbits(config, config.run, engine, chunk, np.array(state), q0=np.array(q0))
             for j, d in enumerate(going):
                 one = dataclasses.replace(
                     done,
                     chunk=Chunk(None, np.array([index[j]])),
                     **{f: getattr(done, f)[j : j + 1] for f in _FIELDS},
                 )
-                store(results[d], one)
+                store_chunk(results[d], one)
                 step[d] += 1
             bar.update(len(going))
             wall = time.perf_counter() - start
