@@ -464,14 +464,18 @@ def starting_result(config: SweepConfig, out: Path | None, *, resume: bool) -> S
 
 
 def sweep_chunks(config: SweepConfig, todo: np.ndarray) -> list[Chunk]:
-    """The chunks of the flat grid indices ``todo`` (``balanced_chunks`` within each grid row)."""
+    """The chunks of the flat grid indices ``todo`` (``balanced_chunks`` within each grid row),
+    the longest first: a chunk's longest run lasts its transient plus its kept periods at its
+    lowest omega, and starting those first keeps every core busy to the end."""
     n = len(config.omega)
+    omega = np.asarray(config.omega)
     chunks = []
     for row in range(len(config.values) if config.param else 1):
         row_todo = todo[(todo // n) == row] % n
-        for cols in balanced_chunks(np.asarray(config.omega)[row_todo], config.chunk):
+        for cols in balanced_chunks(omega[row_todo], config.chunk):
             chunks.append(Chunk(row if config.param else None, row_todo[cols]))
-    return chunks
+    longest = [config.run.transient + config.run.periods * period(omega[c.cols].min()) for c in chunks]
+    return [chunks[i] for i in np.argsort(longest, kind="stable")[::-1]]
 
 
 def _computed(config: SweepConfig, chunks: list[Chunk], bar, client):
