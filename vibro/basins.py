@@ -40,11 +40,11 @@ from vibro.sweep import (
     MAX_POINTS_WITHOUT_YES,
     ChunkResult,
     SweepConfig,
-    check_writable,
     checkpointed,
     chunk_result,
     in_processes,
     progress_bar,
+    resumable,
     store_chunk,
     write_npz,
 )
@@ -233,16 +233,7 @@ def run_basins(
     if total > MAX_POINTS_WITHOUT_YES and not yes:
         raise VibroError(f"basins: {total} runs is more than {MAX_POINTS_WITHOUT_YES}; pass --yes to run it")
     out = Path(out) if out is not None else None
-    if resume:
-        if out is None or not out.exists():
-            raise VibroError(f"resume: no basins file {str(out)!r} to resume")
-        result = load_basins(out)
-        if result.config.fingerprint() != config.fingerprint():
-            raise VibroError(f"resume: {str(out)!r} was made by a different basins configuration")
-    else:
-        result = _empty(config)
-    if out is not None:
-        check_writable(out)
+    result = resumable(config, out, resume=resume, load=load_basins, empty=_empty, kind="basins")
     tasks = [
         BasinTask(row, runs[i : i + config.sweep.chunk])
         for row in range(len(config.omega))

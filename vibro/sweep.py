@@ -448,16 +448,22 @@ def run_sweep(
 
 
 def starting_result(config: SweepConfig, out: Path | None, *, resume: bool) -> SweepResult:
-    """The results a sweep starts from: ``out``'s when resuming (it must be this configuration's),
-    else all pending; ``out`` must be writable."""
+    """The results a sweep starts from (``resumable``)."""
+    return resumable(config, out, resume=resume, load=load_sweep, empty=empty_result, kind="sweep")
+
+
+def resumable(config, out: Path | None, *, resume: bool, load: Callable, empty: Callable, kind: str):
+    """What a checkpointed job starts from: ``load(out)`` when resuming (it must have been made by
+    this configuration: the same ``fingerprint()``), else ``empty(config)``; ``out`` must be
+    writable. kind names the file in the errors ("sweep", "basins")."""
     if resume:
         if out is None or not out.exists():
-            raise VibroError(f"resume: no sweep file {str(out)!r} to resume")
-        result = load_sweep(out)
+            raise VibroError(f"resume: no {kind} file {str(out)!r} to resume")
+        result = load(out)
         if result.config.fingerprint() != config.fingerprint():
-            raise VibroError(f"resume: {str(out)!r} was made by a different sweep configuration")
+            raise VibroError(f"resume: {str(out)!r} was made by a different {kind} configuration")
     else:
-        result = empty_result(config)
+        result = empty(config)
     if out is not None:
         check_writable(out)
     return result
