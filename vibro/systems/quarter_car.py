@@ -103,7 +103,7 @@ class QuarterCar:
             spring = np.array([k, b, -k, -b, 0.0, 0.0, -k3 * p.clearance])
             g[0, 1] = 1.0
             g[1] = -spring / p.m1
-            g[1, 0] -= p.c1 / p.m1
+            g[1, 0] = (-p.c1 - p.c2 - k3) / p.m1  # the tyre and suspension forces summed, then / m1
             g[1, 4] = p.c1 * p.a / p.m1
             g[2, 3] = 1.0
             g[3] = spring / p.m2
