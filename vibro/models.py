@@ -123,13 +123,17 @@ def one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-def direct_solref(stiffness: float, inverse_mass: float, options: ModelOptions) -> tuple[float, float]:
-    """Direct-format solref (-stiffness, -damping) for a penalty spring ``stiffness`` N/m.
+def direct_solref(
+    stiffness: float, inverse_mass: float, options: ModelOptions, *, damping: float = 0.0
+) -> tuple[float, float]:
+    """Direct-format solref (-stiffness, -damping) for a penalty spring ``stiffness`` N/m and
+    damper ``damping`` N*s/m, plus the study's ``options.contact_damping`` (1/s).
 
     inverse_mass: A = J M^-1 J^T of the constraint, 1/kg (exact with ``diagexact``).
-    With the impedance at mjMINIMP the constraint force is then stiffness * penetration.
+    With the impedance at mjMINIMP the constraint force is then stiffness * penetration
+    + damping * its rate.
     """
-    return (-stiffness * inverse_mass, -options.contact_damping)
+    return (-stiffness * inverse_mass, -(damping * inverse_mass + options.contact_damping))
 
 
 def solver_params(options: ModelOptions, solref: tuple[float, float]) -> tuple[tuple, tuple]:

@@ -1,33 +1,44 @@
-"""The modelled systems, each a ``System`` (see ``vibro.systems.base``), and their registry."""
+"""The modelled systems: system files (``vibro.systems.description``) built into an
+``ImpactOscillator`` (``vibro.systems.oscillator``), the one ``System`` (``vibro.systems.base``).
 
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+``SYSTEM_FILES`` is the registry of the shipped systems, by name; ``--system`` also takes
+the path of any system file.
+"""
 
-from vibro.params import QuarterCarParams, VibroImpactParams
+from __future__ import annotations
+
+from pathlib import Path
+
+from vibro.errors import VibroError
 from vibro.systems.base import Surface, System
-from vibro.systems.quarter_car import QuarterCar
-from vibro.systems.vibro_impact import VibroImpact
+from vibro.systems.description import Parameters, SystemDescription, load_system_file
+from vibro.systems.oscillator import ImpactOscillator
 
-
-@dataclass(frozen=True)
-class SystemKind:
-    """A system as configurations name it.
-
-    system: its class (class attributes: ``state_labels``, ``mujoco_stepping``, ...).
-    params: its parameter class; ``params()`` holds the paper's values.
-    build: (params, obstacle_force) -> the System; only the vibro-impact system has a form other
-      than "offset".
-    """
-
-    system: type
-    params: type
-    build: Callable[[Any, str], System]
-
-
-SYSTEMS: dict[str, SystemKind] = {
-    VibroImpact.name: SystemKind(VibroImpact, VibroImpactParams, VibroImpact),
-    QuarterCar.name: SystemKind(QuarterCar, QuarterCarParams, lambda params, _force: QuarterCar(params)),
+_HERE = Path(__file__).resolve().parent
+SYSTEM_FILES: dict[str, Path] = {
+    "vibro-impact": _HERE / "vibro_impact.toml",
+    "quarter-car": _HERE / "quarter_car.toml",
 }
 
-__all__ = ["SYSTEMS", "QuarterCar", "Surface", "System", "SystemKind", "VibroImpact"]
+
+def load_system(name_or_path: str | Path) -> SystemDescription:
+    """A shipped system by name, or a system file by path."""
+    if str(name_or_path) in SYSTEM_FILES:
+        return load_system_file(SYSTEM_FILES[str(name_or_path)])
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        raise VibroError(
+            f"system: unknown {str(name_or_path)!r}; accepted: {', '.join(SYSTEM_FILES)}, or a system .toml file"
+        )
+    return load_system_file(path)
+
+
+__all__ = [
+    "SYSTEM_FILES",
+    "ImpactOscillator",
+    "Parameters",
+    "Surface",
+    "System",
+    "SystemDescription",
+    "load_system",
+]

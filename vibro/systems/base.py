@@ -1,10 +1,11 @@
 """What an engine needs to know about a system: the ``System`` protocol.
 
-A system is a 2-DOF mechanism with state s = (q1, q1', q2, q2') (SI units),
+A system is an N-DOF mechanism with state s = (q1, q1', ..., qN, qN') (SI units),
 harmonically forced at omega, and piecewise linear: switching surfaces
 n . s = offset split the state space into regions, each with its own linear
 vector field. The reference engine solves it exactly from ``generators``; the
-MuJoCo engine steps the MJCF model from ``build_model``.
+MuJoCo engine steps the MJCF model from ``build_model``. vibro's one implementation
+is ``vibro.systems.oscillator.ImpactOscillator``, built from a system file.
 """
 
 from __future__ import annotations
@@ -29,45 +30,53 @@ class Surface:
 
 
 class System(Protocol):
-    """A piecewise-linear, harmonically forced 2-DOF system, with its MJCF model."""
+    """A piecewise-linear, harmonically forced N-DOF system, with its MJCF model.
+
+    dim: the state dimension 2N; state_labels: (2N,) names; plotted: the state index the
+    bifurcation diagrams draw; coordinates: (N,) the masses' coordinate names.
+    """
 
     name: str
-    state_labels: tuple[str, str, str, str]
+    dim: int
+    coordinates: tuple[str, ...]
+    state_labels: tuple[str, ...]
+    plotted: int
     surfaces: tuple[Surface, ...]
     # MuJoCo's default (dt, coarse dt or None) for this system, s: the stepping its sweeps trust
     mujoco_stepping: tuple[float, float | None]
+    # (actuator, phase rad, power of omega): the control omega**power sin(wt + phase) of each
+    forcing: tuple[tuple[str, float, int], ...]
+    # base wavelength, m, for speeds v = omega L / (2 pi); None without one
+    wavelength: float | None
 
     def generators(self, omega: float) -> np.ndarray:
-        """(2**len(surfaces), 7, 7) generators G of z' = G z, z = (s, sin wt, cos wt, 1).
+        """(2**len(surfaces), dim + 3, dim + 3) generators G of z' = G z, z = (s, sin wt, cos wt, 1).
 
         Region r has bit j set when surface j's function is positive.
         """
         ...
 
     def impact_force(self, state: np.ndarray) -> np.ndarray:
-        """Force of the impact element (obstacle, bump stop) for states (..., 4), N, >= 0."""
+        """Total force of the stops for states (..., dim), N, >= 0 unless a stop is damped."""
         ...
 
     def build_model(self, options: ModelOptions, path: Path | str | None = None) -> mujoco.MjModel:
         """The MJCF model with this system's parameters and ``options`` written into it.
 
-        Its qpos and qvel are (q1, q2) and (q1', q2'); the actuators named in
-        ``forcing_actuators`` apply gear * sin(wt).
+        Its qpos and qvel are (q1, ..., qN) and (q1', ..., qN'); the actuators named in
+        ``forcing`` apply gear * omega**power * sin(wt + phase).
         """
         ...
-
-    @property
-    def forcing_actuators(self) -> tuple[str, ...]: ...
 
     def mujoco_impact_force(
         self, options: ModelOptions, step_start: np.ndarray, qfrc_constraint: np.ndarray
     ) -> np.ndarray:
-        """(m, s) impact force of s MuJoCo steps, from the states at their starts (m, s, 4) and
-        their qfrc_constraint (m, s, nv), which mj_step computes at the step's start."""
+        """(m, s) stop force of s MuJoCo steps, from the states at their starts (m, s, dim) and
+        their qfrc_constraint (m, s, N), which mj_step computes at the step's start."""
         ...
 
     def impact_gap(self, state: np.ndarray) -> np.ndarray:
-        """Distance to the impact surface for states (..., 4), m, < 0 in contact (inf: none).
+        """Distance to the nearest stop for states (..., dim), m, < 0 engaged (inf: none).
 
         The MuJoCo engine's impact-refined stepping integrates at its fine dt wherever it is small.
         """
@@ -79,20 +88,27 @@ class System(Protocol):
 
 
 def free_rate(system: System) -> float:
-    """The fastest rate of the impact-free (region 0) dynamics, max |eigenvalue|, 1/s."""
-    return float(np.abs(np.linalg.eigvals(system.generators(1.0)[0, :4, :4])).max())
+    """The fastest rate of the stop-free, compression-damped (region 0) dynamics, max |eigenvalue|, 1/s."""
+    return float(np.abs(np.linalg.eigvals(system.generators(1.0)[0, : system.dim, : system.dim])).max())
+
+
+def fastest_rate(system: System) -> float:
+    """The fastest rate of any region's dynamics, max |eigenvalue|, 1/s."""
+    g = system.generators(1.0)[:, : system.dim, : system.dim]
+    return float(np.abs(np.linalg.eigvals(g)).max())
 
 
 def state_scale(system: System) -> np.ndarray:
-    """(4,) typical magnitudes of (q1, q1', q2, q2'), m and m/s: tolerances scale with them.
+    """(dim,) typical magnitudes of (q1, q1', ..., qN, qN'), m and m/s: tolerances scale with them.
 
     The length is the largest static deflection under the forcing amplitudes (the paper's
     oscillator: 0.029 m, the quarter car: its road amplitude), or the largest switching
     offset if the system is unforced; velocities are that length times ``free_rate``.
     """
+    d = system.dim
     g = system.generators(1.0)[0]
-    static = np.linalg.lstsq(g[:4, :4], -g[:4, 4] - g[:4, 6], rcond=None)[0]
+    static = np.linalg.lstsq(g[:d, :d], -g[:d, d] - g[:d, d + 2], rcond=None)[0]
     length = float(np.abs(static[0::2]).max())
     if not length > 0:
         length = max((abs(s.offset) for s in system.surfaces), default=1.0) or 1.0
-    return np.array([length, length * free_rate(system)] * 2)
+    return np.array([length, length * free_rate(system)] * (d // 2))

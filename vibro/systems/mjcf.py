@@ -1,0 +1,254 @@
+"""The MuJoCo model of an ``ImpactOscillator``, built through MjSpec from the system file.
+
+- Each mass is a body on a world slide joint along the drawing axis; its joint carries the
+  springs and symmetric dampers to ground and base.
+- Springs and symmetric dampers between two masses are one fixed tendon per pair, d = x_a - x_b
+  oriented as the first element that joins them.
+- An asymmetric damper is two velocity actuators on that tendon, each limited to one sign of
+  force, one acting in extension (d' > 0), the other in compression.
+- The forcing: a motor per [[force]] (gear the amplitude) and, for springs and dampers to the
+  base, a motor with the base's force (gear stiffness * amplitude, damping * amplitude). The
+  engine sets their controls to omega**power * sin(wt + phase) (``forcing_actuators``).
+- A stop, by ``ModelOptions.obstacle``: a normal-only geom contact ("contact", "mujoco-default";
+  a sphere on the mass against a wall, or against a pad on the other mass), a joint or tendon
+  limit ("limit"), or a dead-band tendon spring ("spring"); solref is tuned to its stiffness.
+
+Sizes and distances are in the system's own length unit u = 10**round(log10(length scale)),
+so that the model looks and computes alike whatever the units; the paper's systems get
+u = 0.01 m, the layout of the hand-written models they replace.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from vibro.errors import VibroError
+from vibro.models import ModelOptions, add_deadband_spring, direct_solref, solver_params, write_obstacle
+from vibro.systems.base import state_scale
+from vibro.systems.description import BASE, GROUND
+
+PITCH, HEIGHT = 50, 30  # masses drawn PITCH u apart, HEIGHT u above the floor
+IMPACTOR_OFFSET, IMPACTOR_RADIUS = 9, 2  # the stop's sphere on its mass, u
+PAD_OFFSET, PAD_WIDTH, PAD_THICKNESS = 13, 4, 1  # a relative stop's pad on its mass (half sizes), u
+WALL_SIZE = (30, 30, 1)  # u
+FAR = 1e5  # u: the open end of a limit or a dead band
+FORCE_BOUND = 1e30  # N: the one-sided dampers' open end
+COLORS = ((0.2, 0.4, 0.8, 1), (0.85, 0.35, 0.2, 1), (0.3, 0.65, 0.3, 1), (0.6, 0.3, 0.7, 1))
+
+
+def length_unit(system) -> float:
+    """u = 10**round(log10(length scale)), m: the model's unit of size."""
+    return 10.0 ** round(math.log10(float(state_scale(system)[0])))
+
+
+def forcing_actuators(system) -> tuple[tuple[str, float, int], ...]:
+    """(actuator name, phase rad, power of omega) of the forcing motors, in model order."""
+    out = [(_force_name(i), system._value(f, "phase", 0.0), 0) for i, f in enumerate(system.description.forces)]
+    if system.description.base is not None:
+        _, phase = system._base_motion()
+        for name, _, order in _base_drives(system):
+            out.append((name, phase + (math.pi / 2 if order else 0.0), order))
+    return tuple(out)
+
+
+def required_names(system) -> dict[str, tuple[str, ...]]:
+    """What a user MJCF (``--model``) must name for this system's driver."""
+    return {"joint": system.coordinates, "actuator": tuple(a for a, _, _ in forcing_actuators(system))}
+
+
+def build_spec(system, options: ModelOptions) -> mujoco.MjSpec:
+    """The MjSpec of ``system`` with the stop variant and solver parameters of ``options``."""
+    u = length_unit(system)
+    axis = np.array((1.0, 0.0, 0.0) if system.description.axis == "x" else (0.0, 0.0, 1.0))
+    spec = mujoco.MjSpec()
+    spec.modelname = system.name
+    spec.compiler.degree = False
+    spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_DIAGEXACT)  # exact 1/m in solref tuning
+    masses = system.masses
+    bodies = []
+    for i, coordinate in enumerate(system.coordinates):
+        along = PITCH * u * i if system.description.axis == "x" else HEIGHT * u + PITCH * u * i
+        pos = along * axis + (HEIGHT * u * np.array((0.0, 0.0, 1.0)) if system.description.axis == "x" else 0)
+        body = spec.worldbody.add_body(name=coordinate, pos=pos.tolist())
+        body.mass = float(masses[i])
+        body.inertia = [float(masses[i]) * u * u] * 3
+        body.explicitinertial = True
+        joint = body.add_joint(name=coordinate, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis.tolist())
+        joint.springref = 0.0
+        half = 7 * u * (masses[i] / masses.max()) ** (1 / 3) + 3 * u
+        body.add_geom(
+            name=coordinate,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[half] * 3,
+            contype=0,
+            conaffinity=0,
+            density=0.0,
+            rgba=list(COLORS[i % len(COLORS)]),
+        )
+        bodies.append(body)
+    tendons = _links(spec, system)
+    for i, element in enumerate(system.description.forces):
+        _motor(spec, _force_name(i), element.get("on"), system._value(element, "amplitude"))
+    for name, (coordinate, gear), _ in _base_drives(system):
+        _motor(spec, name, coordinate, gear)
+    for k, (link, extension, compression) in enumerate(system.asymmetric_dampers):
+        tendon, orientation = tendons[_pair(system, link)]
+        ranges = ((-FORCE_BOUND, 0.0), (0.0, FORCE_BOUND))
+        if orientation < 0:  # the tendon measures -d: its extension is the damper's compression
+            ranges = ranges[::-1]
+        for label, kv, forcerange in (("extension", extension, ranges[0]), ("compression", compression, ranges[1])):
+            damper = spec.add_actuator(name=f"damper{k + 1}_{label}", target=tendon.name)
+            damper.trntype = mujoco.mjtTrn.mjTRN_TENDON
+            damper.set_to_velocity(kv=kv)
+            damper.gainprm[0], damper.biasprm[2] = kv, -kv
+            damper.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+            damper.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            damper.forcerange = list(forcerange)
+    limited_joints: set[int] = set()
+    for k, stop in enumerate(system.stops):
+        _stop(spec, system, options, k, stop, bodies, axis, u, limited_joints)
+    return spec
+
+
+def _force_name(i: int) -> str:
+    return f"force{i + 1}"
+
+
+def _base_drives(system):
+    """(actuator, (coordinate, gear N), order) of the base's springs (order 0) and dampers (1)."""
+    if system.description.base is None:
+        return []
+    amplitude, _ = system._base_motion()
+    out = []
+    for order, (table, key) in enumerate((("springs", "stiffness"), ("dampers", "damping"))):
+        for element in getattr(system.description, table):
+            link = system._link(element)
+            if link.base and element.get(key) is not None:
+                (i, sign), = link.ends
+                gear = -sign * link.base * system._value(element, key) * amplitude
+                name = f"base_{'damper' if order else 'spring'}_{system.coordinates[i]}"
+                out.append((name, (system.coordinates[i], gear), order))
+    return out
+
+
+def _motor(spec: mujoco.MjSpec, name: str, coordinate: str, gear: float) -> None:
+    motor = spec.add_actuator(name=name, target=coordinate)
+    motor.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    motor.set_to_motor()
+    motor.gear[0] = gear
+    motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def _pair(system, link) -> tuple[int, int]:
+    return tuple(sorted(i for i, _ in link.ends))
+
+
+def _links(spec: mujoco.MjSpec, system) -> dict[tuple[int, int], tuple[mujoco.MjsTendon, float]]:
+    """Write the springs and dampers: on the joints (to ground, base) or on one fixed tendon per pair
+    of masses. Returns pair -> (tendon, its orientation relative to d of the pair's first element)."""
+    tendons: dict[tuple[int, int], tuple[mujoco.MjsTendon, dict[int, float]]] = {}
+    for table, key, attribute in (("springs", "stiffness", "stiffness"), ("dampers", "damping", "damping")):
+        for element in getattr(system.description, table):
+            link = system._link(element)
+            if len(link.ends) == 1:
+                (i, _), = link.ends
+                if element.get(key) is not None:
+                    joint = spec.joint(system.coordinates[i])
+                    getattr(joint, attribute)[0] += system._value(element, key)
+                continue
+            pair = _pair(system, link)
+            if pair not in tendons:
+                first, second = (system.coordinates[j] for j in pair)
+                tendon = spec.add_tendon(name=f"{first}_{second}")
+                coefs = dict(link.ends)
+                for j in pair:
+                    tendon.wrap_joint(system.coordinates[j], coefs[j])
+                tendon.springlength = [0.0, 0.0]
+                tendons[pair] = (tendon, coefs)
+            if element.get(key) is not None:
+                getattr(tendons[pair][0], attribute)[0] += system._value(element, key)
+    return {pair: (tendon, _orientation(system, pair, coefs)) for pair, (tendon, coefs) in tendons.items()}
+
+
+def _orientation(system, pair, coefs) -> float:
+    """+1 when the pair's asymmetric damper (if any) measures d as the tendon does, else -1."""
+    for link, _, _ in system.asymmetric_dampers:
+        if _pair(system, link) == pair:
+            return 1.0 if dict(link.ends) == coefs else -1.0
+    return 1.0
+
+
+def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: float, limited: set) -> None:
+    """Write stop k as the variant ``options.obstacle`` asks for."""
+    inverse_mass = 0.0
+    for i, _ in stop.link.ends:
+        inverse_mass += 1.0 / system.masses[i]
+    solref = direct_solref(stop.stiffness, inverse_mass, options, damping=stop.damping)
+    name = stop.name
+    if options.obstacle == "spring":
+        if stop.damping:
+            raise VibroError(f"obstacle: {name} is damped; the 'spring' variant has no damping (use contact)")
+    along = int(np.argmax(axis))
+    single = stop.single
+    if single is not None:
+        sign = stop.link.ends[0][1]
+        body = bodies[single]
+        impactor = body.add_geom(
+            name=f"{name}_impactor",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[IMPACTOR_RADIUS * u, 0, 0],
+            pos=(sign * IMPACTOR_OFFSET * u * axis).tolist(),
+        )
+        # the wall's plane sits where the impactor's surface is when the mass is at the gap
+        contact = body.pos[along] + impactor.pos[along] + sign * impactor.size[0]
+        wall_body = spec.worldbody.add_body(name=f"{name}_wall", pos=list(body.pos))
+        wall_body.pos[along] = contact + sign * stop.gap
+        wall = wall_body.add_geom(
+            name=f"{name}_wall", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[s * u for s in WALL_SIZE]
+        )
+        wall.alt.type = mujoco.mjtOrientation.mjORIENTATION_ZAXIS
+        wall.alt.zaxis = (-sign * axis).tolist()
+        geoms = (impactor.name, wall.name)
+    else:
+        (a, _), (b, _) = sorted(stop.link.ends, key=lambda end: -end[1])  # d = x_a - x_b
+        size = [PAD_WIDTH * u] * 3
+        size[along] = PAD_THICKNESS * u
+        pad = bodies[a].add_geom(
+            name=f"{name}_pad", type=mujoco.mjtGeom.mjGEOM_BOX, size=size, pos=(PAD_OFFSET * u * axis).tolist()
+        )
+        pad_top = bodies[a].pos[along] + pad.pos[along] + pad.size[along]
+        bumper = bodies[b].add_geom(name=f"{name}_bumper", type=mujoco.mjtGeom.mjGEOM_SPHERE)
+        bumper.size = [IMPACTOR_RADIUS * u, 0, 0]
+        bumper.pos[along] = pad_top + stop.gap + bumper.size[0] - bodies[b].pos[along]
+        geoms = (pad.name, bumper.name)
+    write_obstacle(spec, geoms, options, solref)
+    for geom in geoms:  # each stop's pair collides only with itself
+        spec.geom(geom).contype = spec.geom(geom).conaffinity = (1 << k) if spec.geom(geom).contype else 0
+        spec.geom(geom).rgba = [0.6, 0.6, 0.6, 1]
+    far = FAR * u
+    coefs = {system.coordinates[i]: s for i, s in stop.link.ends}
+    if single is not None:
+        sign = stop.link.ends[0][1]
+        coefs = {system.coordinates[single]: 1.0}
+        free = (-far, stop.gap) if sign > 0 else (-stop.gap, far)
+    else:  # the tendon measures -d, engaged below -gap
+        coefs = {c: -s for c, s in coefs.items()}
+        coefs = {system.coordinates[i]: coefs[system.coordinates[i]] for i in sorted(i for i, _ in stop.link.ends)}
+        free = (-stop.gap, far)
+    if options.obstacle == "limit":
+        if single is not None and single not in limited:
+            limited.add(single)
+            target = spec.joint(system.coordinates[single])
+        else:
+            target = spec.add_tendon(name=f"{name}_limit")
+            for coordinate, coef in coefs.items():
+                target.wrap_joint(coordinate, coef)
+        target.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        target.range = list(free)
+        target.solref_limit, target.solimp_limit = solver_params(options, solref)
+        target.margin = 0.0
+    elif options.obstacle == "spring":
+        add_deadband_spring(spec, f"{name}_spring", coefs, stop.stiffness, free)

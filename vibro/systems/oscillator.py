@@ -1,0 +1,355 @@
+"""An N-DOF impact oscillator built from a system file: the one ``System`` of vibro.
+
+From a ``SystemDescription`` and its parameters it assembles, in the file's order,
+the linear force rows of every region (springs, dampers, engaged stops, forcing)
+that the exact engine solves, and the MuJoCo model (``vibro.systems.mjcf``) with the
+same elements. State s = (q1, q1', ..., qN, qN'), m and m/s; region bit j is set
+beyond switching surface j: first the asymmetric dampers (relative velocity > 0),
+then the stops (engaged).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from vibro.errors import VibroError
+from vibro.models import ModelOptions
+from vibro.params import OBSTACLE_FORCES
+from vibro.systems.base import Surface
+from vibro.systems.description import BASE, GROUND, Parameters, SystemDescription
+
+# runaway limits, in units of the state scale: far beyond any bounded orbit
+RUNAWAY = 1e4
+# MuJoCo's default stepping, in units of the fastest rate (1/s) of any region (module docstring
+# of ``vibro.engines.mujoco``): the fine step resolves a contact in ~180 steps, and RK4 at the
+# coarse step stays stable through a contact (|lambda| h < 2.8)
+FINE_STEP = 0.0175
+COARSE_STEP = 2.1
+# a stop this many times faster than the free flight is worth impact-refined stepping
+STIFF_STOP = 10.0
+
+
+@dataclass(frozen=True)
+class Link:
+    """A spring, damper or stop evaluated: d = sum sign * x over its ends.
+
+    ends: ((coordinate index, sign), ...) over masses; base: the base's sign in d (0: none).
+    """
+
+    ends: tuple[tuple[int, float], ...]
+    base: float = 0.0
+
+    def positions(self, n: int) -> np.ndarray:
+        """(n,) coefficients of d over the coordinates."""
+        out = np.zeros(n)
+        for i, sign in self.ends:
+            out[i] = sign
+        return out
+
+
+@dataclass(frozen=True)
+class Stop:
+    """An evaluated stop: engaged when d > gap (d signed so, whatever its side)."""
+
+    name: str
+    link: Link
+    gap: float
+    stiffness: float
+    damping: float
+
+    @property
+    def single(self) -> int | None:
+        """The coordinate index of a stop on one mass, None for a relative stop."""
+        return self.link.ends[0][0] if len(self.link.ends) == 1 else None
+
+
+@dataclass(frozen=True)
+class ImpactOscillator:
+    """A system file evaluated for ``params`` (its defaults when None), as a ``System``.
+
+    obstacle_force: "offset" (a stop pushes with stiffness (d - gap)) or "literal" (stiffness d,
+      as the seed prints its obstacle law; the exact engine only).
+    """
+
+    description: SystemDescription
+    params: Parameters | None = None
+    obstacle_force: str = "offset"
+    _values: dict = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.params is None:
+            object.__setattr__(self, "params", self.description.parameters)
+        if self.obstacle_force not in OBSTACLE_FORCES:
+            raise VibroError(
+                f"obstacle-force: unknown {self.obstacle_force!r}; accepted: {', '.join(OBSTACLE_FORCES)}"
+            )
+        object.__setattr__(self, "_values", self.description.evaluate(self.params))
+        free = self.generators(1.0)[0, : self.dim, : self.dim]
+        stiffness = free[1::2, 0::2]
+        if np.linalg.matrix_rank(stiffness, tol=1e-12 * np.abs(stiffness).max(initial=1.0)) < self.dof:
+            raise VibroError(
+                f"{self.description.source}: the free-flight stiffness matrix is singular: some mass has "
+                "no spring path to ground or base (a rigid-body mode)"
+            )
+
+    # -- what the file says ----------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.description.name
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        return self.description.coordinates
+
+    @property
+    def dof(self) -> int:
+        return len(self.description.masses)
+
+    @property
+    def dim(self) -> int:
+        """State dimension 2N."""
+        return 2 * self.dof
+
+    @property
+    def state_labels(self) -> tuple[str, ...]:
+        return tuple(label for c in self.coordinates for label in (c, c + "'"))
+
+    @property
+    def plotted(self) -> int:
+        """State index of the coordinate the diagrams draw."""
+        return 2 * self.coordinates.index(self.description.plotted)
+
+    @property
+    def masses(self) -> np.ndarray:
+        """(N,) kg."""
+        return np.array([self._value(m, "mass") for m in self.description.masses])
+
+    @property
+    def stops(self) -> tuple[Stop, ...]:
+        """The stops with a stiffness > 0 (a stop of stiffness 0 is off: no switching surface)."""
+        out = []
+        for i, element in enumerate(self.description.stops):
+            if self._value(element, "stiffness") == 0:
+                continue
+            link = self._link(element, stop=True)
+            if element.get("side", "positive") == "negative":
+                link = Link(tuple((c, -s) for c, s in link.ends))
+            out.append(
+                Stop(
+                    name=element.get("name") or f"stop{i + 1}",
+                    link=link,
+                    gap=self._value(element, "gap"),
+                    stiffness=self._value(element, "stiffness"),
+                    damping=self._value(element, "damping", 0.0),
+                )
+            )
+        return tuple(out)
+
+    @property
+    def asymmetric_dampers(self) -> tuple[tuple[Link, float, float], ...]:
+        """(link, extension, compression damping N*s/m) of each damper that switches with d'."""
+        out = []
+        for element in self.description.dampers:
+            if element.get("damping") is None:
+                link = self._link(element)
+                if link.base:
+                    raise VibroError(
+                        f"{self.description.source}: {element.where}: an asymmetric damper to the base is "
+                        "not supported (its switch would move with the base)"
+                    )
+                out.append((link, self._value(element, "extension"), self._value(element, "compression")))
+        return tuple(out)
+
+    @property
+    def wavelength(self) -> float | None:
+        """The base's wavelength, m (omega = 2 pi v / wavelength), None if it has none."""
+        base = self.description.base
+        return None if base is None or base.get("wavelength") is None else self._value(base, "wavelength")
+
+    @property
+    def surfaces(self) -> tuple[Surface, ...]:
+        """The asymmetric dampers' switches (d' = 0), then the stops (d = gap)."""
+        out = []
+        for link, _, _ in self.asymmetric_dampers:
+            normal = np.zeros(self.dim)
+            normal[1::2] = link.positions(self.dof)
+            out.append(Surface(tuple(normal), 0.0, "damper"))
+        for stop in self.stops:
+            normal = np.zeros(self.dim)
+            normal[0::2] = stop.link.positions(self.dof)
+            out.append(Surface(tuple(normal), stop.gap, stop.name))
+        return tuple(out)
+
+    # -- reference -------------------------------------------------------------------
+    def generators(self, omega: float) -> np.ndarray:
+        """(2**J, 2N+3, 2N+3) generators G of z' = G z, z = (s, sin wt, cos wt, 1), per region."""
+        n, d = self.dof, self.dim
+        dampers, stops = self.asymmetric_dampers, self.stops
+        out = np.zeros((2 ** (len(dampers) + len(stops)), d + 3, d + 3))
+        masses = self.masses
+        for region, g in enumerate(out):
+            rows = np.zeros((n, d + 3))  # force on each mass over z, N
+            for element in self.description.springs:
+                self._add(rows, self._link(element), self._value(element, "stiffness"), 0, omega)
+            switching = iter(range(len(dampers)))
+            for element in self.description.dampers:
+                if element.get("damping") is not None:
+                    self._add(rows, self._link(element), self._value(element, "damping"), 1, omega)
+                    continue
+                j = next(switching)
+                link, extension, compression = dampers[j]
+                self._add(rows, link, extension if region >> j & 1 else compression, 1, omega)
+            for j, stop in enumerate(stops):
+                if region >> (len(dampers) + j) & 1:
+                    self._add(rows, stop.link, stop.stiffness, 0, omega)
+                    if stop.damping:
+                        self._add(rows, stop.link, stop.damping, 1, omega)
+                    if self.obstacle_force == "offset":
+                        for i, sign in stop.link.ends:
+                            rows[i, d + 2] += sign * stop.stiffness * stop.gap
+            for element in self.description.forces:
+                i = self.coordinates.index(element.get("on"))
+                amplitude, phase = self._value(element, "amplitude"), self._value(element, "phase", 0.0)
+                rows[i, d] += amplitude * math.cos(phase)
+                rows[i, d + 1] += amplitude * math.sin(phase)
+            for i in range(n):
+                g[2 * i, 2 * i + 1] = 1.0
+                g[2 * i + 1] = rows[i] / masses[i]
+            g[d, d + 1], g[d + 1, d] = omega, -omega
+        return out
+
+    def _add(self, rows: np.ndarray, link: Link, coefficient: float, order: int, omega: float) -> None:
+        """Add the forces -coefficient * sign_e * d^(order) on each mass end e (order 0: a spring,
+        1: a damper) to rows (N, 2N+3); the base's motion enters the sin and cos columns."""
+        d = self.dim
+        for i, sign in link.ends:
+            for j, other in link.ends:
+                if sign == other:
+                    rows[i, 2 * j + order] -= coefficient
+                else:
+                    rows[i, 2 * j + order] += coefficient
+            if link.base:
+                # d holds base * y, y = A sin(wt + phi), y' = A w cos(wt + phi): on e, -sign k base y
+                amplitude, phase = self._base_motion()
+                pull = -sign * link.base * coefficient * amplitude
+                if order:
+                    rows[i, d] += pull * omega * -math.sin(phase)
+                    rows[i, d + 1] += pull * omega * math.cos(phase)
+                else:
+                    rows[i, d] += pull * math.cos(phase)
+                    rows[i, d + 1] += pull * math.sin(phase)
+
+    def _base_motion(self) -> tuple[float, float]:
+        base = self.description.base
+        return self._value(base, "amplitude"), self._value(base, "phase", 0.0)
+
+    def impact_force(self, state: np.ndarray) -> np.ndarray:
+        """Total force of the engaged stops (N) for states (..., 2N)."""
+        total = np.zeros(np.shape(state)[:-1])
+        for stop in self.stops:
+            d = self._distance(stop, state[..., 0::2])
+            law = stop.stiffness * (d - (stop.gap if self.obstacle_force == "offset" else 0.0))
+            if stop.damping:
+                law = law + stop.damping * self._distance(stop, state[..., 1::2])
+            total = total + np.where(d > stop.gap, law, 0.0)
+        return total
+
+    def impact_gap(self, state: np.ndarray) -> np.ndarray:
+        """Distance to the nearest stop, gap - d, m, for states (..., 2N) (< 0 engaged; inf: none)."""
+        gap = np.full(np.shape(state)[:-1], np.inf)
+        for stop in self.stops:
+            gap = np.minimum(gap, stop.gap - self._distance(stop, state[..., 0::2]))
+        return gap
+
+    def runaway_limits(self) -> tuple[float, float]:
+        from vibro.systems.base import state_scale
+
+        scale = state_scale(self)
+        return RUNAWAY * float(scale[0]), RUNAWAY * float(scale[1])
+
+    @staticmethod
+    def _distance(stop: Stop, positions: np.ndarray) -> np.ndarray:
+        """d of a stop for positions (..., N)."""
+        (i, sign), *rest = stop.link.ends
+        d = positions[..., i] if sign > 0 else -positions[..., i]
+        for j, other in rest:
+            d = d + positions[..., j] if other > 0 else d - positions[..., j]
+        return d
+
+    # -- MuJoCo ----------------------------------------------------------------------
+    @property
+    def mujoco_stepping(self) -> tuple[float, float | None]:
+        """MuJoCo's default (dt, coarse dt or None), s: the [mujoco] table's, else from the rates.
+
+        Without the table: impact-refined stepping (a coarse dt) when a stop is STIFF_STOP times
+        faster than free flight. With it: its dt, and its coarse_dt if it gives one (else none).
+        """
+        from vibro.systems.base import fastest_rate, free_rate
+
+        table = self.description.mujoco
+        fastest = fastest_rate(self)
+        fine = FINE_STEP / fastest
+        if table is not None:
+            coarse = self._value(table, "coarse_dt") if table.get("coarse_dt") is not None else None
+            return self._value(table, "dt", fine), coarse
+        return fine, (COARSE_STEP / fastest if fastest > STIFF_STOP * free_rate(self) else None)
+
+    @property
+    def forcing(self) -> tuple[tuple[str, float, int], ...]:
+        """(actuator, phase rad, power of omega) of each forcing actuator: its control is
+        omega**power * sin(wt + phase), its gear the amplitude (``vibro.systems.mjcf``)."""
+        from vibro.systems.mjcf import forcing_actuators
+
+        return forcing_actuators(self)
+
+    def build_model(self, options: ModelOptions, path: Path | str | None = None) -> mujoco.MjModel:
+        """The MuJoCo model of this system (``vibro.systems.mjcf``), or the MJCF file at ``path``
+        (one ``vibro model`` wrote) with only ``options`` written into it."""
+        from vibro.models import compile_spec, load_spec
+        from vibro.systems.mjcf import build_spec, required_names
+
+        if self.obstacle_force != "offset":
+            raise VibroError(
+                "obstacle-force: MuJoCo's stops push with stiffness (d - gap); 'literal' needs --engine reference"
+            )
+        spec = build_spec(self, options) if path is None else load_spec(path, required_names(self))
+        return compile_spec(spec, options)
+
+    def mujoco_impact_force(
+        self, options: ModelOptions, step_start: np.ndarray, qfrc_constraint: np.ndarray
+    ) -> np.ndarray:
+        """(m, s) total stop force of s MuJoCo steps from their starting states (m, s, 2N) and
+        qfrc_constraint (m, s, N): the constraint force resolved onto the stops' directions."""
+        if options.obstacle == "spring":  # the tendon springs' own law, at the step's start
+            return self.impact_force(step_start)
+        directions = np.stack([stop.link.positions(self.dof) for stop in self.stops], axis=1)  # (N, J)
+        if directions.shape[1] == 1:
+            direction = directions[:, 0]
+            return -(qfrc_constraint @ direction) / (direction @ direction)
+        return -(qfrc_constraint @ np.linalg.pinv(directions).T).sum(axis=-1)
+
+    # -- evaluation ------------------------------------------------------------------
+    def _value(self, element, key: str, default: float | None = None) -> float:
+        value = self._values.get((element.where, key))
+        if value is None:
+            if default is None:
+                raise KeyError(f"{element.where}.{key}")
+            return default
+        return value
+
+    def _link(self, element, *, stop: bool = False) -> Link:
+        if element.get("on") is not None:
+            return Link(((self.coordinates.index(element.get("on")), 1.0),))
+        first, second = element.get("between")
+        ends, base = [], 0.0
+        for name, sign in ((first, 1.0), (second, -1.0)):
+            if name == BASE:
+                base = sign
+            elif name != GROUND:
+                ends.append((self.coordinates.index(name), sign))
+        return Link(tuple(ends), base)
