@@ -17,14 +17,12 @@ import time
 from pathlib import Path
 
 from vibro import cli_basins, cli_compare, cli_continue, cli_map, cli_sweep
-from vibro.cli_args import integer, number, parameter_names, state
+from vibro.cli_args import add_system_args, integer, number, state, system_params
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
-from vibro.params import OBSTACLE_FORCES, make_params, parse_overrides
 from vibro.simulate import DEFAULT_TRANSIENT, LYAPUNOV_METHODS, RunConfig, save_run, simulate
-from vibro.systems import SYSTEMS
-from vibro.systems.quarter_car import speed_to_omega
+from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 
 DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE with --lyapunov
 
@@ -45,25 +43,19 @@ def _add_obstacle_args(parser: argparse.ArgumentParser) -> None:
         "--obstacle-force",
         default="offset",
         choices=OBSTACLE_FORCES,
-        help="reference obstacle force: c3 (x2 - B) or c3 x2 (default: offset)",
+        help="reference stop force: stiffness (d - gap) or stiffness d (default: offset)",
     )
 
 
 def _add_state_args(parser: argparse.ArgumentParser) -> None:
-    """--initial-state and --param, shared by simulate and replay."""
+    """--system, --param and --initial-state, shared by simulate and replay."""
+    add_system_args(parser)
     parser.add_argument(
         "--initial-state",
         type=state,
-        default=(0.0, 0.0, 0.0, 0.0),
-        metavar="X1,V1,X2,V2",
-        help="state at t = 0 of every engine run (default: at rest)",
-    )
-    parser.add_argument(
-        "--param",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help=f"override a physical parameter (SI units), repeatable: {parameter_names()}",
+        default=None,
+        metavar="Q1,V1,...,QN,VN",
+        help="state at t = 0 of every engine run, m and m/s (default: at rest)",
     )
 
 
@@ -72,13 +64,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sim = sub.add_parser("simulate", help="one run at one excitation frequency")
-    sim.add_argument("--system", default="vibro-impact", choices=tuple(SYSTEMS))
     sim.add_argument("--engine", default="mujoco", choices=ENGINES, help="default: mujoco")
     _add_obstacle_args(sim)
     drive = sim.add_mutually_exclusive_group(required=True)
     drive.add_argument("--omega", type=number, help="excitation frequency, rad/s")
     drive.add_argument(
-        "--speed", type=number, help="quarter car: vehicle speed v, m/s (omega = 2 pi v / L, L a --param)"
+        "--speed", type=number, help="a system with a base wavelength L: speed v, m/s (omega = 2 pi v / L)"
     )
     sim.add_argument(
         "--transient",
@@ -117,7 +108,11 @@ def build_parser() -> argparse.ArgumentParser:
         + ", ".join(f"{k.lyapunov_method} for {k.name}" for k in ENGINE_KINDS.values()),
     )
     _add_state_args(sim)
-    sim.add_argument("--model", type=Path, help="an MJCF file to use instead of the bundled one")
+    sim.add_argument(
+        "--model",
+        type=Path,
+        help="an MJCF file (as `vibro model` writes) to step instead of the generated one",
+    )
     sim.add_argument("--out", type=Path, help="save trajectory, section points and config (.npz)")
     sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     sim.add_argument("--rrd", type=Path, help="also write the run for the Rerun viewer (.rrd)")
@@ -133,16 +128,18 @@ def build_parser() -> argparse.ArgumentParser:
 def run_simulate(args: argparse.Namespace) -> int:
     if args.out is not None:
         _check_writable(args.out, "out")
-    params_type = SYSTEMS[args.system].params
-    params = make_params(parse_overrides(args.param, params_type), params_type)
+    system, description, params = system_params(args)
+    probe = RunConfig(system=system, engine="reference", description=description, params=params)
     omega = args.omega
     if args.speed is not None:
-        if args.system != "quarter-car":
-            raise VibroError(f"speed: only for --system quarter-car; {args.system} takes --omega")
-        omega = speed_to_omega(args.speed, params.L)
-    dt, coarse_dt = cli_sweep.stepping(args.system, args.dt, args.coarse_dt)
+        wavelength = probe.make_system().wavelength
+        if wavelength is None:
+            raise VibroError(f"speed: {system} has no base wavelength; give --omega")
+        omega = speed_to_omega(args.speed, wavelength)
+    dt, coarse_dt = cli_sweep.stepping(probe.make_system(), args.dt, args.coarse_dt)
     config = RunConfig(
-        system=args.system,
+        system=system,
+        description=description,
         engine=args.engine,
         omega=omega,
         params=params,
@@ -187,7 +184,7 @@ def _print_summary(result, summary: dict) -> None:
     k = result.period
     kind = f"period-{k}" if k else "no period found (chaotic or quasi-periodic?)"
     print(f"section points: {len(result.poincare)} kept after {c.transient:g} s; {kind}")
-    labels = SYSTEMS[c.system].system.state_labels
+    labels = c.make_system().state_labels
     for p in result.poincare[-min(5, len(result.poincare)) :]:
         print("  " + " ".join(f"{label}={value:+.8f}" for label, value in zip(labels, p, strict=True)))
     if result.lle is not None:
@@ -255,9 +252,11 @@ def run_replay(args: argparse.Namespace) -> int:
     spawn = args.spawn or args.rrd is None
     if args.out is not None and (args.out.exists() and not args.out.is_dir() or not args.out.parent.is_dir()):
         raise VibroError(f"out: cannot save in {str(args.out)!r}: not a directory, nor one to create")
-    params = make_params(parse_overrides(args.param))
+    system, description, params = system_params(args)
     configs = {
         engine: RunConfig(
+            system=system,
+            description=description,
             engine=engine,
             omega=args.omega,
             params=params,

@@ -1,11 +1,11 @@
-"""Argument types shared by the ``vibro`` subcommands: each rejects bad text in one line."""
+"""Argument types and options shared by the ``vibro`` subcommands: each rejects bad text in one line."""
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
-from vibro.systems import SYSTEMS
+from vibro.params import make_params, parse_overrides
+from vibro.systems import SYSTEM_FILES, Parameters, SystemDescription, load_system
 
 
 def number(text: str) -> float:
@@ -25,19 +25,44 @@ def integer(text: str) -> int:
 
 
 def state(text: str) -> tuple[float, ...]:
-    """A state x1,x1',x2,x2' (m, m/s)."""
+    """A state q1,q1',...,qN,qN' (m, m/s); its length is checked against the system."""
     try:
         return tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected x1,x1',x2,x2', got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected numbers q1,q1',...,qN,qN', got {text!r}") from None
 
 
 def parameter_names(system: str | None = None) -> str:
-    """The --param names, from the parameter dataclasses: "m1 m2 ..." of one system, or of each
+    """The --param names from the system files: "m1 m2 ..." of one system, or of each shipped one
     ("vibro-impact: m1 m2 ...; quarter-car: ...")."""
-    names = {
-        name: " ".join(f.name for f in dataclasses.fields(kind.params)) for name, kind in SYSTEMS.items()
-    }
     if system is not None:
-        return names[system]
-    return "; ".join(f"{name}: {text}" for name, text in names.items())
+        return " ".join(load_system(system).parameters.names)
+    return "; ".join(f"{name}: {parameter_names(name)}" for name in SYSTEM_FILES)
+
+
+def add_system_args(parser: argparse.ArgumentParser, *, system: bool = True) -> None:
+    """--system NAME|FILE (unless ``system`` is False: the command studies one system) and --param."""
+    if system:
+        parser.add_argument(
+            "--system",
+            default=None,
+            metavar="NAME|FILE",
+            help=f"a shipped system ({', '.join(SYSTEM_FILES)}) or a system .toml file (default: vibro-impact)",
+        )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help=f"override a parameter of the system (SI units), repeatable; {parameter_names()}",
+    )
+
+
+def system_params(
+    args: argparse.Namespace, default: str = "vibro-impact"
+) -> tuple[str, SystemDescription, Parameters]:
+    """(--system, its description, its parameters with --param applied)."""
+    name = getattr(args, "system", None) or default
+    description = load_system(name)
+    params = make_params(parse_overrides(args.param, description.parameters), description.parameters)
+    return name, description, params

@@ -7,12 +7,11 @@ import sys
 from pathlib import Path
 
 from vibro.basins import CHUNK, STATE_NAMES, STEPPING, BasinConfig, BasinResult, run_basins
-from vibro.cli_args import integer, number
+from vibro.cli_args import integer, number, system_params
 from vibro.cli_map import VIEWER_FORMATS, check_figure_path
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import OBSTACLES, ModelOptions
-from vibro.params import make_params, parse_overrides
 from vibro.poincare import PERIOD_RTOL
 from vibro.simulate import DEFAULT_TRANSIENT, RunConfig
 from vibro.sweep import EXTEND, SweepConfig, parse_range
@@ -79,7 +78,11 @@ def add_parsers(sub) -> None:
         help=f"undecided runs go on to this many times --periods (default: {EXTEND})",
     )
     bs.add_argument(
-        "--param", action="append", default=[], metavar="NAME=VALUE", help="a fixed physical parameter"
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a fixed parameter of the seed's oscillator (SI units)",
     )
     bs.add_argument("--chunk", type=integer, default=CHUNK, help=f"runs per batch (default: {CHUNK})")
     bs.add_argument("--threads", type=integer, default=0, help="cores, worker processes (default: 0, all)")
@@ -138,9 +141,12 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
         if name in swept:
             raise VibroError(f"state: {name} is also a grid or box component")
     mujoco = ENGINE_KINDS[args.engine].mujoco_model
+    system, description, params = system_params(args)
     run = RunConfig(
+        system=system,
+        description=description,
         engine=args.engine,
-        params=make_params(parse_overrides(args.param)),
+        params=params,
         model=ModelOptions(obstacle=args.obstacle, timestep=args.dt),
         coarse_dt=args.coarse_dt if mujoco else None,
         transient=args.transient,

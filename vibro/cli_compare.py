@@ -59,7 +59,7 @@ def add_parsers(sub) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help=f"override a physical parameter (SI units), repeatable: {parameter_names('vibro-impact')}",
+        help=f"override a parameter of the seed's oscillator (SI units), repeatable: {parameter_names(compare.SYSTEM)}",
     )
 
 
@@ -79,7 +79,8 @@ def run_compare(args: argparse.Namespace) -> int:
         raise VibroError(f"out: cannot write into {str(args.out)!r}: not a directory, nor one to create")
     if args.rrd is not None and not args.rrd.expanduser().resolve().parent.is_dir():
         raise VibroError(f"rrd: cannot write {str(args.rrd)!r}: its directory does not exist")
-    params = make_params(parse_overrides(args.param))
+    defaults = compare.paper_params()
+    params = make_params(parse_overrides(args.param, defaults), defaults)
     rows, runs = compare.compare(
         omegas,
         chosen,

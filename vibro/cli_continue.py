@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.cli_args import integer, number, state
+from vibro.cli_args import add_system_args, integer, number, state, system_params
 from vibro.errors import VibroError
 
 
@@ -36,7 +36,7 @@ def add_parsers(sub) -> None:
         help="follow period-doubled branches up to this period (default: 4)",
     )
     co.add_argument("--max-step", type=number, default=0.05, help="longest arclength step (default: 0.05)")
-    co.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
+    add_system_args(co)
     co.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory (created)")
 
 
@@ -52,14 +52,14 @@ def _bounds(text: str) -> tuple[float, float]:
 
 
 def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
-    """(sweep, params, obstacle_force, omega, state) of the sweep's first period-k point in bounds."""
+    """(sweep, description, params, obstacle_force, omega, state) of the sweep's first period-k point in bounds."""
     from vibro.sweep import load_sweep
 
     if not path.is_file():
         raise VibroError(f"from-sweep: no sweep file {str(path)!r}")
     sweep = load_sweep(path)
-    if sweep.config.param is not None or sweep.config.run.system != "vibro-impact":
-        raise VibroError(f"from-sweep: {str(path)!r} is not a 1-D sweep of the vibro-impact system")
+    if sweep.config.param is not None:
+        raise VibroError(f"from-sweep: {str(path)!r} is not a 1-D sweep over omega")
     omega = sweep.omega
     ok = sweep.ok & (sweep.period == k) & (omega >= bounds[0]) & (omega <= bounds[1])
     if not ok.any():
@@ -67,12 +67,11 @@ def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
     i = int(np.flatnonzero(ok)[0])
     run = sweep.config.run
     state = sweep.poincare[i, sweep.count[i] - 1]
-    return sweep, run.params, run.obstacle_force, float(omega[i]), state
+    return sweep, run.description, run.params, run.obstacle_force, float(omega[i]), state
 
 
 def run_continue(args: argparse.Namespace) -> int:
     from vibro.continuation import Family, continue_orbits, save_continuation
-    from vibro.params import make_params, parse_overrides
     from vibro.plots.orbits import plot_branches, plot_multipliers
     from vibro.simulate import DEFAULT_TRANSIENT
 
@@ -89,22 +88,27 @@ def run_continue(args: argparse.Namespace) -> int:
     if args.from_sweep is not None:
         if args.state is not None or args.param:
             raise VibroError("from-sweep: the sweep sets the state and the parameters; drop --state, --param")
-        sweep, params, force, omega, state = _start_from_sweep(args.from_sweep, bounds, args.period)
+        if args.system is not None:
+            raise VibroError("from-sweep: the sweep names its system; drop --system")
+        sweep, description, params, force, omega, state = _start_from_sweep(
+            args.from_sweep, bounds, args.period
+        )
     else:
         omega, force = args.omega, "offset"
         if not (math.isfinite(omega) and bounds[0] <= omega <= bounds[1]):
             raise VibroError(f"omega: must be inside --omega-range, got {omega:g}")
-        params = make_params(parse_overrides(args.param))
-        if args.state is not None and len(args.state) != 4:
-            raise VibroError(f"state: expected x1,x1',x2,x2', got {len(args.state)} values")
+        _, description, params = system_params(args)
+        dim = 2 * len(description.masses)
+        if args.state is not None and len(args.state) != dim:
+            raise VibroError(f"state: expected {dim} numbers q1,q1',...,qN,qN', got {len(args.state)} values")
         state = args.state
-    family = Family(params=params, obstacle_force=force)
+    family = Family(description=description, params=params, obstacle_force=force)
     if state is None:
         from vibro.poincare import first_section
 
         engine = family.engine(omega)
         q = first_section(engine.omega, DEFAULT_TRANSIENT)
-        state = engine.advance(np.zeros((1, 4)), np.zeros(1, dtype=np.int64), q).last[0]
+        state = engine.advance(np.zeros((1, engine.system.dim)), np.zeros(1, dtype=np.int64), q).last[0]
     result = continue_orbits(
         family,
         np.asarray(state, dtype=float),

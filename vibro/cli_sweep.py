@@ -7,7 +7,6 @@ overrides the defaults below.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
@@ -20,10 +19,10 @@ from vibro.config_file import load_config, range_text
 from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
-from vibro.params import OBSTACLE_FORCES
 from vibro.simulate import DEFAULT_TRANSIENT, RunConfig
 from vibro.sweep import EARLY_STOP_RTOL, EXTEND, SweepConfig, parse_range, run_sweep
-from vibro.systems import SYSTEMS
+from vibro.systems import SYSTEM_FILES, System, load_system
+from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 
 # sweep defaults; coarse_dt "auto" = impact-refined stepping for MuJoCo vibro-impact sweeps
 DEFAULTS: dict[str, Any] = {
@@ -45,7 +44,7 @@ DEFAULTS: dict[str, Any] = {
     "follow": None,
     "chunk": 64,
     "threads": 0,
-    "initial_state": [0.0, 0.0, 0.0, 0.0],
+    "initial_state": None,  # at rest
     "out": "sweep.npz",
 }
 
@@ -54,7 +53,11 @@ def add_parsers(sub) -> None:
     """Register ``sweep`` and ``figures`` on the ``vibro`` subparsers."""
     sw = sub.add_parser("sweep", help="bifurcation diagram and LLE over omega (and one more parameter)")
     sw.add_argument("--config", type=Path, help="a TOML file with the same keys (see vibro.config_file)")
-    sw.add_argument("--system", choices=tuple(SYSTEMS), help=f"default: {DEFAULTS['system']}")
+    sw.add_argument(
+        "--system",
+        metavar="NAME|FILE",
+        help=f"a shipped system ({', '.join(SYSTEM_FILES)}) or a system .toml file (default: {DEFAULTS['system']})",
+    )
     sw.add_argument("--engine", choices=ENGINES, help="default: mujoco")
     sw.add_argument("--obstacle", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)")
     sw.add_argument(
@@ -143,10 +146,10 @@ def add_stepping_args(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def stepping(system: str, dt: Any, coarse: Any) -> tuple[float, float | None]:
+def stepping(system: System, dt: Any, coarse: Any) -> tuple[float, float | None]:
     """(dt, coarse dt) from option values, "auto" or None taking the system's ``mujoco_stepping``
     (no coarse step if dt is not finer than the system's)."""
-    default_dt, default_coarse = SYSTEMS[system].system.mujoco_stepping
+    default_dt, default_coarse = system.mujoco_stepping
     dt = default_dt if dt in (None, "auto") else _float(str(dt), "dt")
     if coarse in (None, "auto"):  # the system's, where it is a coarser step than dt
         coarse = default_coarse if default_coarse is not None and default_coarse > dt else None
@@ -177,11 +180,12 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
             raise VibroError(f"--param {item!r}: expected name=value or name=start:stop:step")
         params[name.strip()] = text
 
-    system = merged["system"]
-    if system not in SYSTEMS:
-        raise VibroError(f"system: unknown {system!r}; accepted: {', '.join(SYSTEMS)}")
-    params_type = SYSTEMS[system].params
-    names = [f.name for f in dataclasses.fields(params_type)]
+    system = str(merged["system"])
+    if args.config is not None and system not in SYSTEM_FILES and not Path(system).is_absolute():
+        beside = args.config.parent / system  # a system file named in a sweep file: beside it
+        system = str(beside) if beside.exists() else system
+    description = load_system(system)
+    names = description.parameters.names
     fixed, axis = {}, None
     for name, value in params.items():
         if name not in names:
@@ -193,30 +197,35 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
             axis = (name, tuple(parse_range(text, name=f"param {name}")))
         else:
             fixed[name] = _float(text, f"param {name}")
-    base = params_type(**fixed)
+    base = description.parameters.replace(**fixed)
+    probe = RunConfig(system=system, engine="reference", description=description, params=base)
 
     if "omega" in merged:
         omega = parse_range(range_text(merged["omega"]), name="omega")
     elif "speed" in merged:
-        if system != "quarter-car":
-            raise VibroError("speed: only the quarter-car system is driven by a vehicle speed; use --omega")
-        from vibro.systems.quarter_car import speed_to_omega
-
+        wavelength = probe.make_system().wavelength
+        if wavelength is None:
+            raise VibroError(
+                f"speed: {system} has no base wavelength to turn a speed into omega; use --omega"
+            )
         speed = parse_range(range_text(merged["speed"]), name="speed")
         if not (speed > 0).all():
             raise VibroError("speed: every value must be > 0 m/s")
-        omega = speed_to_omega(speed, base.L)
+        omega = speed_to_omega(speed, wavelength)
     else:
-        raise VibroError("omega: give --omega start:stop:step (or --speed for the quarter car)")
+        raise VibroError(
+            "omega: give --omega start:stop:step (or --speed for a system with a base wavelength)"
+        )
 
     if merged["follow"] not in (None, "up", "down", "both"):
         raise VibroError(f"follow: {merged['follow']!r}; accepted: up, down, both")
-    dt, coarse = stepping(system, merged["dt"], merged["coarse_dt"])
-    state = merged["initial_state"]
+    dt, coarse = stepping(probe.make_system(), merged["dt"], merged["coarse_dt"])
+    state = merged["initial_state"] or (0.0,) * probe.dim
     if not (isinstance(state, (list, tuple)) and all(isinstance(v, (int, float)) for v in state)):
-        raise VibroError(f"initial-state: expected 4 numbers, got {state!r}")
+        raise VibroError(f"initial-state: expected {probe.dim} numbers, got {state!r}")
     run = RunConfig(
         system=system,
+        description=description,
         engine=merged["engine"],
         omega=1.0,  # unused: the sweep's frequencies are SweepConfig.omega
         params=base,

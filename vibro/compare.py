@@ -36,16 +36,25 @@ from vibro.analysis import category, classify
 from vibro.engines import ENGINE_KINDS, MujocoEngine, ReferenceEngine
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
-from vibro.params import VibroImpactParams
 from vibro.poincare import stroboscopic
 from vibro.simulate import DEFAULT_TRANSIENT, RunConfig, RunResult, make_engine, simulate
 from vibro.sweep import SweepResult
-from vibro.systems import VibroImpact
+from vibro.systems import ImpactOscillator, Parameters, load_system
 
 DEFAULT_DT = 1e-4  # s, MuJoCo timestep of the comparison
 REFERENCE = "reference"  # the variant the others are measured against: the exact penalty spring
 REFERENCE_SAMPLE_DT = 2e-4  # s: the reference costs per sample; Hermite error in x2' ~ (700 rad/s h)^3 / 24
 STANDARD_SOLREFS = ((0.005, 1.0), (0.002, 1.0), (0.005, 0.2), (0.02, 0.2))  # (timeconst s, dampratio)
+SYSTEM = "vibro-impact"  # the study's system: the seed's oscillator
+
+
+def paper_params() -> Parameters:
+    """The seed oscillator's parameters (its system file's)."""
+    return load_system(SYSTEM).parameters
+
+
+def _oscillator(params: Parameters | None) -> ImpactOscillator:
+    return ImpactOscillator(load_system(SYSTEM), params)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,9 +70,10 @@ class Variant:
     model: ModelOptions = dataclasses.field(default_factory=ModelOptions)
     obstacle_force: str = "offset"
 
-    def config(self, omega: float, params: VibroImpactParams, **run: float) -> RunConfig:
+    def config(self, omega: float, params: Parameters, **run: float) -> RunConfig:
         """The ``RunConfig`` of this variant at omega (rad/s); run: other RunConfig fields."""
         return RunConfig(
+            system=SYSTEM,
             engine=self.engine,
             omega=omega,
             params=params,
@@ -222,7 +232,7 @@ class EnergyBalance:
 
 
 def energy_balance(
-    params: VibroImpactParams, omega: float, t: np.ndarray, state: np.ndarray, samples_per_period: int
+    params: Parameters, omega: float, t: np.ndarray, state: np.ndarray, samples_per_period: int
 ) -> EnergyBalance:
     """Energy flows over the periods between section points of an evenly sampled trajectory.
 
@@ -232,10 +242,11 @@ def energy_balance(
     """
     p = params
     x1, v1, x2, v2 = state.T
-    energy = 0.5 * (p.m1 * v1**2 + p.m2 * v2**2 + p.c1 * x1**2 + p.c2 * (x1 - x2) ** 2)
-    energy = energy + 0.5 * p.c3 * np.clip(x2 - p.B, 0, None) ** 2
-    power = np.sin(omega * t) * (p.a1 * v1 + p.a2 * v2)
-    loss = p.b1 * v1**2 + p.b2 * (v1 - v2) ** 2
+    c3 = _oscillator(params).stops[0].stiffness
+    energy = 0.5 * (p["m1"] * v1**2 + p["m2"] * v2**2 + p["c1"] * x1**2 + p["c2"] * (x1 - x2) ** 2)
+    energy = energy + 0.5 * c3 * np.clip(x2 - p["B"], 0, None) ** 2
+    power = np.sin(omega * t) * (p["a1"] * v1 + p["a2"] * v2)
+    loss = p["b1"] * v1**2 + p["b2"] * (v1 - v2) ** 2
     ends = np.arange(samples_per_period - 1, len(t), samples_per_period)
     work, dissipated, change = [], [], []
     for a, b in zip(ends[:-1], ends[1:], strict=True):
@@ -292,7 +303,7 @@ def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
     if result.failed:
         hits, balance = Impacts(*([np.zeros(0)] * 6)), EnergyBalance(*([np.zeros(0)] * 3))
     else:
-        hits = impacts(result.t, result.trajectory, result.force, params.B)
+        hits = impacts(result.t, result.trajectory, result.force, params["B"])
         spp = len(result.t) // len(result.poincare)
         balance = energy_balance(params, c.omega, result.t, result.trajectory, spp)
     ref_ok = reference is not None and not reference.failed and not result.failed
@@ -328,7 +339,7 @@ def compare(
     omegas: Sequence[float],
     chosen: Mapping[str, Variant],
     *,
-    params: VibroImpactParams | None = None,
+    params: Parameters | None = None,
     transient: float = DEFAULT_TRANSIENT,
     periods: int = 5,
     lyapunov_time: float = 100.0,
@@ -342,7 +353,7 @@ def compare(
     runs whether chosen or not (the differences need it). on_run(row) is called after
     each run. Returns the rows and the runs, by omega then variant name.
     """
-    params = params or VibroImpactParams()
+    params = params or paper_params()
     everything = {REFERENCE: variants()[REFERENCE], **chosen}
     rows, runs = [], {}
     for omega in omegas:
@@ -374,7 +385,7 @@ SINGLE_IMPACT_TIME = 0.25  # s, simulated: 5 ms of approach, the contact (up to 
 
 
 def single_impact(
-    variant: Variant, *, speed: float = 1.0, gap: float = 0.005, params: VibroImpactParams | None = None
+    variant: Variant, *, speed: float = 1.0, gap: float = 0.005, params: Parameters | None = None
 ) -> tuple[Impacts, np.ndarray, np.ndarray, np.ndarray]:
     """m2 alone (c2 = 1e-9 N/m, no forcing) starts ``gap`` m from the wall at ``speed`` m/s.
 
@@ -383,20 +394,20 @@ def single_impact(
     m2 is free outside the contact, so v_in and v_out are the sampled velocities at
     the start and the end, exact whatever the sample spacing.
     """
-    p = (params or VibroImpactParams()).replace(c2=1e-9, a1=0.0, a2=0.0)
+    p = (params or paper_params()).replace(c2=1e-9, a1=0.0, a2=0.0)
     omega = 2 * np.pi / SINGLE_IMPACT_TIME  # a dummy excitation: one "period" is the experiment
     config = variant.config(omega, p)
     dt = DEFAULT_DT if ENGINE_KINDS[variant.engine].exact else variant.model.timestep
     samples = 4 * math.ceil(SINGLE_IMPACT_TIME / (4 * dt))
     engine = make_engine(config, np.array([omega]), samples_per_period=samples)
-    state = np.array([[0.0, 0.0, p.B - gap, speed]])
+    state = np.array([[0.0, 0.0, p["B"] - gap, speed]])
     seg = engine.advance(state, np.zeros(1, dtype=np.int64), 4, samples=samples)
     if seg.failed[0]:
         raise VibroError(f"single impact, {variant.name}: {seg.reason[0]}")
     t = np.concatenate([[0.0], seg.t[0]])
     traj = np.concatenate([state, seg.state[0]])
     force = np.concatenate([[0.0], seg.force[0]])
-    hit = impacts(t, traj, force, p.B)
+    hit = impacts(t, traj, force, p["B"])
     if len(hit) == 1:
         hit = dataclasses.replace(hit, v_in=np.array([speed]), v_out=traj[-1:, 3].copy())
     return hit, t, traj, force
@@ -415,18 +426,16 @@ def damped_restitution(zeta: float) -> tuple[float, float]:
     return math.exp(-zeta * math.pi / wd), -v_out
 
 
-def contact_time(params: VibroImpactParams) -> float:
+def contact_time(params: Parameters) -> float:
     """Half period pi sqrt(m2 / c3) of m2 on the obstacle spring, s."""
-    return math.pi * math.sqrt(params.m2 / params.c3)
+    return math.pi * math.sqrt(params["m2"] / _oscillator(params).stops[0].stiffness)
 
 
 # -- convergence --------------------------------------------------------------------------
-def section_point(
-    omega: float, *, params: VibroImpactParams | None = None, transient: float = DEFAULT_TRANSIENT
-):
+def section_point(omega: float, *, params: Parameters | None = None, transient: float = DEFAULT_TRANSIENT):
     """The reference's section point (1, 4) after ``transient`` s from rest, and its quarter period (1,)."""
-    engine = ReferenceEngine(VibroImpact(params or VibroImpactParams()), [omega])
-    sec = stroboscopic(engine, np.zeros(4), transient=transient, periods=1)
+    engine = ReferenceEngine(_oscillator(params), [omega])
+    sec = stroboscopic(engine, np.zeros(engine.system.dim), transient=transient, periods=1)
     return sec.points[:, -1], sec.q0 + 4
 
 
@@ -436,7 +445,7 @@ def section_map_error(
     q0: np.ndarray,
     *,
     model: ModelOptions,
-    params: VibroImpactParams | None = None,
+    params: Parameters | None = None,
     ctrl_phase: float = 0.0,
 ) -> float:
     """max |P_mujoco(p) - P(p)| (m, m/s) over one forcing period from the point p (1, 4) at q0 (1,).
@@ -444,7 +453,7 @@ def section_map_error(
     P is the exact section map (the reference): the error of one period of the
     integrator alone, from a state on the attractor.
     """
-    system = VibroImpact(params or VibroImpactParams())
+    system = _oscillator(params)
     exact = ReferenceEngine(system, [omega]).advance(point, q0, 4).last
     image = MujocoEngine(system, [omega], options=model, ctrl_phase=ctrl_phase).advance(point, q0, 4)
     if image.failed[0]:

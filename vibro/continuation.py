@@ -22,7 +22,6 @@ multipliers, and located by safeguarded regula falsi (Illinois) on the chord bet
 from __future__ import annotations
 
 import csv
-import dataclasses
 import itertools
 import time
 from collections.abc import Callable
@@ -33,9 +32,8 @@ import numpy as np
 
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.params import VibroImpactParams
 from vibro.shooting import NEWTON_TOL, monodromy, orbit_gaps, sorted_eigenvalues
-from vibro.systems import VibroImpact
+from vibro.systems import ImpactOscillator, Parameters, SystemDescription, load_system
 from vibro.systems.base import state_scale
 
 FD_STEP = 1e-6  # central-difference step of dP/dp, in units of the parameter scale
@@ -57,16 +55,19 @@ KINDS = ("fold", "branch-point", "period-doubling", "neimark-sacker", "grazing")
 
 @dataclass(frozen=True, kw_only=True)
 class Family:
-    """The reference engine along one parameter: omega, or a field of ``VibroImpactParams``
-    at the fixed frequency ``omega`` (rad/s)."""
+    """The reference engine along one parameter: omega, or one of the system's parameters at
+    the fixed frequency ``omega`` (rad/s). params: None for the system file's defaults."""
 
     param: str = "omega"
-    params: VibroImpactParams = field(default_factory=VibroImpactParams)
+    description: SystemDescription = field(default_factory=lambda: load_system("vibro-impact"))
+    params: Parameters | None = None
     omega: float = 1.0
     obstacle_force: str = "offset"
 
     def __post_init__(self) -> None:
-        names = ("omega", *(f.name for f in dataclasses.fields(VibroImpactParams)))
+        if self.params is None:
+            object.__setattr__(self, "params", self.description.parameters)
+        names = ("omega", *self.params.names)
         if self.param not in names:
             raise VibroError(f"param: unknown parameter {self.param!r}; accepted: {', '.join(names)}")
         if not (np.isfinite(self.omega) and self.omega > 0):
@@ -74,24 +75,26 @@ class Family:
 
     @property
     def scale(self) -> float:
-        """The parameter's unit of arclength: 1 rad/s for omega, else its paper value."""
-        return 1.0 if self.param == "omega" else abs(getattr(VibroImpactParams(), self.param)) or 1.0
+        """The parameter's unit of arclength: 1 rad/s for omega, else its starting value."""
+        return 1.0 if self.param == "omega" else abs(self.params[self.param]) or 1.0
 
     def engine(self, value: float) -> ReferenceEngine:
         """One simulation at parameter ``value``."""
         if self.param == "omega":
-            return ReferenceEngine(VibroImpact(self.params, self.obstacle_force), [value])
-        params = self.params.replace(**{self.param: value})
-        return ReferenceEngine(VibroImpact(params, self.obstacle_force), [self.omega])
+            return ReferenceEngine(self._system(self.params), [value])
+        return ReferenceEngine(self._system(self.params.replace(**{self.param: value})), [self.omega])
 
-    def value_of(self, params: VibroImpactParams, omega: float) -> float:
-        return omega if self.param == "omega" else getattr(params, self.param)
+    def value_of(self, params: Parameters, omega: float) -> float:
+        return omega if self.param == "omega" else params[self.param]
+
+    def _system(self, params: Parameters) -> ImpactOscillator:
+        return ImpactOscillator(self.description, params, self.obstacle_force)
 
 
 @dataclass(frozen=True)
 class Bifurcation:
     """A located bifurcation point: kind (one of KINDS), parameter value, period k of the branch,
-    its section point (4,) and multipliers (4,) there."""
+    its section point (d,) and multipliers (d,) there."""
 
     kind: str
     value: float
@@ -105,8 +108,8 @@ class Branch:
     """One branch of period-k orbits, m points in order of arclength.
 
     param: the continuation parameter; values (m,) its values (rad/s for omega, SI units).
-    state: (m, 4) section points at q = 1; points: (m, k, 4) the orbit's k section points
-      P^j(state), j = 1..k (the last is state); multipliers (m, 4), largest |mu| first; stable (m,).
+    state: (m, d) section points at q = 1; points: (m, k, d) the orbit's k section points
+      P^j(state), j = 1..k (the last is state); multipliers (m, d), largest |mu| first; stable (m,).
     min_gap, peak_gap: (m,) m (``vibro.shooting.Orbit``); impacts: (m,) per orbit.
     bifurcations: located on this branch; end: why the continuation stopped.
     """
@@ -143,8 +146,8 @@ class Continuation:
 
 @dataclass
 class _Point:
-    """A corrected point: x (4,), p, y (5,) scaled, jac (4, 5) of the scaled residual, m (4, 4)
-    monodromy, mu (4,), gaps (min, peak, impacts, returns) or None."""
+    """A corrected point: x (d,), p, y (d + 1,) scaled, jac (d, d + 1) of the scaled residual, m (d, d)
+    monodromy, mu (d,), gaps (min, peak, impacts, returns) or None."""
 
     x: np.ndarray
     p: float
@@ -163,10 +166,13 @@ class _Problem:
         self.xs = state_scale(family.engine(value).system)
         self.ps = family.scale
         self.scales = np.append(self.xs, self.ps)
+        self.d = len(self.xs)  # the state dimension; y = (x / xs, p / ps) has d + 1 components
+        self.fixed = np.eye(self.d + 1)[self.d]  # the parameter's direction in y
 
     def evaluate(self, y: np.ndarray) -> tuple[np.ndarray, _Point]:
-        """Scaled residual (4,) and the point at y (5,)."""
-        x, p = y[:4] * self.xs, float(y[4] * self.ps)
+        """Scaled residual (d,) and the point at y (d + 1,)."""
+        d = self.d
+        x, p = y[:d] * self.xs, float(y[d] * self.ps)
         if not (np.isfinite(y).all() and (p > 0)):
             raise VibroError(f"continuation: left the admissible range ({self.family.param} = {p:g})")
         engine = self.family.engine(p)
@@ -177,9 +183,9 @@ class _Problem:
         if failed[0] or any(s.failed[0] for s in ends):
             raise VibroError(f"continuation: the run failed at {self.family.param} = {p:g} ({reason[0]})")
         dfdp = (ends[0].last[0] - ends[1].last[0]) / (2 * h)
-        jac = np.empty((4, 5))
-        jac[:, :4] = (m - np.eye(4)) * self.xs[None, :] / self.xs[:, None]
-        jac[:, 4] = dfdp * self.ps / self.xs
+        jac = np.empty((d, d + 1))
+        jac[:, :d] = (m - np.eye(d)) * self.xs[None, :] / self.xs[:, None]
+        jac[:, d] = dfdp * self.ps / self.xs
         point = _Point(x=x, p=p, y=y.copy(), jac=jac, m=m[0], mu=sorted_eigenvalues(m[0]))
         return (end[0] - x) / self.xs, point
 
@@ -209,8 +215,8 @@ class _Problem:
         return None
 
     def tangent(self, point: _Point, previous: np.ndarray) -> np.ndarray:
-        """(5,) unit tangent at point, oriented along ``previous``."""
-        t = np.linalg.solve(np.vstack([point.jac, previous]), np.eye(5)[4])
+        """(d + 1,) unit tangent at point, oriented along ``previous``."""
+        t = np.linalg.solve(np.vstack([point.jac, previous]), self.fixed)
         return t / np.linalg.norm(t)
 
     def with_gaps(self, point: _Point) -> _Point:
@@ -254,23 +260,23 @@ def follow(
     max_points: int = 2000,
     collapse: bool = False,
 ) -> Branch:
-    """Follow the branch of period-k orbits through (state (4,), value) inside bounds.
+    """Follow the branch of period-k orbits through (state (d,), value) inside bounds.
 
-    direction: +1 / -1 along the parameter, or a (5,) scaled tangent to start along (a branch
+    direction: +1 / -1 along the parameter, or a (d + 1,) scaled tangent to start along (a branch
     switch); step, min_step, max_step: arclength in scaled units (the state scale, the parameter
     scale); collapse: stop where the orbit returns to period k / 2 (a period-2k branch).
     """
     prob = _Problem(family, period, value)
     y0 = np.append(np.asarray(state, dtype=float) / prob.xs, value / prob.ps)
     if np.ndim(direction) == 0:
-        seed = prob.correct(y0, np.eye(5)[4])
+        seed = prob.correct(y0, prob.fixed)
         if seed is None:
             raise VibroError(
                 f"continuation: no period-{period} orbit converges from the start at "
                 f"{family.param} = {value:g}"
             )
         point = seed[0]
-        t = prob.tangent(point, np.eye(5)[4] * float(direction))
+        t = prob.tangent(point, prob.fixed * float(direction))
     else:
         t = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
         seed = prob.correct(y0 + step * t, t)
@@ -333,10 +339,10 @@ def _events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray
     for kind, test in TESTS.items():
         if test(a.mu) * test(b.mu) < 0:
             at = _locate(prob, a, b, lambda p, test=test: test(p.mu))
-            if kind == "fold" and ta[4] * tb[4] > 0:
+            if kind == "fold" and ta[-1] * tb[-1] > 0:
                 kind = "branch-point"
             if kind == "neimark-sacker":
-                i, j = np.triu_indices(4, 1)
+                i, j = np.triu_indices(len(at.mu), 1)
                 pair = np.argmin(np.abs(at.mu[i] * at.mu[j] - 1))
                 if abs(at.mu[i[pair]].imag) < 1e-6:
                     continue  # a neutral saddle
@@ -361,7 +367,7 @@ def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float
     lo, hi, f_lo, f_hi = 0.0, 1.0, test(a), test(b)
     best = a
     for _ in range(LOCATE_ITER):
-        if abs(hi - lo) * abs(chord[4]) < LOCATE_TOL and (hi - lo) * np.linalg.norm(chord) < 1e-8:
+        if abs(hi - lo) * abs(chord[-1]) < LOCATE_TOL and (hi - lo) * np.linalg.norm(chord) < 1e-8:
             break
         theta = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
         if not lo < theta < hi:
@@ -413,7 +419,7 @@ def continue_orbits(
     max_points: int = 2000,
     log: Callable[[str], object] | None = None,
 ) -> Continuation:
-    """The branch through (state (4,), value) both ways to the bounds, and the period-2k branches
+    """The branch through (state (d,), value) both ways to the bounds, and the period-2k branches
     (2k <= max_period) switched onto at its period doublings, recursively.
 
     log: called with a line per finished branch.
@@ -458,7 +464,7 @@ def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
     mu, vectors = np.linalg.eig(m[0])
     v = vectors[:, np.argmin(np.abs(mu + 1))].real / prob.xs
     y_star = np.append(bif.state / prob.xs, bif.value / prob.ps)
-    fixed = np.eye(5)[4]
+    fixed = prob.fixed
     for shift, amplitude, side in itertools.product(SWITCH_SHIFTS, SWITCH_AMPLITUDES, (-1, 1)):
         guess = y_star + np.append(amplitude * v / np.linalg.norm(v), side * shift)
         result = prob.correct(guess, fixed, max_iter=SWITCH_ITER)
@@ -514,8 +520,10 @@ def save_continuation(result: Continuation, directory: Path | str) -> list[Path]
             bif_value=np.array([b.value for _, b in bifs]),
             bif_branch=np.array([i for i, _ in bifs], dtype=np.int64),
             bif_period=np.array([b.period for _, b in bifs], dtype=np.int64),
-            bif_state=np.array([b.state for _, b in bifs]).reshape(-1, 4),
-            bif_multipliers=np.array([b.multipliers for _, b in bifs]).reshape(-1, 4),
+            bif_state=np.array([b.state for _, b in bifs]).reshape(len(bifs), cat["state"].shape[-1]),
+            bif_multipliers=np.array([b.multipliers for _, b in bifs]).reshape(
+                len(bifs), cat["state"].shape[-1]
+            ),
             wall_time=np.array(result.wall_time),
         )
         with paths[1].open("w", newline="") as f:

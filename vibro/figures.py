@@ -28,11 +28,11 @@ from vibro.plots.paper import (
 )
 from vibro.simulate import RunConfig, make_engine
 from vibro.sweep import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
-from vibro.systems import VibroImpact
+from vibro.systems import ImpactOscillator, load_system
 
 PAPER_OMEGA = "0.5:7:0.02"  # the seed's grid, 326 values
 # MuJoCo steps of the sweeps: Euler at FINE_DT around impacts, RK4 at COARSE_DT in free flight
-FINE_DT, COARSE_DT = VibroImpact.mujoco_stepping
+FINE_DT, COARSE_DT = ImpactOscillator(load_system("vibro-impact")).mujoco_stepping
 SECTION_POINTS = 200  # points of the section panels in figs. 4-7 (periodic orbits stop at 32)
 DENSE_PERIODS = 12  # periods of trajectory drawn in the attractor panels
 

@@ -2,7 +2,7 @@
 
 Convention: the flow is non-autonomous (time is not part of the state); the
 exponent is per unit time, 1/s, measured in the Euclidean norm of
-(x1, x1', x2, x2') in SI units. A stable periodic orbit gives a negative LLE,
+(q1, q1', ..., qN, qN') in SI units. A stable periodic orbit gives a negative LLE,
 a damped linear oscillator -zeta * omega_n, chaos a positive one.
 
 Two methods, behind one ``Perturbations`` interface that the sweeps use too:
@@ -29,7 +29,6 @@ from vibro.errors import VibroError
 
 DEFAULT_D0 = 1e-9
 ALIGN_PERIODS = 2  # periods left out of every average: the perturbation turns to the leading direction
-DIRECTION = np.ones(4) / 2.0  # unit vector of the initial perturbation; nothing is random
 # chaos threshold, 1/s: an LLE above it is exponential divergence; |LLE| below it is within the
 # statistical spread of the estimate over ~100 periods (measured 0.02 1/s)
 LLE_TOL = 0.02
@@ -60,13 +59,13 @@ class Perturbations(Protocol):
     method: str
 
     def start(self, rows: np.ndarray, state: np.ndarray) -> None:
-        """Start the perturbations of rows (a mask or indices) at the runs' states (n, 4)."""
+        """Start the perturbations of rows (a mask or indices) at the runs' states (n, d)."""
         ...
 
     def advance(
         self, state: np.ndarray, q0: np.ndarray, nq: np.ndarray, active: np.ndarray
     ) -> tuple[Segment, np.ndarray]:
-        """Advance the active runs (n, 4) as ``Engine.advance``, and their started perturbations.
+        """Advance the active runs (n, d) as ``Engine.advance``, and their started perturbations.
 
         Returns the runs' one-sample segment and (n,) the log growth of each started
         perturbation over the call (NaN elsewhere), renormalised for the next call. A run
@@ -88,6 +87,11 @@ def perturbations(engine: Engine, method: str | None = None, *, d0: float = DEFA
     return _Benettin(engine, d0) if method == "benettin" else _Tangent(engine)
 
 
+def direction(dim: int) -> np.ndarray:
+    """(dim,) unit vector of the initial perturbation, along every component; nothing is random."""
+    return np.ones(dim) / np.sqrt(dim)
+
+
 class _Benettin:
     """Twin trajectories d0 away, stepped with their runs in one batch of 2n."""
 
@@ -97,11 +101,12 @@ class _Benettin:
         self.n = len(engine.omega)
         self.pair = engine.twins()
         self.d0 = d0
-        self.twin = np.zeros((self.n, 4))
+        self.direction = direction(engine.system.dim)
+        self.twin = np.zeros((self.n, engine.system.dim))
         self.on = np.zeros(self.n, dtype=bool)
 
     def start(self, rows: np.ndarray, state: np.ndarray) -> None:
-        self.twin[rows] = state[rows] + self.d0 * DIRECTION
+        self.twin[rows] = state[rows] + self.d0 * self.direction
         self.on[rows] = True
 
     def advance(self, state, q0, nq, active):
@@ -138,11 +143,12 @@ class _Tangent:
     def __init__(self, engine: Engine) -> None:
         self.engine = engine
         n = len(engine.omega)
-        self.vector = np.tile(DIRECTION, (n, 1))
+        self.direction = direction(engine.system.dim)
+        self.vector = np.tile(self.direction, (n, 1))
         self.on = np.zeros(n, dtype=bool)
 
     def start(self, rows: np.ndarray, state: np.ndarray) -> None:
-        self.vector[rows] = DIRECTION
+        self.vector[rows] = self.direction
         self.on[rows] = True
 
     def advance(self, state, q0, nq, active):
@@ -176,9 +182,9 @@ def lyapunov(
     method: str | None = None,
     d0: float = DEFAULT_D0,
 ) -> Lyapunov:
-    """LLE of n runs from states (n, 4) at t = q0 T/4 (on the attractor), over ``periods`` periods."""
+    """LLE of n runs from states (n, d) at t = q0 T/4 (on the attractor), over ``periods`` periods."""
     n = len(engine.omega)
-    state = np.asarray(state, dtype=float).reshape(n, 4).copy()
+    state = np.asarray(state, dtype=float).reshape(n, engine.system.dim).copy()
     q = np.broadcast_to(np.asarray(q0, dtype=np.int64), (n,)).copy()
     tracker = perturbations(engine, method, d0=d0)
     tracker.start(np.ones(n, dtype=bool), state)

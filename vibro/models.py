@@ -1,7 +1,8 @@
-"""MJCF -> MjModel through MjSpec: loading, checking, compiling, integration options.
+"""MjSpec -> MjModel: integration options, checks of a user's MJCF file, and the stops'
+solver parameters.
 
-The XML in ``vibro/mjcf/`` holds the paper's cases; everything a study changes is
-written into the spec by the system (``vibro.systems``), never into XML.
+The models are built through MjSpec from the system files (``vibro.systems.mjcf``);
+everything a study changes is written into the spec, never into XML.
 """
 
 from __future__ import annotations
@@ -14,8 +15,6 @@ from pathlib import Path
 import mujoco
 
 from vibro.errors import VibroError
-
-MJCF_DIR = Path(__file__).resolve().parent / "mjcf"  # package data
 
 OBSTACLES = ("contact", "limit", "spring", "mujoco-default")
 INTEGRATORS = {

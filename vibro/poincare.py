@@ -32,7 +32,7 @@ class Section:
 
     omega: (n,) rad/s.
     q0: (n,) quarter-period index of the first kept point.
-    points: (n, P, 4) states (x1, x1', x2, x2') at the P kept section times.
+    points: (n, P, d) states (q1, q1', ..., qN, qN') at the P kept section times.
     t: (n, P) section times, s.
     trajectory: the kept part sampled ``samples_per_period`` times per period, or None.
     failed, reason: (n,) as in ``Segment``.
@@ -60,7 +60,7 @@ def stroboscopic(
 
     Args:
       engine: any engine; its omega gives the n runs.
-      state0: (n, 4) states at t = 0.
+      state0: (n, d) states at t = 0.
       transient: seconds to discard (rounded up to the next section time).
       periods: section points to keep.
       samples_per_period: samples of the kept trajectory per period (1: points only).
@@ -70,7 +70,7 @@ def stroboscopic(
     n = len(omega)
     q0 = first_section(omega, transient)
     settle = (transient_engine or engine).advance(
-        np.broadcast_to(state0, (n, 4)), np.zeros(n, dtype=np.int64), q0
+        np.broadcast_to(state0, (n, engine.system.dim)), np.zeros(n, dtype=np.int64), q0
     )
     kept = engine.advance(settle.last, q0, 4 * periods, samples=periods * samples_per_period)
     points = kept.state[:, samples_per_period - 1 :: samples_per_period]
@@ -97,14 +97,14 @@ def detect_period(
 ) -> np.ndarray:
     """Smallest period k <= max_period of consecutive section points, else 0: the one periodicity test.
 
-    points: (..., P, 4) consecutive section points, the latest last.
-    tol: m and m/s, a number or per component (..., 4): |p[j + k] - p[j]| < tol.
+    points: (..., P, d) consecutive section points, the latest last.
+    tol: m and m/s, a number or per component (..., d): |p[j + k] - p[j]| < tol.
     repeats: k qualifies when the last (repeats + 1) k points repeat with period k; None: all
       P points, with each of the k points seen twice at least (k <= P / 2).
     Returns (...) periods; 0 means none (chaotic, quasi-periodic, not converged, or NaN points).
     """
     p = np.asarray(points, dtype=float)
-    tol = np.broadcast_to(np.asarray(tol, dtype=float), p.shape[:-2] + (4,))[..., None, :]
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), p.shape[:-2] + p.shape[-1:])[..., None, :]
     found = np.zeros(p.shape[:-2], dtype=np.int64)
     count = p.shape[-2]
     for k in range(max_period, 0, -1):  # the smallest qualifying k is written last
@@ -119,6 +119,6 @@ def detect_period(
 
 
 def label_tolerance(engine: Engine) -> np.ndarray:
-    """(n, 4) tolerance of period labels, m and m/s: ``PERIOD_RTOL`` of the state scale, or the
+    """(n, d) tolerance of period labels, m and m/s: ``PERIOD_RTOL`` of the state scale, or the
     engine's own section error where that is larger, so that no stepping error is called a period."""
     return np.maximum(PERIOD_RTOL * state_scale(engine.system), engine.section_tolerance)

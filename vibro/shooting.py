@@ -21,7 +21,7 @@ import numpy as np
 
 from vibro.engines.base import Engine, TangentEngine, period
 from vibro.errors import VibroError
-from vibro.systems.base import state_scale
+from vibro.systems.base import free_rate, state_scale
 
 # residual |P^k(x) - x| of a converged orbit, in units of the state scale
 NEWTON_TOL = 1e-12
@@ -29,9 +29,10 @@ MAX_NEWTON = 25
 # an orbit whose peak nearest to the obstacle is within this fraction of the state scale of it
 # grazes (1e-7 m for the paper's oscillator): its map is not smooth there
 GRAZING_RTOL = 3.4e-6
-# longest spacing of the samples the gaps are read from, s: the Hermite interpolant's error at a
-# free-flight peak is ~ (16 rad/s * h)^4 / 384 of the amplitude, 3e-9 m at h = 5 ms
-GAP_SAMPLE_DT = 5e-3
+# longest spacing h of the samples the gaps are read from, as the phase free_rate * h, rad: the
+# Hermite interpolant's error at a free-flight peak is ~ (rate h)^4 / 384 of the amplitude
+# (the paper's oscillator: h = 5 ms, 3e-9 m)
+GAP_SAMPLE_PHASE = 0.155
 
 
 @dataclass(frozen=True)
@@ -40,10 +41,10 @@ class Orbit:
 
     omega: (n,) rad/s.
     period: k, forcing periods per orbit.
-    state: (n, 4) the section point at q = 1 (x1, x1', x2, x2'), m and m/s.
-    multipliers: (n, 4) complex Floquet multipliers, the eigenvalues of the monodromy
+    state: (n, d) the section point at q = 1 (q1, q1', ..., qN, qN'), m and m/s.
+    multipliers: (n, d) complex Floquet multipliers, the eigenvalues of the monodromy
       matrix DP^k, largest |mu| first.
-    monodromy: (n, 4, 4) DP^k at ``state``.
+    monodromy: (n, d, d) DP^k at ``state``.
     min_gap: (n,) smallest distance to the obstacle over the orbit, m (< 0: in contact).
     peak_gap: (n,) the gap at the orbit's peak nearest to the obstacle (signed), m: 0 at grazing.
     impacts: (n,) peaks in contact per orbit.
@@ -76,41 +77,43 @@ class Orbit:
 def monodromy(
     engine: Engine, state: np.ndarray, k: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """P^k and its Jacobian at n states (n, 4), one per frequency of ``engine``.
+    """P^k and its Jacobian at n states (n, d), one per frequency of ``engine``.
 
-    Returns P^k(state) (n, 4), the monodromy matrices DP^k (n, 4, 4), and failed, reason (n,).
+    Returns P^k(state) (n, d), the monodromy matrices DP^k (n, d, d), and failed, reason (n,).
     """
     _require_tangent(engine)
-    n = len(engine.omega)
-    copies: TangentEngine = engine.with_omega(np.repeat(engine.omega, 4))  # type: ignore[assignment]
+    n, d = len(engine.omega), engine.system.dim
+    copies: TangentEngine = engine.with_omega(np.repeat(engine.omega, d))  # type: ignore[assignment]
     seg, tangent = copies.advance_tangent(
-        np.repeat(np.asarray(state, dtype=float), 4, axis=0),
-        np.ones(4 * n, dtype=np.int64),
+        np.repeat(np.asarray(state, dtype=float), d, axis=0),
+        np.ones(d * n, dtype=np.int64),
         4 * k,
-        np.tile(np.eye(4), (n, 1)),
+        np.tile(np.eye(d), (n, 1)),
     )
-    # copy 4i + j carries e_j: column j of M
-    matrix = tangent.reshape(n, 4, 4).transpose(0, 2, 1)
-    failed = seg.failed.reshape(n, 4).any(axis=1)
-    return seg.last[::4], matrix, failed, seg.reason[::4]
+    # copy d i + j carries e_j: column j of M
+    matrix = tangent.reshape(n, d, d).transpose(0, 2, 1)
+    failed = seg.failed.reshape(n, d).any(axis=1)
+    return seg.last[::d], matrix, failed, seg.reason[::d]
 
 
 def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
-    """The gaps of the orbits through states (n, 4) over k periods (``System.impact_gap``).
+    """The gaps of the orbits through states (n, d) over k periods (``System.impact_gap``).
 
     Returns min_gap (n,) m, peak_gap (n,) m (the signed gap of the peak nearest to the obstacle),
-    impacts (n,) peaks in contact, and returns (n, k, 4) P^j(state), j = 1..k.
+    impacts (n,) peaks in contact, and returns (n, k, d) P^j(state), j = 1..k.
     """
     n, quarters = len(engine.omega), 4 * k
-    per_quarter = int(np.ceil(period(engine.omega).max() / (4 * GAP_SAMPLE_DT)))
+    h = GAP_SAMPLE_PHASE / free_rate(engine.system)
+    per_quarter = int(np.ceil(period(engine.omega).max() / (4 * h)))
     state = np.asarray(state, dtype=float)
     # the quarter periods' starts, then every quarter sampled at once: one simulation each
     starts = engine.advance(state, np.ones(n, dtype=np.int64), quarters, samples=quarters).state
-    starts = np.concatenate([state[:, None], starts[:, :-1]], axis=1)  # (n, 4k, 4)
+    starts = np.concatenate([state[:, None], starts[:, :-1]], axis=1)  # (n, 4k, d)
+    d = state.shape[-1]
     parts = engine.with_omega(np.repeat(engine.omega, quarters))
     q0 = np.tile(1 + np.arange(quarters), n)
-    seg = parts.advance(starts.reshape(-1, 4), q0, 1, samples=per_quarter)
-    states = np.concatenate([state[:, None], seg.state.reshape(n, quarters * per_quarter, 4)], axis=1)
+    seg = parts.advance(starts.reshape(-1, d), q0, 1, samples=per_quarter)
+    states = np.concatenate([state[:, None], seg.state.reshape(n, quarters * per_quarter, d)], axis=1)
     per_period = 4 * per_quarter
     gap = engine.system.impact_gap(states)  # (n, s + 1)
     moved = states.copy()
@@ -149,7 +152,7 @@ def shoot(
 
     Args:
       engine: a ``TangentEngine`` (the reference) with n frequencies.
-      state0: (4,) or (n, 4) initial guesses of the section point at q = 1, m and m/s.
+      state0: (d,) or (n, d) initial guesses of the section point at q = 1, m and m/s.
       period: k, forcing periods per orbit.
       tol: convergence, |P^k(x) - x| in units of the state scale (``state_scale``).
       max_iter: Newton iterations before giving up.
@@ -161,10 +164,11 @@ def shoot(
         raise VibroError(f"period: must be an integer >= 1, got {period!r}")
     n = len(engine.omega)
     scale = state_scale(engine.system)
-    x = np.array(np.broadcast_to(state0, (n, 4)), dtype=float)
+    d = engine.system.dim
+    x = np.array(np.broadcast_to(state0, (n, d)), dtype=float)
     residual = np.full(n, np.inf)
     iterations = np.zeros(n, dtype=np.int64)
-    matrix = np.zeros((n, 4, 4))
+    matrix = np.zeros((n, d, d))
     todo = np.ones(n, dtype=bool)
     for it in range(max_iter + 1):
         end, m, failed, reason = monodromy(engine, x, period)
@@ -177,7 +181,7 @@ def shoot(
         todo &= ~(res < tol)
         if not todo.any() or it == max_iter:
             break
-        dx = np.linalg.solve(m[todo] - np.eye(4), -f[todo][:, :, None])[:, :, 0]
+        dx = np.linalg.solve(m[todo] - np.eye(d), -f[todo][:, :, None])[:, :, 0]
         x[todo] += dx
     if todo.any():
         i = int(np.argmax(todo))
@@ -208,7 +212,7 @@ def shoot(
 
 
 def sorted_eigenvalues(matrix: np.ndarray) -> np.ndarray:
-    """(..., 4) eigenvalues of matrices (..., 4, 4), largest modulus first."""
+    """(..., d) eigenvalues of matrices (..., d, d), largest modulus first."""
     mu = np.linalg.eigvals(matrix)
     order = np.argsort(-np.abs(mu), axis=-1, kind="stable")
     return np.take_along_axis(mu, order, axis=-1)

@@ -21,10 +21,10 @@ from vibro.engines import ENGINE_KINDS, ENGINES, EngineKind
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
-from vibro.params import OBSTACLE_FORCES, QuarterCarParams, VibroImpactParams
 from vibro.poincare import detect_period, label_tolerance, stroboscopic
-from vibro.systems import SYSTEMS
-from vibro.systems.quarter_car import omega_to_speed
+from vibro.systems import ImpactOscillator, Parameters, SystemDescription, load_system
+from vibro.systems.description import parse_system
+from vibro.systems.oscillator import OBSTACLE_FORCES, omega_to_speed
 
 LYAPUNOV_METHODS = ("benettin", "tangent")
 
@@ -40,7 +40,10 @@ class RunConfig:
     periods: kept section points (forcing periods).
     sample_dt: spacing of the kept trajectory samples, s (rounded to T / 4m).
     lyapunov_time: seconds over which the LLE is averaged, 0 for no LLE.
-    params: the system's parameter class (``vibro.systems.SYSTEMS``); None for its defaults.
+    system: a shipped system's name (``vibro.systems.SYSTEM_FILES``) or a system file's path.
+    description: the parsed system file; None reads ``system`` (a saved run carries its own).
+    params: the system's parameters (``Parameters``); None for the file's defaults.
+    initial_state: (d,) state at t = 0, m and m/s; None for rest.
     coarse_dt: MuJoCo's free-flight step for impact-refined stepping (``MujocoEngine``), s, of
       the transient and the LLE (the sweeps' stepping); the sampled kept part is stepped at
       model.timestep throughout, so that every impact is sampled densely. None: dt throughout.
@@ -49,7 +52,8 @@ class RunConfig:
     system: str = "vibro-impact"
     engine: str = "mujoco"
     omega: float = 1.3
-    params: VibroImpactParams | QuarterCarParams | None = None
+    description: SystemDescription | None = None
+    params: Parameters | None = None
     model: ModelOptions = field(default_factory=ModelOptions)
     coarse_dt: float | None = None
     obstacle_force: str = "offset"
@@ -58,16 +62,23 @@ class RunConfig:
     sample_dt: float = 1e-3
     lyapunov_time: float = 0.0
     lyapunov_method: str = ""  # "" = the engine's default (``EngineKind.lyapunov_method``)
-    initial_state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    initial_state: tuple[float, ...] | None = None
     model_path: str | None = None
 
     def __post_init__(self) -> None:
-        _choice("system", self.system, tuple(SYSTEMS))
-        params_type = SYSTEMS[self.system].params
+        if self.description is None:
+            object.__setattr__(self, "description", load_system(self.system))
         if self.params is None:
-            object.__setattr__(self, "params", params_type())
-        elif not isinstance(self.params, params_type):
-            raise VibroError(f"params: {self.system} needs {params_type.__name__}, got {self.params!r}")
+            object.__setattr__(self, "params", self.description.parameters)
+        elif (
+            not isinstance(self.params, Parameters) or self.params.names != self.description.parameters.names
+        ):
+            raise VibroError(
+                f"params: {self.system} needs its parameters {self.description.parameters.names}"
+            )
+        dim = 2 * len(self.description.masses)
+        if self.initial_state is None:
+            object.__setattr__(self, "initial_state", (0.0,) * dim)
         _choice("engine", self.engine, ENGINES)
         _choice("obstacle-force", self.obstacle_force, OBSTACLE_FORCES)
         if self.lyapunov_method:
@@ -84,17 +95,17 @@ class RunConfig:
             raise VibroError(f"coarse-dt: must be >= dt = {self.model.timestep:g} s, got {self.coarse_dt}")
         if isinstance(self.periods, bool) or not isinstance(self.periods, int) or self.periods < 1:
             raise VibroError(f"periods: must be an integer >= 1, got {self.periods!r}")
-        if len(self.initial_state) != 4 or not all(map(math.isfinite, self.initial_state)):
+        object.__setattr__(self, "initial_state", tuple(self.initial_state))
+        if len(self.initial_state) != dim or not all(map(math.isfinite, self.initial_state)):
+            labels = ",".join(self.make_system().state_labels)
             raise VibroError(
-                f"initial-state: expected 4 finite numbers x1,x1',x2,x2', got {self.initial_state}"
+                f"initial-state: expected {dim} finite numbers {labels}, got {self.initial_state}"
             )
-        if self.system == "quarter-car" and self.obstacle_force != "offset":
-            raise VibroError("obstacle-force: the quarter car's bump stop has only the 'offset' form")
         kind = ENGINE_KINDS[self.engine]
         if kind.mujoco_model and self.obstacle_force != "offset":
             others = _engines(lambda k: not k.mujoco_model)
             raise VibroError(
-                f"obstacle-force: {kind.title}'s obstacle is c3 (x2 - B); "
+                f"obstacle-force: {kind.title}'s stops push with stiffness (d - gap); "
                 f"{self.obstacle_force!r} needs --engine {others}"
             )
         if self.lyapunov_method and self.lyapunov_method not in kind.lyapunov_methods:
@@ -110,21 +121,38 @@ class RunConfig:
         return self.lyapunov_method or ENGINE_KINDS[self.engine].lyapunov_method
 
     @property
+    def dim(self) -> int:
+        """The state dimension 2N."""
+        return 2 * len(self.description.masses)
+
+    def make_system(self) -> ImpactOscillator:
+        """The system with these parameters and obstacle force."""
+        return ImpactOscillator(self.description, self.params, self.obstacle_force)
+
+    @property
     def speed(self) -> float | None:
-        """Vehicle speed omega L / (2 pi), m/s, for the quarter car; None for other systems."""
-        if not isinstance(self.params, QuarterCarParams):
-            return None
-        return float(omega_to_speed(self.omega, self.params.L))
+        """Speed omega L / (2 pi), m/s, for a system whose base has a wavelength L; else None."""
+        wavelength = self.make_system().wavelength
+        return None if wavelength is None else float(omega_to_speed(self.omega, wavelength))
 
     def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["description"] = self.description.to_dict()
+        d["params"] = self.params.to_dict()
+        d["model"] = dataclasses.asdict(self.model)
         d["initial_state"] = list(self.initial_state)
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
+        """The config ``to_dict`` wrote; files from before system files name their system only."""
         d = dict(d)
-        d["params"] = SYSTEMS[d.get("system", "vibro-impact")].params(**d["params"])
+        d.setdefault("system", "vibro-impact")
+        if d.get("description") is not None:
+            d["description"] = parse_system(d["description"], f"system {d['system']} (saved)")
+        else:
+            d["description"] = load_system(d["system"])
+        d["params"] = d["description"].parameters.replace(**d["params"])
         d["model"] = ModelOptions(**d["model"])
         d["initial_state"] = tuple(d["initial_state"])
         return cls(**d)
@@ -135,7 +163,7 @@ class RunResult:
     """A finished run.
 
     t: (S,) kept trajectory times, s; trajectory: (S, 4); force: (S,) obstacle force, N.
-    section_t: (P,) section times, s; poincare: (P, 4) section points (x1, x1', x2, x2').
+    section_t: (P,) section times, s; poincare: (P, d) section points (q1, q1', ..., qN, qN').
     lle: 1/s or None; lle_running: (m,) running estimate after each period, or empty.
     period: period of the section points (``vibro.poincare.detect_period`` at the engine's label
       tolerance), 0 for none.
@@ -188,8 +216,7 @@ def make_engine(
 ) -> Engine:
     """The engine ``config`` names, for frequencies omega (n,); nthread: MuJoCo's batch threads
     (0: all cores)."""
-    system = SYSTEMS[config.system].build(config.params, config.obstacle_force)
-    return ENGINE_KINDS[config.engine].build(system, omega, config, samples_per_period, nthread)
+    return ENGINE_KINDS[config.engine].build(config.make_system(), omega, config, samples_per_period, nthread)
 
 
 def simulate(config: RunConfig) -> RunResult:

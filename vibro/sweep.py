@@ -128,14 +128,14 @@ class SweepConfig:
             raise VibroError("omega: the range is empty")
         if not (np.isfinite(omega).all() and (omega > 0).all()):
             raise VibroError("omega: every value must be a finite number > 0 rad/s")
-        names = [f.name for f in dataclasses.fields(self.run.params)]
+        names = self.run.params.names
         if self.param is not None:
             if self.param not in names:
                 raise VibroError(f"param {self.param}: unknown parameter; accepted: {', '.join(names)}")
             if len(self.values) == 0:
                 raise VibroError(f"param {self.param}: the range is empty")
-            for v in self.values:  # validated by the parameter class
-                self.run.params.replace(**{self.param: float(v)})
+            for v in self.values:  # each value must make a valid system
+                self.run.description.evaluate(self.run.params.replace(**{self.param: float(v)}))
         if not (self.tol > 0 and math.isfinite(self.tol)):
             raise VibroError(f"tol: must be > 0, got {self.tol}")
         if self.min_points < 1:
@@ -188,7 +188,7 @@ class SweepConfig:
 class SweepResult:
     """Sweep results; grid shape G = (n,) or (m, n) (``SweepConfig.shape``).
 
-    poincare: G + (k, 4) section points (x1, x1', x2, x2'), NaN-padded.
+    poincare: G + (k, d) section points (q1, q1', ..., qN, qN'), NaN-padded.
     count: G, points kept; lle: G, 1/s (NaN when not computed or failed).
     status: G, one of STATUS; message: G, why a point failed.
     period: G, detected period k (0: none found).
@@ -221,7 +221,7 @@ class SweepResult:
 
 @dataclass
 class _Orbits:
-    """Output of ``orbit_points``, all (n, ...): points (n, periods, 4) the latest kept points in
+    """Output of ``orbit_points``, all (n, ...): points (n, periods, d) the latest kept points in
     order, NaN-padded; count, the points in it; period (the label's period, 0: none), lle (1/s),
     failed, reason, sim_time (s of the run), stopped (early, as periodic), q (quarter-period index
     of the last point), kept (periods kept in all, extension included)."""
@@ -262,7 +262,7 @@ def orbit_points(
 
     Args:
       engine: any engine with n frequencies.
-      state0: (4,) or (n, 4) states at t = 0.
+      state0: (d,) or (n, d) states at t = 0.
       transient, periods, early_stop, tol, min_points, min_time, extend: see the module docstring.
       lyapunov, method, d0: the LLE over the kept part (``vibro.lyapunov``; method None: the
         engine's default).
@@ -274,17 +274,18 @@ def orbit_points(
     T = period(omega)
     tracker = perturbations(engine, method, d0=d0) if lyapunov else None
     stop_tol = tol * state_scale(engine.system)
-    state = np.array(np.broadcast_to(state0, (n, 4)), dtype=float)
+    dim = engine.system.dim
+    state = np.array(np.broadcast_to(state0, (n, dim)), dtype=float)
     q = np.array(np.broadcast_to(q0, (n,)), dtype=np.int64)
     if not np.isin(q, (0, 1)).all():
         raise VibroError(f"q0: a run starts at t = 0 (q0 = 0) or at its first section (1), got {q0}")
     q_keep = first_section(omega, transient)
     limit = periods * (extend if early_stop and lyapunov else 1)  # the most periods a run keeps
     label_tol = label_tolerance(engine)
-    points = np.full((n, periods, 4), np.nan)  # a ring: kept point j in slot j % periods
+    points = np.full((n, periods, dim), np.nan)  # a ring: kept point j in slot j % periods
     logs = np.full((n, limit), np.nan)
     count = np.zeros(n, dtype=np.int64)
-    history = np.full((n, 4 * EARLY_STOP_PERIOD, 4), np.nan)  # the latest section points
+    history = np.full((n, 4 * EARLY_STOP_PERIOD, dim), np.nan)  # the latest section points
     stop_period = np.zeros(n, dtype=np.int64)
     failed = np.zeros(n, dtype=bool)
     reason = np.full(n, "", dtype=object)
@@ -363,7 +364,7 @@ def orbit_points(
 
 
 def _in_order(ring: np.ndarray, kept: np.ndarray) -> np.ndarray:
-    """(m, P, 4) the points of rings (m, P, 4) that have kept (m,) points, oldest first."""
+    """(m, P, d) the points of rings (m, P, d) that have kept (m,) points, oldest first."""
     size = ring.shape[1]
     start = np.where(kept > size, kept % size, 0)
     return np.take_along_axis(ring, ((start[:, None] + np.arange(size)) % size)[:, :, None], axis=1)
@@ -606,7 +607,7 @@ def chunk_result(
     nthread: int = 1,
     on_finish: Callable[[int], object] | None = None,
 ) -> ChunkResult:
-    """``orbit_points`` of k runs of ``run`` at omega (k,) rad/s from state0 ((4,) or (k, 4), at
+    """``orbit_points`` of k runs of ``run`` at omega (k,) rad/s from state0 ((d,) or (k, d), at
     t = 0), with ``config``'s orbit options, as the ChunkResult of the task ``chunk`` (an engine
     that cannot be built fails all k runs with status "error")."""
     k, periods = len(omega), run.periods
@@ -617,7 +618,7 @@ def chunk_result(
             on_finish(k)
         return ChunkResult(
             chunk=chunk,
-            poincare=np.full((k, periods, 4), np.nan),
+            poincare=np.full((k, periods, run.dim), np.nan),
             count=np.zeros(k, dtype=np.int64),
             lle=np.full(k, np.nan),
             status=np.full(k, "error"),
@@ -640,7 +641,7 @@ def sweep_orbits(
     on_finish: Callable[[int], object] | None = None,
 ) -> ChunkResult:
     """``orbit_points`` of the chunk's points with ``config``'s orbit options and ``run``'s
-    transient and periods, from state0 (4,) or (k, 4) at q0 (``orbit_points``), as a
+    transient and periods, from state0 (d,) or (k, d) at q0 (``orbit_points``), as a
     ``ChunkResult``."""
     orbits = orbit_points(
         engine,
@@ -701,7 +702,7 @@ def empty_result(config: SweepConfig) -> SweepResult:
     g = config.shape
     return SweepResult(
         config=config,
-        poincare=np.full(g + (config.run.periods, 4), np.nan),
+        poincare=np.full(g + (config.run.periods, config.run.dim), np.nan),
         count=np.zeros(g, dtype=np.int64),
         lle=np.full(g, np.nan),
         status=np.full(g, "pending", dtype="<U8"),
@@ -730,7 +731,7 @@ def save_sweep(result: SweepResult, path: Path | str) -> None:
         "params": cfg.run.params.to_dict(),
         "param": cfg.param,
         "version": __version__,
-        "seed": None,  # nothing is random: the twin starts at d0 along (1, 1, 1, 1) / 2
+        "seed": None,  # nothing is random: the twin starts at d0 along (1, ..., 1) / sqrt(d)
         "wall_time": result.wall_time,
     }
     arrays = dict(

@@ -2,7 +2,8 @@
 
 Time is counted in quarter periods of the excitation, q, so t = q T / 4 with
 T = 2 pi / omega: the stroboscopic section t_k = (pi/2 + 2 pi k) / omega is q = 1 + 4k,
-and every engine can land on it exactly. States are (x1, x1', x2, x2') in m and m/s.
+and every engine can land on it exactly. States are (q1, q1', ..., qN, qN') in m and m/s,
+d = 2N components (``System.dim``).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ class Segment:
     """States of n simulations sampled evenly over an advance.
 
     t: (n, s) sample times, s.
-    state: (n, s, 4) states (x1, x1', x2, x2') at t; NaN after a failure.
+    state: (n, s, d) states at t; NaN after a failure.
     force: (n, s) impact force, N, >= 0, of the step that ends at t, evaluated at that
       step's start (as a stepping engine applies it); an exact engine, whose step is 0,
       gives the force at t.
@@ -36,7 +37,7 @@ class Segment:
 
     @property
     def last(self) -> np.ndarray:
-        """(n, 4) final states."""
+        """(n, d) final states."""
         return self.state[:, -1]
 
 
@@ -48,7 +49,7 @@ class Engine(Protocol):
     omega: (n,) rad/s.
     dt: (n,) timestep of each simulation, s; NaN for an exact engine.
     lyapunov_methods: the LLE methods it supports (``vibro.lyapunov``), the default first.
-    section_tolerance: (n, 4) the engine's own error bound on a section point, per state
+    section_tolerance: (n, d) the engine's own error bound on a section point, per state
       component (m, m/s): two points closer than this are one state as far as this engine can
       tell, so a period or a bifurcation below it is not reported as dynamics.
     """
@@ -72,7 +73,7 @@ class Engine(Protocol):
         """Advance each state from t = q0 T / 4 by nq quarter periods.
 
         Args:
-          state: (n, 4) initial states.
+          state: (n, d) initial states.
           q0: (n,) integer start times in quarter periods.
           nq: quarter periods to advance, an int or one per simulation (n,).
           samples: evenly spaced samples to return over (t0, t1], t1 included.
@@ -102,7 +103,7 @@ class TangentEngine(Engine, Protocol):
         *,
         active: np.ndarray | None = None,
     ) -> tuple[Segment, np.ndarray]:
-        """As ``advance`` with one sample, also mapping tangent vectors (n, 4) by the flow's Jacobian."""
+        """As ``advance`` with one sample, also mapping tangent vectors (n, d) by the flow's Jacobian."""
         ...
 
 
@@ -112,7 +113,7 @@ def period(omega: np.ndarray) -> np.ndarray:
 
 
 def failure_mask(state: np.ndarray, *, position_limit: float, velocity_limit: float) -> np.ndarray:
-    """(n,) True where any sample of (n, s, 4) states is NaN or past the runaway limits."""
+    """(n,) True where any sample of (n, s, d) states is NaN or past the runaway limits."""
     with np.errstate(invalid="ignore"):
         bad = ~np.isfinite(state).all(axis=-1)
         bad |= (np.abs(state[..., 0::2]) > position_limit).any(axis=-1)

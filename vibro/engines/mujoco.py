@@ -3,8 +3,9 @@
 Each simulation has its own excitation frequency and its own timestep
 dt = T / N, with N a multiple of 4 (and of the samples per period), so that the
 stroboscopic section t_k = (1 + 4k) T / 4 falls exactly on a step. The forcing
-a sin(wt) enters as ctrl = sin(w t_j) of the system's forcing actuators at the
-start of step j (their gears are the amplitudes), held over the step, and is
+a w**p sin(wt + phase) enters as ctrl = w**p sin(w t_j + phase) of the system's forcing
+actuators (``System.forcing``; their gears are the amplitudes) at the start of step j,
+held over the step, and is
 passed to ``Batch.rollout`` in chunks, so that no Python code runs per step.
 
 Impact-refined stepping (``coarse_dt``): free flight is stepped with RK4 at a
@@ -122,6 +123,7 @@ class MujocoEngine:
     ) -> None:
         options = options or ModelOptions()
         self.system = system
+        self.dim = system.dim
         self.options = options
         self._settings = dict(
             options=options,
@@ -138,8 +140,12 @@ class MujocoEngine:
         self.ctrl_phase = ctrl_phase
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
         self.model = system.build_model(options, model_path)
-        self.forcing = np.zeros(self.model.nu)
-        self.forcing[[self.model.actuator(a).id for a in system.forcing_actuators]] = 1.0
+        # control of each actuator: omega**power * sin(wt + phase) for the forcing, 0 for the others
+        self.forcing = np.zeros((len(self.omega), self.model.nu))
+        self.phase = np.zeros(self.model.nu)
+        for name, phase, power in system.forcing:
+            self.forcing[:, self.model.actuator(name).id] = self.omega**power
+            self.phase[self.model.actuator(name).id] = phase
         self.limits = system.runaway_limits()
         if coarse_dt is not None and not (math.isfinite(coarse_dt) and coarse_dt >= options.timestep):
             raise VibroError(f"coarse-dt: must be >= dt = {options.timestep:g} s, got {coarse_dt}")
@@ -163,7 +169,7 @@ class MujocoEngine:
 
     @property
     def section_tolerance(self) -> np.ndarray:
-        """(n, 4) error bound of a section point from the stepping, m and m/s (``Engine``)."""
+        """(n, d) error bound of a section point from the stepping, m and m/s (``Engine``)."""
         return SECTION_ERROR * free_rate(self.system) * self.dt[:, None] * self.scale
 
     def with_omega(self, omega: np.ndarray) -> MujocoEngine:
@@ -192,7 +198,7 @@ class MujocoEngine:
         With a coarse factor K > 1, samples must fall on coarse steps (every K steps).
         """
         n = len(self.omega)
-        state = np.asarray(state, dtype=float).reshape(n, 4)
+        state = np.asarray(state, dtype=float).reshape(n, self.dim)
         q0 = np.broadcast_to(np.asarray(q0, dtype=np.int64), (n,))
         quarter_steps = self.steps_per_period // 4
         steps = np.asarray(nq, dtype=np.int64) * quarter_steps
@@ -212,7 +218,7 @@ class MujocoEngine:
         run = _Run(
             step0=q0 * quarter_steps,
             stride=stride,
-            out=np.full((n, samples, 4), np.nan),
+            out=np.full((n, samples, self.dim), np.nan),
             force=np.full((n, samples), np.nan),
             failed=~np.isfinite(state).all(axis=1),
             reason=np.where(np.isfinite(state).all(axis=1), "", "non-finite initial state").astype(object),
@@ -253,7 +259,7 @@ class MujocoEngine:
     def _near(self, ids: np.ndarray) -> np.ndarray:
         """(m,) whether each of ids, moving on at its present speed, comes within the slack of the
         impact surface in one coarse step."""
-        state = np.empty((ids.size, 4))
+        state = np.empty((ids.size, self.dim))
         state[:, 0::2], state[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
         gap, rate = self._gap(state)
         # the gap's curvature from the latest acceleration MuJoCo computed (at the last step's start)
@@ -266,7 +272,7 @@ class MujocoEngine:
         return self._with_twins(ids, near, np.logical_or)
 
     def _gap(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Impact gap (...), m, and its rate of change (...), m/s, of states (..., 4); the gap is
+        """Impact gap (...), m, and its rate of change (...), m/s, of states (..., d); the gap is
         affine in the positions (``System.impact_gap``)."""
         gap = self.system.impact_gap(state)
         moved = state.copy()
@@ -276,7 +282,7 @@ class MujocoEngine:
         return gap, np.nan_to_num(rate, nan=0.0)
 
     def _clear_steps(self, start: np.ndarray, traj: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """(m,) how many leading steps of traj (m, nstep, 4) from start (m, 4), each h (m,) s long,
+        """(m,) how many leading steps of traj (m, nstep, d) from start (m, d), each h (m,) s long,
         stay clear of the impact surface by the slack: the gap's cubic Hermite interpolant between
         each step's ends (gap and rate at both) is sampled HERMITE_SAMPLES times."""
         gap, rate = self._gap(np.concatenate([start[:, None], traj], axis=1))
@@ -307,7 +313,7 @@ class MujocoEngine:
         if ids.size == 0:
             return ids
         saved = self.batch.state[ids].copy()
-        start = np.empty((ids.size, 4))
+        start = np.empty((ids.size, self.dim))
         start[:, 0::2], start[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
         traj, force, rows = self._step(run, ids, nstep, every, commit=False, rows=True)
         keep = self._clear_steps(start, traj, np.broadcast_to(every, ids.shape) * self.dt[ids])
@@ -338,18 +344,23 @@ class MujocoEngine:
         """Roll ids out nstep steps of every (int or (m,)) dt each; record samples and failures.
         Steps longer than dt use the coarse integrator.
 
-        Returns (m, nstep, 4) states, (m, nstep) impact forces and, with rows, the (m, nstep, nstate)
+        Returns (m, nstep, d) states, (m, nstep) impact forces and, with rows, the (m, nstep, nstate)
         batch state rows after each step.
         """
         if ids.size == 0:
-            return np.empty((0, nstep, 4)), np.empty((0, nstep)), np.empty((0, nstep, self.batch.nstate))
+            return (
+                np.empty((0, nstep, self.dim)),
+                np.empty((0, nstep)),
+                np.empty((0, nstep, self.batch.nstate)),
+            )
         length = np.broadcast_to(every, ids.shape)[:, None]  # (m, 1) fine steps per step
         coarse = length > 1
         j = (run.step0[ids] + run.done[ids])[:, None] + length * np.arange(nstep)
         # RK4 holds ctrl over its stages: the midpoint value makes the forcing second order
         j = j + np.where(coarse, 0.5 * length if COARSE_INTEGRATOR == RK4 else 0.0, self.ctrl_phase)
-        ctrl = np.sin(self.omega[ids, None] * j * self.dt[ids, None])
-        start = np.empty((ids.size, 4))
+        wt = self.omega[ids, None] * j * self.dt[ids, None]
+        ctrl = np.sin(wt[:, :, None] + self.phase) * self.forcing[ids, None]  # (m, nstep, nu)
+        start = np.empty((ids.size, self.dim))
         start[:, 0::2], start[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
         rec = {
             "qpos": np.empty((ids.size, nstep, self.model.nq)),
@@ -366,9 +377,7 @@ class MujocoEngine:
         integrator[ids] = np.where(coarse[:, 0], COARSE_INTEGRATOR, self.model.opt.integrator)
         start_time = time.perf_counter()
         try:
-            self.batch.rollout(
-                nstep, control=ctrl[:, :, None] * self.forcing, record=tuple(rec), ids=ids, out=rec
-            )
+            self.batch.rollout(nstep, control=ctrl, record=tuple(rec), ids=ids, out=rec)
         except mujoco.batch.SimulationError as exc:
             errored = np.isin(ids, exc.ids)
             for i in ids[errored]:
@@ -385,7 +394,7 @@ class MujocoEngine:
                 else:
                     self.tally.fine_steps += ids.size * nstep
                     self.tally.fine_seconds += time.perf_counter() - start_time
-        traj = np.empty((ids.size, nstep, 4))
+        traj = np.empty((ids.size, nstep, self.dim))
         traj[..., 0::2], traj[..., 1::2] = rec["qpos"], rec["qvel"]
         step_start = np.concatenate([start[:, None], traj[:, :-1]], axis=1)
         force = self.system.mujoco_impact_force(self.options, step_start, rec["qfrc_constraint"])

@@ -2,7 +2,7 @@
 
 In each region (for the vibro-impact oscillator: free flight x2 <= B, contact
 x2 > B) the system is linear with sinusoidal forcing. Augmenting the state with (sin wt, cos wt, 1) makes it
-homogeneous, z' = G z with a constant 7 x 7 generator G, so
+homogeneous, z' = G z with a constant (2N + 3) x (2N + 3) generator G, so
 
     z(t + s) = Re(V exp(L s) V^-1) z(t),      G = V diag(L) V^-1,
 
@@ -71,7 +71,8 @@ class ReferenceEngine:
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
         self.resolution = resolution
         self.skip_clear = skip_clear
-        self.generator = np.stack([system.generators(w) for w in self.omega])  # (n, R, 7, 7)
+        self.dim = d = system.dim  # state dimension 2N; z has d + 3 components
+        self.generator = np.stack([system.generators(w) for w in self.omega])  # (n, R, d + 3, d + 3)
         self.eigval, self.eigvec = np.linalg.eig(self.generator)
         cond = np.linalg.cond(self.eigvec)
         if not np.all(cond < 1e10):
@@ -82,7 +83,7 @@ class ReferenceEngine:
             )
         self.eigvec_inv = np.linalg.inv(self.eigvec)
         self.step = resolution / np.abs(self.eigval).max(axis=-1)  # (n, R) s
-        self.normals = np.array([sf.normal for sf in system.surfaces], dtype=float)  # (J, 4)
+        self.normals = np.array([sf.normal for sf in system.surfaces], dtype=float).reshape(-1, d)  # (J, d)
         self.offsets = np.array([sf.offset for sf in system.surfaces], dtype=float)  # (J,)
         self.limits = system.runaway_limits()
         self.bits = 1 << np.arange(len(self.offsets))  # (J,)
@@ -91,7 +92,7 @@ class ReferenceEngine:
         self.surface_offsets = sign * self.offsets  # (R, J) m
         # g(s) = Re sum_k surface_modes[..., k] coef_k exp(eigval_k s) - surface_offsets
         self.surface_modes = sign[:, :, None] * np.einsum(
-            "jd,nrdk->nrjk", self.normals, self.eigvec[:, :, :4]
+            "jd,nrdk->nrjk", self.normals, self.eigvec[:, :, :d]
         )
 
     @property
@@ -101,7 +102,7 @@ class ReferenceEngine:
 
     @property
     def section_tolerance(self) -> np.ndarray:
-        """(n, 4) error bound of a section point, m and m/s (``Engine``)."""
+        """(n, d) error bound of a section point, m and m/s (``Engine``)."""
         return np.tile(SECTION_ERROR * state_scale(self.system), (len(self.omega), 1))
 
     def with_omega(self, omega: np.ndarray) -> ReferenceEngine:
@@ -135,7 +136,7 @@ class ReferenceEngine:
         *,
         active: np.ndarray | None = None,
     ) -> tuple[Segment, np.ndarray]:
-        """As ``advance`` with one sample, also carrying tangent vectors (n, 4) along.
+        """As ``advance`` with one sample, also carrying tangent vectors (n, d) along.
 
         Inactive simulations keep their state and tangent.
         """
@@ -143,28 +144,29 @@ class ReferenceEngine:
 
     # -- integration ---------------------------------------------------------------------
     def region_of(self, state: np.ndarray) -> np.ndarray:
-        """(n,) region index of states (n, 4): bit j set beyond surface j."""
+        """(n,) region index of states (n, d): bit j set beyond surface j."""
         beyond = state @ self.normals.T > self.offsets
         return (beyond * self.bits).sum(axis=-1)
 
     def _run(self, state, q0, nq, samples, tangent, active):
         n = len(self.omega)
-        state = np.asarray(state, dtype=float).reshape(n, 4)
+        d = self.dim
+        state = np.asarray(state, dtype=float).reshape(n, d)
         q0 = np.broadcast_to(np.asarray(q0), (n,))
         nq = np.broadcast_to(np.asarray(nq), (n,))
         quarter = period(self.omega) / 4.0
         t0 = q0 * quarter
         targets = t0[:, None] + (quarter * nq)[:, None] * np.arange(1, samples + 1) / samples
         ncol = 1 if tangent is None else 2
-        z = np.zeros((n, 7, ncol))
-        z[:, :4, 0] = state
-        z[:, 4, 0], z[:, 5, 0], z[:, 6, 0] = np.sin(self.omega * t0), np.cos(self.omega * t0), 1
+        z = np.zeros((n, d + 3, ncol))
+        z[:, :d, 0] = state
+        z[:, d, 0], z[:, d + 1, 0], z[:, d + 2, 0] = np.sin(self.omega * t0), np.cos(self.omega * t0), 1
         if tangent is not None:
-            z[:, :4, 1] = tangent
+            z[:, :d, 1] = tangent
         t = t0.copy()
         span = np.full(n, np.inf)  # longest interval to try next, s
         region = self.region_of(np.nan_to_num(state))
-        out = np.full((n, samples, 4), np.nan)
+        out = np.full((n, samples, d), np.nan)
         done = np.zeros(n, dtype=int)  # samples recorded per simulation
         failed = ~np.isfinite(state).all(axis=1)
         reason = np.where(failed, "non-finite initial state", "").astype(object)
@@ -179,9 +181,9 @@ class ReferenceEngine:
             target = targets[act, done[act]]
             limit = span[act] if self.skip_clear else self.step[act, reg]
             tau = np.minimum(limit, target - t[act])
-            lam = self.eigval[act, reg]  # (m, 7)
-            coef = self.eigvec_inv[act, reg] @ z[act]  # (m, 7, ncol) modal coefficients
-            modes = self.surface_modes[act, reg] * coef[:, None, :, 0]  # (m, J, 7)
+            lam = self.eigval[act, reg]  # (m, d + 3)
+            coef = self.eigvec_inv[act, reg] @ z[act]  # (m, d + 3, ncol) modal coefficients
+            modes = self.surface_modes[act, reg] * coef[:, None, :, 0]  # (m, J, d + 3)
             advance, surface, span[act] = self._plan(act, reg, lam, modes, tau)
             z_new = (self.eigvec[act, reg] @ (coef * np.exp(lam * advance[:, None])[:, :, None])).real
             hit = np.flatnonzero(surface >= 0)
@@ -189,7 +191,7 @@ class ReferenceEngine:
                 new_region = reg[hit] ^ self.bits[surface[hit]]
                 if tangent is not None:
                     salt = self._saltation(act[hit], reg[hit], new_region, surface[hit], z_new[hit, :, 0])
-                    z_new[hit, :4, 1] = np.einsum("mij,mj->mi", salt, z_new[hit, :4, 1])
+                    z_new[hit, :d, 1] = np.einsum("mij,mj->mi", salt, z_new[hit, :d, 1])
                 region[act[hit]] = new_region
             reached = advance >= target - t[act]
             t[act] = np.where(reached, target, t[act] + advance)
@@ -197,12 +199,12 @@ class ReferenceEngine:
             hit_rows = act[reached]
             if hit_rows.size:
                 w = self.omega[hit_rows] * t[hit_rows]
-                z[hit_rows, 4, 0], z[hit_rows, 5, 0] = np.sin(w), np.cos(w)  # no phase drift
-                out[hit_rows, done[hit_rows]] = z[hit_rows, :4, 0]
+                z[hit_rows, d, 0], z[hit_rows, d + 1, 0] = np.sin(w), np.cos(w)  # no phase drift
+                out[hit_rows, done[hit_rows]] = z[hit_rows, :d, 0]
                 done[hit_rows] += 1
                 span[hit_rows] = np.inf
             bad = failure_mask(
-                z_new[:, :4, :1].transpose(0, 2, 1),
+                z_new[:, :d, :1].transpose(0, 2, 1),
                 position_limit=self.limits[0],
                 velocity_limit=self.limits[1],
             )
@@ -217,12 +219,12 @@ class ReferenceEngine:
             failed=failed,
             reason=reason.astype(str),
         )
-        return seg, (z[:, :4, 1] if tangent is not None else None)
+        return seg, (z[:, :d, 1] if tangent is not None else None)
 
     def _plan(self, act, reg, lam, modes, tau):
         """One step of m simulations over at most tau (m,) s from their current states.
 
-        lam: (m, 7) eigenvalues, 1/s; modes: (m, J, 7) mode weights of the surface functions.
+        lam: (m, d + 3) eigenvalues, 1/s; modes: (m, J, d + 3) mode weights of the surface functions.
         Returns the time to advance (m,) s, the surface crossed at its end (m,) (-1: none)
         and the longest interval to try next (m,) s.
         """
@@ -231,8 +233,8 @@ class ReferenceEngine:
         parts = SUBDIVISIONS if self.skip_clear else 1
         s = tau[:, None] * (np.arange(parts + 1) / parts)  # (m, K+1) sample times
         h = tau / parts  # (m,) sub-interval length
-        wave = _powers(np.exp(lam * h[:, None]), parts)  # (m, K+1, 7) exp(lam s) at the samples
-        weights = modes.transpose(0, 2, 1)  # (m, 7, J)
+        wave = _powers(np.exp(lam * h[:, None]), parts)  # (m, K+1, d + 3) exp(lam s) at the samples
+        weights = modes.transpose(0, 2, 1)  # (m, d + 3, J)
         g = (wave @ weights).real - offset[:, None, :]  # (m, K+1, J) m
         slope = (wave @ (lam[:, :, None] * weights)).real  # (m, K+1, J) m/s
         rows = np.arange(m)
@@ -289,19 +291,20 @@ class ReferenceEngine:
         return advance, np.where(switched, surface, -1), next_span
 
     def _saltation(self, i, reg, new_reg, surface, z) -> np.ndarray:
-        """Saltation matrices I + (f+ - f-) n^T / (n . f-), (..., 4, 4), at augmented states z (..., 7).
+        """Saltation matrices I + (f+ - f-) n^T / (n . f-), (..., d, d), at augmented states z (..., d + 3).
 
         i, reg, new_reg, surface: simulation, regions before and after, surface crossed (scalars or (...)).
         """
-        f_minus = np.einsum("...ij,...j->...i", self.generator[i, reg, :4], z)
-        f_plus = np.einsum("...ij,...j->...i", self.generator[i, new_reg, :4], z)
+        d = self.dim
+        f_minus = np.einsum("...ij,...j->...i", self.generator[i, reg, :d], z)
+        f_plus = np.einsum("...ij,...j->...i", self.generator[i, new_reg, :d], z)
         normal = self.normals[surface]
         rate = np.einsum("...i,...i->...", normal, f_minus)[..., None, None]
-        return np.eye(4) + (f_plus - f_minus)[..., :, None] * normal[..., None, :] / rate
+        return np.eye(d) + (f_plus - f_minus)[..., :, None] * normal[..., None, :] / rate
 
 
 def _powers(w, count):
-    """(m, count + 1, 7) powers w**p, p = 0..count, of complex w (m, 7), by doubling."""
+    """(m, count + 1, k) powers w**p, p = 0..count, of complex w (m, k), by doubling."""
     out = np.empty((w.shape[0], count + 1, w.shape[1]), dtype=complex)
     out[:, 0] = 1.0
     filled, factor = 1, w
@@ -315,16 +318,16 @@ def _powers(w, count):
 def _classify(wave, weights, lam, g, slope, offset, h):
     """Which sub-intervals are proven clear (g <= 0), and which hold exactly one crossing, (m, K, J) bool.
 
-    wave: (m, K+1, 7) exp(lam s) at the K+1 sample times; weights: (m, 7, J) the surface
+    wave: (m, K+1, k) exp(lam s) at the K+1 sample times; weights: (m, k, J) the surface
     functions' mode weights; g, slope: (m, K+1, J) the surface functions (m) and their
     rates (m/s) at the samples; offset: (m, J) m; h: (m,) sub-interval length, s.
     Bounds: |g''| and |g'''| over a sub-interval by the modes' magnitudes at its start
     (grown by exp(Re lam h) where a mode grows); then g <= the smallest of the chord
     and the two one-sided Taylor bounds, and g' >= its own chord and Taylor bounds.
     """
-    reach = np.abs(wave)  # (m, K+1, 7)
-    size = np.abs(weights)  # (m, 7, J)
-    rate = np.abs(lam)[:, :, None]  # (m, 7, 1)
+    reach = np.abs(wave)  # (m, K+1, k)
+    size = np.abs(weights)  # (m, k, J)
+    rate = np.abs(lam)[:, :, None]  # (m, k, 1)
     growth = np.exp(np.maximum(lam.real, 0.0) * h[:, None])[:, :, None]
     g_err = ROUNDING * (reach @ size + np.abs(offset)[:, None, :])
     slope_err = ROUNDING * (reach @ (size * rate))
@@ -360,7 +363,7 @@ def _secant(a, b, fa, fb):
 def _root(weights, lam, shift, a, b, guess):
     """Roots of f(s) = Re sum_k weights_k exp(lam_k s) - shift on [a, b], f(a) <= 0 < f(b).
 
-    weights, lam: (e, 7); shift, a, b, guess: (e,). Halley from guess, safeguarded by
+    weights, lam: (e, k); shift, a, b, guess: (e,). Halley from guess, safeguarded by
     bisection; each Halley point is evaluated with probes on either side, so the
     bracket collapses as soon as Halley has converged. Returns points within
     4e-16 max(1, |s|) of the roots on the positive side (the state there is already
@@ -377,7 +380,7 @@ def _root(weights, lam, shift, a, b, guess):
             # never at a itself: with every point positive the bracket shrinks to a + tol / 2,
             # so a root at the very start still moves the state across (rounding may put f(a) > 0)
             points = np.clip(s[:, None] + tol[:, None] * probes, (a + 0.5 * tol)[:, None], b[:, None])
-            terms = weights * np.exp(lam * points[:, :, None])  # (e, probes, 7)
+            terms = weights * np.exp(lam * points[:, :, None])  # (e, probes, k)
             value = terms.sum(axis=-1).real - shift
             positive = value > 0
             b = np.minimum(b, np.where(positive, points, np.inf).min(axis=1))

@@ -35,7 +35,7 @@ def plot_runs(runs: Mapping[str, RunResult], path: Path | str) -> None:
         style = dict(lw=1.6, color="black", zorder=5) if name == REFERENCE else dict(lw=0.8)
         (line,) = ax.plot(run.trajectory[:, 2] * 1e3, run.trajectory[:, 3], label=name, alpha=0.8, **style)
         ax.plot(run.poincare[:, 2] * 1e3, run.poincare[:, 3], "o", ms=4, color=line.get_color())
-        hits: Impacts = impacts(run.t, run.trajectory, run.force, run.config.params.B)
+        hits: Impacts = impacts(run.t, run.trajectory, run.force, run.config.params["B"])
         if len(hits):
             keep = (run.t >= hits.t_in[0] - 0.002) & (run.t <= hits.t_in[0] + WINDOW)
             bx.plot(
@@ -43,7 +43,7 @@ def plot_runs(runs: Mapping[str, RunResult], path: Path | str) -> None:
                 run.force[keep] / 1e3,
                 **{**style, "color": line.get_color()},
             )
-    B = next(iter(runs.values())).config.params.B
+    B = next(iter(runs.values())).config.params["B"]
     ax.axvline(B * 1e3, color="grey", ls=":", lw=1)
     ax.set(xlabel="x2 (mm)", ylabel="x2' (m/s)", title=f"attractor and section, omega = {omega:g} rad/s")
     bx.set(
@@ -165,5 +165,5 @@ def write_comparison(rows, runs, out: Path, chosen, params) -> list[Path]:
     shots.update({name: compare.single_impact(v, params=params) for name, v in chosen.items()})
     compare.write_single_impacts(shots, out / "single_impact.csv")
     files += [out / "single_impact.csv", out / "single_impact.png"]
-    plot_single_impacts(shots, files[-1], speed=1.0, B=params.B)
+    plot_single_impacts(shots, files[-1], speed=1.0, B=params["B"])
     return files

@@ -25,12 +25,14 @@ def plot_hysteresis(path: Path, up: SweepResult, down: SweepResult) -> Path:
         ax.axvspan(
             start - step / 2, stop + step / 2, color="0.85", label="multistable" if i == 0 else None, lw=0
         )
+    system = up.config.run.make_system()
+    j = system.plotted
     for name, result, marker in (("up", up, "o"), ("down", down, "x")):
-        shown = result.ok[:, None] & np.isfinite(result.poincare[..., 2])
+        shown = result.ok[:, None] & np.isfinite(result.poincare[..., j])
         w = np.broadcast_to(result.omega[:, None], shown.shape)
         ax.scatter(
             w[shown],
-            result.poincare[..., 2][shown],
+            result.poincare[..., j][shown],
             s=2 if marker == "o" else 4,
             marker=marker,
             color=COLORS[name],
@@ -38,13 +40,14 @@ def plot_hysteresis(path: Path, up: SweepResult, down: SweepResult) -> Path:
             label=f"{name} sweep",
             alpha=0.8,
         )
-    ax.axhline(up.config.run.params.B, color="0.6", lw=0.6, ls="--")
+    for position in system.plotted_stops:
+        ax.axhline(position, color="0.6", lw=0.6, ls="--")
     ax.set_xlabel("omega (rad/s)")
-    ax.set_ylabel("x2 at section (m)")
+    ax.set_ylabel(f"{system.state_labels[j]} at section (m)")
     ax.legend(loc="upper left", fontsize=8, markerscale=3)
     windows = ", ".join(f"{a:g}-{b:g}" if a != b else f"{a:g}" for a, b, _ in found) or "none"
     ax.set_title(
-        f"Hysteresis: each omega starts from the previous one's final state; dashed: B\n"
+        f"Hysteresis: each omega starts from the previous one's final state; dashed: the stop\n"
         f"{sweep_label(up)}; multistable at omega = {windows}",
         fontsize=9,
     )

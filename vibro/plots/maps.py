@@ -24,7 +24,6 @@ from matplotlib.ticker import MaxNLocator
 from vibro.analysis import UNCERTAIN_RULE, classify, uncertain
 from vibro.errors import VibroError
 from vibro.lyapunov import LLE_TOL
-from vibro.params import UNITS
 from vibro.plots.paper import sweep_label
 from vibro.sweep import SweepResult
 
@@ -48,13 +47,14 @@ HATCH = "////"
 class MapGrid:
     """A 2-D sweep as a map, G = (m, n): m values of ``param`` by n omegas, both increasing.
 
-    omega: (n,) rad/s; values: (m,) in ``UNITS[param]``; lle: G, 1/s (NaN: failed or not computed);
+    omega: (n,) rad/s; values: (m,) in ``unit``; lle: G, 1/s (NaN: failed or not computed);
     period: G, the detected period (0: none); index: G, the category of each point in
     ``names`` / ``colors`` (RGB, 0-1); uncertain: G bool (``vibro.analysis.uncertain``).
     title: the engine, obstacle, dt, transient and periods; lyapunov: whether the LLE was computed.
     """
 
     param: str
+    unit: str
     omega: np.ndarray
     values: np.ndarray
     lle: np.ndarray
@@ -69,8 +69,7 @@ class MapGrid:
     @property
     def param_title(self) -> str:
         """The parameter axis title, e.g. 'B (m)'."""
-        unit = UNITS.get(self.param, "")
-        return f"{self.param} ({unit})" if unit else self.param
+        return f"{self.param} ({self.unit})" if self.unit else self.param
 
     @property
     def counts(self) -> np.ndarray:
@@ -105,9 +104,9 @@ def map_grid(result: SweepResult) -> MapGrid:
     index, names, colors = _categories(keys)
     cfg = result.config
     run = cfg.run
-    defaults = type(run.params)().to_dict()
+    defaults = run.description.parameters.to_dict()
     changed = [
-        f"{k} = {v:g} {UNITS[k]}".rstrip()
+        f"{k} = {v:g} {run.description.unit(k)}".rstrip()
         for k, v in run.params.to_dict().items()
         if k != cfg.param and v != defaults[k]
     ]
@@ -123,6 +122,7 @@ def map_grid(result: SweepResult) -> MapGrid:
     )
     return MapGrid(
         param=cfg.param,
+        unit=run.description.unit(cfg.param),
         omega=result.omega[cols],
         values=result.values[rows],
         lle=result.lle[grid],

@@ -57,7 +57,8 @@ def plot_branches(path: Path, result: Continuation, *, sweep: SweepResult | None
         shown = sweep.ok[:, None] & np.isfinite(x2)
         label = f"sweep: {sweep_label(sweep)}"
         ax.scatter(w[shown], x2[shown], s=0.8, color="0.65", linewidths=0, label=label)
-        ax.axhline(sweep.config.run.params.B, color="0.6", lw=0.6, ls=":")
+        for position in sweep.config.run.make_system().plotted_stops:
+            ax.axhline(position, color="0.6", lw=0.6, ls=":")
     seen = set()
     for branch in result.branches:
         color = PERIOD_COLORS.get(branch.period, "tab:olive")

@@ -46,13 +46,15 @@ def sweep_label(result: SweepResult) -> str:
 
 
 def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
-    """Fig. 2: x2 at the section against omega, one panel per engine; failed points marked."""
+    """Fig. 2: the plotted coordinate (x2) at the section against omega, one panel per engine; failed
+    points marked, the stops on that coordinate dashed."""
     fig = Figure(figsize=(10, 3.4 * len(results)), layout="constrained")
     axes = fig.subplots(len(results), 1, sharex=True, squeeze=False)[:, 0]
     for ax, result in zip(axes, results, strict=True):
         ok = result.ok
         w = np.repeat(result.omega[:, None], result.poincare.shape[1], axis=1)
-        x2 = result.poincare[..., 2]
+        system = result.config.run.make_system()
+        x2 = result.poincare[..., system.plotted]
         shown = ok[:, None] & np.isfinite(x2)
         color = _color(result.config.run.engine)
         ax.plot(w[shown], x2[shown], ",", color=color, alpha=0.9)
@@ -67,8 +69,9 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
                 label=f"{failed.sum()} diverged (not plotted)",
             )
             ax.legend(loc="upper left", fontsize=8)
-        ax.axhline(result.config.run.params.B, color="0.6", lw=0.6, ls="--")
-        ax.set_ylabel("x2 at section (m)")
+        for position in system.plotted_stops:
+            ax.axhline(position, color="0.6", lw=0.6, ls="--")
+        ax.set_ylabel(f"{system.state_labels[system.plotted]} at section (m)")
         ax.set_title(
             f"{sweep_label(result)}\n{len(result.omega)} omegas, "
             f"{int(shown.sum())} points (up to {result.poincare.shape[1]} per omega; "
@@ -76,7 +79,7 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
             fontsize=9,
         )
     axes[-1].set_xlabel("omega (rad/s)")
-    fig.suptitle("Fig. 2: bifurcation diagram, section at the excitation maximum, dashed: B")
+    fig.suptitle("Bifurcation diagram (Fig. 2), section at the excitation maximum, dashed: the stop")
     fig.savefig(path, dpi=150)
     return path
 

@@ -20,11 +20,12 @@ from vibro import lyapunov
 from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.models import ModelOptions
-from vibro.params import QuarterCarParams
 from vibro.poincare import stroboscopic
 from vibro.simulate import RunConfig, make_engine
-from vibro.systems.quarter_car import QuarterCar, speed_to_omega
+from vibro.systems import Parameters, load_system
+from vibro.systems.oscillator import speed_to_omega
 
+SYSTEM = "quarter-car"
 TRANSIENT = 20.0  # s: the slowest free mode decays at ~2 1/s, so e^-40 is left
 FIG9_SPEED = 20.0  # m/s, the paper's Fig. 9
 FIG9_LLE_PERIODS = 160  # 40 s at 20 m/s, the second half averaged
@@ -59,7 +60,7 @@ class SpeedSweep:
     tyre_unloading: np.ndarray
     engine: str
     dt: float
-    params: QuarterCarParams
+    params: Parameters
 
     @property
     def label(self) -> str:
@@ -77,10 +78,10 @@ def engine_style(engine: str) -> dict:
     return EXACT_STYLE if ENGINE_KINDS[engine].exact else STEPPED_STYLE
 
 
-def road_label(params: QuarterCarParams) -> str:
-    text = f"road a = {params.a:g} m, L = {params.L:g} m"
-    if params.bump_stiffness > 0:
-        text += f"; bump stop k = {params.bump_stiffness:.3g} N/m"
+def road_label(params: Parameters) -> str:
+    text = f"road a = {params['a']:g} m, L = {params['L']:g} m"
+    if params["bump_stiffness"] > 0:
+        text += f"; bump stop k = {params['bump_stiffness']:.3g} N/m"
     return text
 
 
@@ -96,14 +97,14 @@ def settled_lle(result: lyapunov.Lyapunov, omega: np.ndarray) -> np.ndarray:
 
 def make_car_engine(
     engine: str,
-    params: QuarterCarParams,
+    params: Parameters,
     omega: np.ndarray,
     *,
     dt: float = 1e-4,
     samples_per_period: int = 4,
 ) -> Engine:
     """The named engine of the car for omega (n,) (MuJoCo: Euler at dt, bump stop as a contact)."""
-    run = RunConfig(system=QuarterCar.name, engine=engine, params=params, model=ModelOptions(timestep=dt))
+    run = RunConfig(system=SYSTEM, engine=engine, params=params, model=ModelOptions(timestep=dt))
     return make_engine(run, omega, samples_per_period=samples_per_period)
 
 
@@ -111,7 +112,7 @@ def speed_sweep(
     engine: str,
     speeds: np.ndarray,
     *,
-    params: QuarterCarParams | None = None,
+    params: Parameters | None = None,
     dt: float = 1e-4,
     transient: float = TRANSIENT,
     periods: int = 10,
@@ -122,14 +123,14 @@ def speed_sweep(
     The section is one batched run; the LLE one batched run per power-of-two number of
     periods (2^ceil(log2(lle_time / T))), so that every speed averages over lle_time..2 lle_time s.
     """
-    params = params or QuarterCarParams()
+    params = params or load_system(SYSTEM).parameters
     speeds = np.asarray(speeds, dtype=float)
-    omega = speed_to_omega(speeds, params.L)
+    omega = speed_to_omega(speeds, params["L"])
     eng = make_car_engine(engine, params, omega, dt=dt, samples_per_period=SAMPLES)
     sec = stroboscopic(eng, np.zeros(4), transient=transient, periods=periods, samples_per_period=SAMPLES)
     traj = sec.trajectory
-    road = params.a * np.sin(omega[:, None] * traj.t)
-    unloading = params.c1 * (traj.state[..., 0] - road) / ((params.m1 + params.m2) * GRAVITY)
+    road = params["a"] * np.sin(omega[:, None] * traj.t)
+    unloading = params["c1"] * (traj.state[..., 0] - road) / ((params["m1"] + params["m2"]) * GRAVITY)
     lle_periods = 2 ** np.ceil(np.log2(lle_time / period(omega))).astype(int)
     lle = np.full(len(speeds), np.nan)
     for count in np.unique(lle_periods):
@@ -153,10 +154,10 @@ def speed_sweep(
     )
 
 
-def plot_attractor(path: Path, *, params: QuarterCarParams | None = None, speed: float = FIG9_SPEED) -> Path:
+def plot_attractor(path: Path, *, params: Parameters | None = None, speed: float = FIG9_SPEED) -> Path:
     """Fig. 9: the attractor projected on (z2, z2') at ``speed`` m/s, both engines, with its section."""
-    params = params or QuarterCarParams()
-    omega = np.array([speed_to_omega(speed, params.L)])
+    params = params or load_system(SYSTEM).parameters
+    omega = np.array([speed_to_omega(speed, params["L"])])
     samples, periods, dt = 400, 3, 1e-4
     fig = Figure(figsize=(6.4, 5.2), layout="constrained")
     ax = fig.subplots()
@@ -295,7 +296,7 @@ def plot_bump_stop_map(
     values: np.ndarray,
     lle: np.ndarray,
     *,
-    params: QuarterCarParams,
+    params: Parameters,
     value_label: str,
     notes: str = "",
     orbit_period: np.ndarray | None = None,

@@ -191,7 +191,9 @@ class SystemDescription:
                     what = f"{raw}" if isinstance(raw, str) and raw in names else f"{element.where}.{key}"
                     also = f" ({element.where}.{key})" if isinstance(raw, str) and raw in names else ""
                     relation = ">" if strict else ">="
-                    raise VibroError(f"{what}: must be {relation} {lower:g} {unit}{also}, got {value:g}".strip())
+                    raise VibroError(
+                        f"{what}: must be {relation} {lower:g} {unit}{also}, got {value:g}".strip()
+                    )
                 out[element.where, key] = value
         return out
 
@@ -261,7 +263,9 @@ def parse_system(data: Mapping[str, Any], source: str) -> SystemDescription:
             _between(element, coordinates, coordinates, base, where)
         side = element.get("side", "positive")
         if side not in SIDES:
-            raise VibroError(f"{where}: {element.where}.side: expected one of {', '.join(SIDES)}, got {side!r}")
+            raise VibroError(
+                f"{where}: {element.where}.side: expected one of {', '.join(SIDES)}, got {side!r}"
+            )
     first_stop = tables["stop"][0] if tables["stop"] else None
     default_plotted = coordinates[-1]
     if first_stop is not None:
@@ -366,7 +370,9 @@ def _text(data, key: str, where: str, *, required: bool = False) -> str | None:
 def _mass_name(element: Element, key: str, coordinates, where: str) -> None:
     name = element.get(key)
     if name not in coordinates:
-        raise VibroError(f"{where}: {element.where}.{key}: no mass {name!r}; masses: {', '.join(coordinates)}")
+        raise VibroError(
+            f"{where}: {element.where}.{key}: no mass {name!r}; masses: {', '.join(coordinates)}"
+        )
 
 
 def _between(element: Element, nodes, coordinates, base, where: str) -> None:
@@ -381,7 +387,9 @@ def _between(element: Element, nodes, coordinates, base, where: str) -> None:
                 f"{where}: {element.where}.between: no mass {name!r}; accepted: {', '.join(nodes)}"
             )
     if pair[0] == pair[1] or not any(p in coordinates for p in pair):
-        raise VibroError(f"{where}: {element.where}.between: expected two different ends, one a mass, got {pair}")
+        raise VibroError(
+            f"{where}: {element.where}.between: expected two different ends, one a mass, got {pair}"
+        )
 
 
 def _finite(name: str, value: Any) -> float:

@@ -28,7 +28,6 @@ import numpy as np
 from vibro.errors import VibroError
 from vibro.models import ModelOptions, add_deadband_spring, direct_solref, solver_params, write_obstacle
 from vibro.systems.base import state_scale
-from vibro.systems.description import BASE, GROUND
 
 PITCH, HEIGHT = 50, 30  # masses drawn PITCH u apart, HEIGHT u above the floor
 IMPACTOR_OFFSET, IMPACTOR_RADIUS = 9, 2  # the stop's sphere on its mass, u
@@ -46,7 +45,9 @@ def length_unit(system) -> float:
 
 def forcing_actuators(system) -> tuple[tuple[str, float, int], ...]:
     """(actuator name, phase rad, power of omega) of the forcing motors, in model order."""
-    out = [(_force_name(i), system._value(f, "phase", 0.0), 0) for i, f in enumerate(system.description.forces)]
+    out = [
+        (_force_name(i), system._value(f, "phase", 0.0), 0) for i, f in enumerate(system.description.forces)
+    ]
     if system.description.base is not None:
         _, phase = system._base_motion()
         for name, _, order in _base_drives(system):
@@ -99,7 +100,10 @@ def build_spec(system, options: ModelOptions) -> mujoco.MjSpec:
         ranges = ((-FORCE_BOUND, 0.0), (0.0, FORCE_BOUND))
         if orientation < 0:  # the tendon measures -d: its extension is the damper's compression
             ranges = ranges[::-1]
-        for label, kv, forcerange in (("extension", extension, ranges[0]), ("compression", compression, ranges[1])):
+        for label, kv, forcerange in (
+            ("extension", extension, ranges[0]),
+            ("compression", compression, ranges[1]),
+        ):
             damper = spec.add_actuator(name=f"damper{k + 1}_{label}", target=tendon.name)
             damper.trntype = mujoco.mjtTrn.mjTRN_TENDON
             damper.set_to_velocity(kv=kv)
@@ -127,7 +131,7 @@ def _base_drives(system):
         for element in getattr(system.description, table):
             link = system._link(element)
             if link.base and element.get(key) is not None:
-                (i, sign), = link.ends
+                ((i, sign),) = link.ends
                 gear = -sign * link.base * system._value(element, key) * amplitude
                 name = f"base_{'damper' if order else 'spring'}_{system.coordinates[i]}"
                 out.append((name, (system.coordinates[i], gear), order))
@@ -154,7 +158,7 @@ def _links(spec: mujoco.MjSpec, system) -> dict[tuple[int, int], tuple[mujoco.Mj
         for element in getattr(system.description, table):
             link = system._link(element)
             if len(link.ends) == 1:
-                (i, _), = link.ends
+                ((i, _),) = link.ends
                 if element.get(key) is not None:
                     joint = spec.joint(system.coordinates[i])
                     getattr(joint, attribute)[0] += system._value(element, key)
@@ -217,7 +221,10 @@ def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: fl
         size = [PAD_WIDTH * u] * 3
         size[along] = PAD_THICKNESS * u
         pad = bodies[a].add_geom(
-            name=f"{name}_pad", type=mujoco.mjtGeom.mjGEOM_BOX, size=size, pos=(PAD_OFFSET * u * axis).tolist()
+            name=f"{name}_pad",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=size,
+            pos=(PAD_OFFSET * u * axis).tolist(),
         )
         pad_top = bodies[a].pos[along] + pad.pos[along] + pad.size[along]
         bumper = bodies[b].add_geom(name=f"{name}_bumper", type=mujoco.mjtGeom.mjGEOM_SPHERE)
@@ -236,7 +243,9 @@ def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: fl
         free = (-far, stop.gap) if sign > 0 else (-stop.gap, far)
     else:  # the tendon measures -d, engaged below -gap
         coefs = {c: -s for c, s in coefs.items()}
-        coefs = {system.coordinates[i]: coefs[system.coordinates[i]] for i in sorted(i for i, _ in stop.link.ends)}
+        coefs = {
+            system.coordinates[i]: coefs[system.coordinates[i]] for i in sorted(i for i, _ in stop.link.ends)
+        }
         free = (-stop.gap, far)
     if options.obstacle == "limit":
         if single is not None and single not in limited:

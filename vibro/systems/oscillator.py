@@ -19,10 +19,11 @@ import numpy as np
 
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
-from vibro.params import OBSTACLE_FORCES
 from vibro.systems.base import Surface
 from vibro.systems.description import BASE, GROUND, Parameters, SystemDescription
 
+# the stops' force forms: stiffness (d - gap), or stiffness d as the seed prints its obstacle law
+OBSTACLE_FORCES = ("offset", "literal")
 # runaway limits, in units of the state scale: far beyond any bounded orbit
 RUNAWAY = 1e4
 # MuJoCo's default stepping, in units of the fastest rate (1/s) of any region (module docstring
@@ -32,6 +33,24 @@ FINE_STEP = 0.0175
 COARSE_STEP = 2.1
 # a stop this many times faster than the free flight is worth impact-refined stepping
 STIFF_STOP = 10.0
+
+
+def speed_to_omega(speed: float | np.ndarray, wavelength: float) -> float | np.ndarray:
+    """Excitation frequency omega = 2 pi v / L, rad/s, of a base profile of wavelength L (m) passed
+    at speed v (m/s); a scalar or an array of speeds. Raises VibroError for v <= 0 or L <= 0."""
+    v = np.asarray(speed, dtype=float)
+    if not (math.isfinite(wavelength) and wavelength > 0):
+        raise VibroError(f"L: the base wavelength must be a finite number > 0 m, got {wavelength}")
+    if not (np.isfinite(v).all() and (v > 0).all()):
+        bad = v[~(np.isfinite(v) & (v > 0))].ravel()[0]
+        raise VibroError(f"speed: must be a finite number > 0 m/s, got {bad:g}")
+    omega = 2.0 * np.pi * v / wavelength
+    return float(omega) if omega.ndim == 0 else omega
+
+
+def omega_to_speed(omega: float | np.ndarray, wavelength: float) -> float | np.ndarray:
+    """Speed v = omega L / (2 pi), m/s, for omega in rad/s and a base wavelength L in m."""
+    return np.asarray(omega, dtype=float) * wavelength / (2.0 * np.pi)
 
 
 @dataclass(frozen=True)
@@ -123,6 +142,12 @@ class ImpactOscillator:
     def plotted(self) -> int:
         """State index of the coordinate the diagrams draw."""
         return 2 * self.coordinates.index(self.description.plotted)
+
+    @property
+    def plotted_stops(self) -> tuple[float, ...]:
+        """Where the stops on the plotted coordinate alone engage, m (gap, or -gap on the negative side)."""
+        i = self.plotted // 2
+        return tuple(stop.gap * stop.link.ends[0][1] for stop in self.stops if stop.single == i)
 
     @property
     def masses(self) -> np.ndarray:
@@ -325,12 +350,12 @@ class ImpactOscillator:
     ) -> np.ndarray:
         """(m, s) total stop force of s MuJoCo steps from their starting states (m, s, 2N) and
         qfrc_constraint (m, s, N): the constraint force resolved onto the stops' directions."""
-        if options.obstacle == "spring":  # the tendon springs' own law, at the step's start
+        if options.obstacle == "spring" or not self.stops:  # the tendon springs' own law, at the step's start
             return self.impact_force(step_start)
+        if len(self.stops) == 1:  # the force on any end e of the stop is -sign_e F
+            i, sign = self.stops[0].link.ends[-1]
+            return qfrc_constraint[..., i] if sign < 0 else -qfrc_constraint[..., i]
         directions = np.stack([stop.link.positions(self.dof) for stop in self.stops], axis=1)  # (N, J)
-        if directions.shape[1] == 1:
-            direction = directions[:, 0]
-            return -(qfrc_constraint @ direction) / (direction @ direction)
         return -(qfrc_constraint @ np.linalg.pinv(directions).T).sum(axis=-1)
 
     # -- evaluation ------------------------------------------------------------------

@@ -457,7 +457,7 @@ def _log_run(
     times = [rr.TimeColumn(TIMELINE, duration=t)]
     start, peak_t, peak = _impacts(result.t, result.force)
     if result.config.system == "vibro-impact":
-        _log_scene(rec, rr, f"{p}/scene", times, s[:, 0], s[:, 2], start, B=result.config.params.B)
+        _log_scene(rec, rr, f"{p}/scene", times, s[:, 0], s[:, 2], start, B=result.config.params["B"])
 
     # time series
     width = 4.0 if first else 1.5  # the first run drawn wider, so that overlaid equal curves both show
@@ -706,10 +706,8 @@ def _tick_label(value: float, ticks: np.ndarray) -> str:
     return f"{value:.{decimals}f}"
 
 
-def _state_labels(result: RunResult) -> tuple[str, str, str, str]:
-    from vibro.systems import SYSTEMS
-
-    return SYSTEMS[result.config.system].system.state_labels
+def _state_labels(result: RunResult) -> tuple[str, ...]:
+    return result.config.make_system().state_labels
 
 
 def _entity(label: str) -> str:

@@ -1,0 +1,36 @@
+"""System files: the shipped systems reproduce the hand-written built-ins they replaced, bit for bit.
+
+``tests/data/builtin_runs.npz`` holds runs of both built-in systems (both engines, every obstacle
+variant), recorded from the code before the system files (at commit 5fe8548, with the quarter
+car's tyre and suspension stiffness summed before the division by m1, the assembly order the
+files use: a change of <= 1.3e-14 m). Each config is run again from the shipped files.
+"""
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vibro.simulate import RunConfig, simulate
+
+GOLDEN = Path(__file__).parent / "data" / "builtin_runs.npz"
+
+
+def _golden():
+    with np.load(GOLDEN) as f:
+        return json.loads(str(f["meta"])), json.loads(str(f["sha256"]))
+
+
+META, DIGEST = _golden()
+
+
+@pytest.mark.parametrize("name", sorted(META))
+def test_a_shipped_system_reproduces_its_builtin_bit_for_bit(name):
+    config = RunConfig.from_dict(META[name])  # an old config: the system by name, no description
+    result = simulate(config)
+    assert not result.failed, result.reason
+    for key, digest in DIGEST[name].items():
+        value = np.ascontiguousarray(getattr(result, key))
+        assert hashlib.sha256(value.tobytes()).hexdigest() == digest, (name, key)
