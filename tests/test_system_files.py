@@ -4,6 +4,12 @@
 variant), recorded from the code before the system files (at commit 5fe8548, with the quarter
 car's tyre and suspension stiffness summed before the division by m1, the assembly order the
 files use: a change of <= 1.3e-14 m). Each config is run again from the shipped files.
+
+Re-recorded since, on purpose: the ``lle_running`` of the two Benettin runs (vi_mj_contact_refined,
+vi_ref_5.0_benettin), when the twin's separation became scale-free (d0 and the distance in units
+of the state scale, ``vibro.lyapunov``). Over their 10 s of averaging the LLE moved from -0.453
+to -0.555 1/s and from -0.172 to -0.258 1/s: the initial direction still weighs over so few
+periods. Their trajectories and section points are the built-ins' bit for bit.
 """
 
 import hashlib

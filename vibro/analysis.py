@@ -4,12 +4,13 @@ Classification rule, per frequency (section points in m and m/s, LLE in 1/s):
   - "failed" if the run diverged or errored;
   - "period-k" if the sweep found period k (``vibro.sweep``: points that repeat to the label
     tolerance, at least PERIOD_RTOL of the state scale and never below the engine's own error);
-  - else "chaotic" if LLE > LLE_TOL;
-  - else "quasi-periodic" if |LLE| <= LLE_TOL (no period, no exponential divergence);
-  - else "periodic-slow" (LLE < -LLE_TOL: contracting, but not converged within the kept
+  - else "chaotic" if LLE > tol;
+  - else "quasi-periodic" if |LLE| <= tol (no period, no exponential divergence);
+  - else "periodic-slow" (LLE < -tol: contracting, but not converged within the kept
     points, or a period above 32);
   - "aperiodic" when no period was found and no LLE was computed.
-LLE_TOL (``vibro.lyapunov``) is the statistical spread of the LLE over ~100 periods (0.02 1/s).
+tol, the chaos threshold, is the system's own (``vibro.systems.scales.lle_tolerance``): the
+statistical spread of the LLE over ~100 periods, 0.02 1/s for the seed's oscillator.
 
 Two sweeps are compared at their common resolution (``agreement``): a period-k label whose k
 points repeat with a divisor d of k to the coarser engine's label tolerance counts as period-d,
@@ -18,7 +19,7 @@ merges the pairs of a period-10 orbit that split by less).
 
 Uncertain points (``uncertain``), whose label a longer run could change: the labels
 "periodic-slow", "quasi-periodic" and "aperiodic" (no period found within the kept points),
-and "chaotic" points with LLE <= 2 LLE_TOL (within LLE_TOL of the chaos threshold).
+and "chaotic" points with LLE <= 2 tol (within tol of the chaos threshold).
 """
 
 from __future__ import annotations
@@ -30,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.lyapunov import LLE_TOL
 from vibro.poincare import PERIOD_RTOL
 from vibro.sweep import SweepResult
+from vibro.systems.scales import lle_tolerance
 
 CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
 
@@ -41,6 +42,7 @@ def classify(result: SweepResult, period: np.ndarray | None = None) -> np.ndarra
     """Labels of a sweep, grid shape G = (n,) or (m, n) like its arrays (module docstring);
     period (G): the periods to label with, if not the sweep's own."""
     period = result.period if period is None else period
+    tol = chaos_threshold(result)
     labels = []
     for k, lle, status in zip(period.flat, result.lle.flat, result.status.flat, strict=True):
         if status != "ok":
@@ -50,9 +52,9 @@ def classify(result: SweepResult, period: np.ndarray | None = None) -> np.ndarra
             labels.append(f"period-{k}")
         elif not np.isfinite(lle):
             labels.append("aperiodic")
-        elif lle > LLE_TOL:
+        elif lle > tol:
             labels.append("chaotic")
-        elif lle >= -LLE_TOL:
+        elif lle >= -tol:
             labels.append("quasi-periodic")
         else:
             labels.append("periodic-slow")
@@ -60,14 +62,19 @@ def classify(result: SweepResult, period: np.ndarray | None = None) -> np.ndarra
 
 
 UNCERTAIN_LABELS = ("periodic-slow", "quasi-periodic", "aperiodic")  # no period found
-UNCERTAIN_RULE = f"{', '.join(UNCERTAIN_LABELS)}, or chaotic with LLE <= {2 * LLE_TOL:g} 1/s"
+UNCERTAIN_RULE = f"{', '.join(UNCERTAIN_LABELS)}, or chaotic with LLE <= twice the chaos threshold"
 
 
 def uncertain(result: SweepResult) -> np.ndarray:
     """G bool: the points whose label is uncertain (module docstring)."""
     labels = classify(result)
-    near_threshold = (labels == "chaotic") & (result.lle <= 2 * LLE_TOL)
+    near_threshold = (labels == "chaotic") & (result.lle <= 2 * chaos_threshold(result))
     return np.isin(labels, UNCERTAIN_LABELS) | near_threshold
+
+
+def chaos_threshold(result: SweepResult) -> float:
+    """The chaos threshold on the LLE of a sweep's system, 1/s (module docstring)."""
+    return lle_tolerance(result.config.run.make_system())
 
 
 def category(labels: np.ndarray) -> np.ndarray:
@@ -151,7 +158,9 @@ def claims_report(results: dict[str, SweepResult]) -> str:
         "# The seed's claims against the sweeps",
         "",
         f"Classification: `vibro.analysis` (period to {PERIOD_RTOL:g} of the state scale or the "
-        f"engine's own error, LLE threshold {LLE_TOL:g} 1/s).",
+        "engine's own error, LLE threshold "
+        + ", ".join(f"{chaos_threshold(r):g} 1/s" for r in results.values())
+        + ").",
         "",
     ]
     for name, result in results.items():

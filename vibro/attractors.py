@@ -1,6 +1,7 @@
 """Attractors from a set of runs: which runs ended on the same attractor, and across omega.
 
-Identification rule (``identify``), per run of one omega (section points in m and m/s, LLE in 1/s):
+Identification rule (``identify``), per run of one omega (section points in m and m/s, LLE in 1/s,
+tol the system's chaos threshold, ``vibro.systems.scales.lle_tolerance``):
 
 - **diverged** (label ``DIVERGED``): the engine failed or the run ran away. Never an attractor.
 - **periodic orbit**: the run's period label k > 0 (``vibro.sweep.orbit_points``: its points
@@ -8,23 +9,23 @@ Identification rule (``identify``), per run of one omega (section points in m an
   its latest k section points. Two runs are on the same orbit when they have the same k and
   their k points are equal up to a cyclic shift (the phase at which each run entered the orbit),
   every component within the label tolerance plus each run's estimated distance to its limit:
-  its latest change over k periods divided by 1 - exp((LLE + LLE_TOL) k T), T the forcing
+  its latest change over k periods divided by 1 - exp((LLE + tol) k T), T the forcing
   period (a linear contraction at the LLE, less its statistical spread), capped at CELL_RTOL of
-  the state scale (also when LLE + LLE_TOL >= 0). Near a bifurcation a run converges slowly
+  the state scale (also when LLE + tol >= 0). Near a bifurcation a run converges slowly
   and stops within the label tolerance per return but farther from the orbit (measured:
   omega = 4.1, LLE -0.009 1/s, runs of one period-2 orbit 5e-4 m apart). A period-k label
   whose latest k points repeat with a divisor d of k to that tolerance is an orbit of period d
   (measured: MuJoCo runs at omega = 4.46 still spiralling onto the period-1 orbit, labelled
   period 3 and 4 with their latest points within 1e-9 m of it).
-- **aperiodic set**: the runs with no period and LLE >= -LLE_TOL whose section points overlap
+- **aperiodic set**: the runs with no period and LLE >= -tol whose section points overlap
   in the (x2, x2') plane, cut into cells of ``CELL_RTOL`` of the state scale, are on one set:
   two runs that share a cell are merged, and merging is transitive (the connected components of
-  "shares a cell"). The set is **chaotic** if the mean LLE of its runs is > ``LLE_TOL``, else
+  "shares a cell"). The set is **chaotic** if the mean LLE of its runs is > ``tol``, else
   **quasi-periodic** (no period, no exponential divergence: an invariant curve). The kind is
   decided on the pooled LLE, not run by run: one run's LLE over its kept periods scatters by
-  about LLE_TOL, so a weakly chaotic set (measured: omega = 3.36, LLE 0.03 1/s) would otherwise
+  about tol, so a weakly chaotic set (measured: omega = 3.36, LLE 0.03 1/s) would otherwise
   split into a "chaotic" and a "quasi-periodic" set with the same points.
-- **unsettled** (label ``UNSETTLED``): no period and LLE < -LLE_TOL (contracting, but not
+- **unsettled** (label ``UNSETTLED``): no period and LLE < -tol (contracting, but not
   converged within the budget), or no finite LLE. Never merged into an attractor.
 
 Limits of the rule: two distinct chaotic sets whose (x2, x2') projections interleave on one
@@ -49,8 +50,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-from vibro.lyapunov import LLE_TOL
 
 DIVERGED = -1  # label of a run that diverged or failed
 UNSETTLED = -2  # label of a run that had not settled within its budget
@@ -126,6 +125,7 @@ def identify(
     tol: np.ndarray,
     scale: np.ndarray,
     T: float,
+    lle_tol: float,
 ) -> Identification:
     """Group n runs of one omega into attractors (module docstring).
 
@@ -134,7 +134,7 @@ def identify(
       count: (n,) points kept; period: (n,) period label (0: none); lle: (n,) 1/s (NaN: none).
       failed: (n,) diverged or failed runs.
       tol: (4,) or (n, 4) the label tolerance, m and m/s; scale: (4,) the state scale.
-      T: the forcing period, s.
+      T: the forcing period, s; lle_tol: the chaos threshold, 1/s (``lle_tolerance``).
     """
     n = len(count)
     tol = np.broadcast_to(np.asarray(tol, dtype=float), (n, 4))
@@ -147,7 +147,7 @@ def identify(
     for i in np.flatnonzero(~failed & (period > 0)):
         orbit = _reduced(points[i, count[i] - period[i] : count[i]], tol[i])
         k = len(orbit)
-        own = _to_limit(points[i, : count[i]], k, lle[i] + LLE_TOL, T, cap)
+        own = _to_limit(points[i, : count[i]], k, lle[i] + lle_tol, T, cap)
         for a, att in enumerate(attractors):
             if att.period == k and _orbit_distance(orbit, att.points, tol[i] + own + slack[a]) < 1:
                 members[a].append(i)
@@ -157,11 +157,11 @@ def identify(
             members.append([i])
             slack.append(own)
     with np.errstate(invalid="ignore"):
-        runs = np.flatnonzero(~failed & (period == 0) & (lle >= -LLE_TOL))
+        runs = np.flatnonzero(~failed & (period == 0) & (lle >= -lle_tol))
     cell = CELL_RTOL * np.asarray(scale, dtype=float)[2:]
     for group in _overlapping([points[i, : count[i], 2:] for i in runs], cell):
         cloud = np.concatenate([points[runs[j], : count[runs[j]]] for j in group])
-        kind = "chaotic" if lle[runs[group]].mean() > LLE_TOL else "quasi-periodic"
+        kind = "chaotic" if lle[runs[group]].mean() > lle_tol else "quasi-periodic"
         step = max(1, len(cloud) // MAX_SET_POINTS)
         attractors.append(Attractor(kind=kind, period=0, points=cloud[::step], lle=np.nan, runs=0))
         members.append([int(runs[j]) for j in group])

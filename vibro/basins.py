@@ -48,7 +48,7 @@ from vibro.sweep import (
     store_chunk,
     write_npz,
 )
-from vibro.systems.base import state_scale
+from vibro.systems.scales import lle_tolerance, state_scale
 
 STATE_NAMES = ("x1", "v1", "x2", "v2")
 STATE_UNITS = ("m", "m/s", "m", "m/s")
@@ -208,6 +208,7 @@ class BasinResult:
             tol=label_tolerance(engine)[0],
             scale=state_scale(engine.system),
             T=float(period(engine.omega)[0]),
+            lle_tol=lle_tolerance(engine.system),
         )
 
     def identifications(self) -> list[Identification]:

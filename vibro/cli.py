@@ -21,7 +21,7 @@ from vibro.cli_args import add_system_args, integer, number, state, system_param
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
-from vibro.simulate import DEFAULT_TRANSIENT, LYAPUNOV_METHODS, RunConfig, save_run, simulate
+from vibro.simulate import LYAPUNOV_METHODS, RunConfig, save_run, simulate
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 
 DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE with --lyapunov
@@ -74,8 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--transient",
         type=number,
-        default=DEFAULT_TRANSIENT,
-        help=f"seconds discarded before the kept part (default: {DEFAULT_TRANSIENT:g})",
+        help="seconds discarded before the kept part (default: the system's, "
+        "60 decay times of its slowest free mode: 150 s for vibro-impact)",
     )
     sim.add_argument(
         "--periods",
@@ -226,8 +226,8 @@ def _add_replay_parser(sub) -> None:
     rep.add_argument(
         "--transient",
         type=number,
-        default=DEFAULT_TRANSIENT,
-        help=f"seconds discarded before the replay (default: {DEFAULT_TRANSIENT:g})",
+        help="seconds discarded before the replay (default: the system's, "
+        "60 decay times of its slowest free mode: 150 s for vibro-impact)",
     )
     rep.add_argument("--periods", type=integer, default=20, help="forcing periods replayed (default: 20)")
     rep.add_argument("--dt", type=number, default=1e-4, help="MuJoCo target timestep, s (default: 1e-4)")

@@ -47,7 +47,8 @@ def add_system_args(parser: argparse.ArgumentParser, *, system: bool = True) -> 
             "--system",
             default=None,
             metavar="NAME|FILE",
-            help=f"a shipped system ({', '.join(SYSTEM_FILES)}) or a system .toml file (default: vibro-impact)",
+            help=f"a shipped system ({', '.join(SYSTEM_FILES)}) or a system .toml file "
+            "(default: vibro-impact)",
         )
     parser.add_argument(
         "--param",

@@ -13,12 +13,11 @@ from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.models import OBSTACLES, ModelOptions
 from vibro.poincare import PERIOD_RTOL
-from vibro.simulate import DEFAULT_TRANSIENT, RunConfig
+from vibro.simulate import RunConfig
 from vibro.sweep import EXTEND, SweepConfig, parse_range
 
 # s, the most discarded before the kept part: at omega = 3.4 and 6 every run of the exact engine
 # from the default box settles by 130 s (docs/basins.md)
-TRANSIENT = DEFAULT_TRANSIENT
 # runs stop early once their last 4k points repeat to 1e-6 m (the reference's label tolerance),
 # not the sweeps' 1e-9 m: which orbit a run is on needs no more (``vibro.attractors``)
 EARLY_STOP_RTOL = PERIOD_RTOL
@@ -65,8 +64,8 @@ def add_parsers(sub) -> None:
     bs.add_argument(
         "--transient",
         type=number,
-        default=TRANSIENT,
-        help=f"seconds discarded at most (default: {TRANSIENT:g})",
+        help="seconds discarded at most (default: the system's, "
+        "60 decay times of its slowest free mode: 150 s for vibro-impact)",
     )
     bs.add_argument(
         "--periods", type=integer, default=PERIODS, help=f"points kept at most (default: {PERIODS})"

@@ -18,7 +18,6 @@ from vibro import compare
 from vibro.cli_args import integer, number, parameter_names
 from vibro.errors import VibroError
 from vibro.params import make_params, parse_overrides
-from vibro.simulate import DEFAULT_TRANSIENT
 from vibro.sweep import parse_range
 
 
@@ -44,8 +43,7 @@ def add_parsers(sub) -> None:
     cmp.add_argument(
         "--transient",
         type=number,
-        default=DEFAULT_TRANSIENT,
-        help=f"seconds discarded (default: {DEFAULT_TRANSIENT:g})",
+        help="seconds discarded (default: the oscillator's, 150 s)",
     )
     cmp.add_argument("--periods", type=integer, default=5, help="forcing periods measured (default: 5)")
     cmp.add_argument(
@@ -59,7 +57,8 @@ def add_parsers(sub) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help=f"override a parameter of the seed's oscillator (SI units), repeatable: {parameter_names(compare.SYSTEM)}",
+        help="override a parameter of the seed's oscillator (SI units), repeatable: "
+        + parameter_names(compare.SYSTEM),
     )
 
 

@@ -52,7 +52,8 @@ def _bounds(text: str) -> tuple[float, float]:
 
 
 def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
-    """(sweep, description, params, obstacle_force, omega, state) of the sweep's first period-k point in bounds."""
+    """(sweep, description, params, obstacle_force, omega, state) of the sweep's first period-k
+    point in bounds."""
     from vibro.sweep import load_sweep
 
     if not path.is_file():
@@ -73,7 +74,7 @@ def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
 def run_continue(args: argparse.Namespace) -> int:
     from vibro.continuation import Family, continue_orbits, save_continuation
     from vibro.plots.orbits import plot_branches, plot_multipliers
-    from vibro.simulate import DEFAULT_TRANSIENT
+    from vibro.systems.scales import default_transient
 
     bounds = _bounds(args.omega_range)
     if args.period < 1:
@@ -107,7 +108,7 @@ def run_continue(args: argparse.Namespace) -> int:
         from vibro.poincare import first_section
 
         engine = family.engine(omega)
-        q = first_section(engine.omega, DEFAULT_TRANSIENT)
+        q = first_section(engine.omega, default_transient(engine.system))
         state = engine.advance(np.zeros((1, engine.system.dim)), np.zeros(1, dtype=np.int64), q).last[0]
     result = continue_orbits(
         family,

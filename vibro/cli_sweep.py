@@ -19,7 +19,7 @@ from vibro.config_file import load_config, range_text
 from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
-from vibro.simulate import DEFAULT_TRANSIENT, RunConfig
+from vibro.simulate import RunConfig
 from vibro.sweep import EARLY_STOP_RTOL, EXTEND, SweepConfig, parse_range, run_sweep
 from vibro.systems import SYSTEM_FILES, System, load_system
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
@@ -30,7 +30,7 @@ DEFAULTS: dict[str, Any] = {
     "engine": "mujoco",
     "obstacle": "contact",
     "obstacle_force": "offset",
-    "transient": DEFAULT_TRANSIENT,
+    "transient": None,  # the system's
     "periods": 100,
     "dt": "auto",
     "coarse_dt": "auto",
@@ -39,7 +39,7 @@ DEFAULTS: dict[str, Any] = {
     "early_stop": True,
     "tol": EARLY_STOP_RTOL,
     "min_points": 8,
-    "min_time": 30.0,
+    "min_time": None,  # the system's
     "extend": EXTEND,
     "follow": None,
     "chunk": 64,
@@ -56,7 +56,8 @@ def add_parsers(sub) -> None:
     sw.add_argument(
         "--system",
         metavar="NAME|FILE",
-        help=f"a shipped system ({', '.join(SYSTEM_FILES)}) or a system .toml file (default: {DEFAULTS['system']})",
+        help=f"a shipped system ({', '.join(SYSTEM_FILES)}) or a system .toml file "
+        f"(default: {DEFAULTS['system']})",
     )
     sw.add_argument("--engine", choices=ENGINES, help="default: mujoco")
     sw.add_argument("--obstacle", choices=OBSTACLES, help="MuJoCo obstacle model (default: contact)")
@@ -73,7 +74,10 @@ def add_parsers(sub) -> None:
         help="override a parameter; a range makes it the second sweep axis (one at most)",
     )
     sw.add_argument(
-        "--transient", type=number, help=f"seconds discarded at most (default: {DEFAULT_TRANSIENT:g})"
+        "--transient",
+        type=number,
+        help="seconds discarded at most (default: the system's, "
+        "60 decay times of its slowest free mode: 150 s for vibro-impact)",
     )
     sw.add_argument("--periods", type=integer, help="section points kept at most (default: 100)")
     add_stepping_args(sw)
@@ -90,7 +94,11 @@ def add_parsers(sub) -> None:
         help=f"early-stop tolerance, a fraction of the state scale (default: {EARLY_STOP_RTOL:g})",
     )
     sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 8)")
-    sw.add_argument("--min-time", type=number, help="seconds kept before an early stop (default: 30)")
+    sw.add_argument(
+        "--min-time",
+        type=number,
+        help="seconds kept before an early stop (default: the system's, 12 decay times; 30 for vibro-impact)",
+    )
     sw.add_argument(
         "--extend",
         type=integer,
@@ -245,7 +253,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         early_stop=bool(merged["early_stop"]),
         tol=float(merged["tol"]),
         min_points=merged["min_points"],
-        min_time=float(merged["min_time"]),
+        min_time=None if merged["min_time"] is None else float(merged["min_time"]),
         extend=merged["extend"],
         follow=merged["follow"] if merged["follow"] in ("up", "down") else None,
         chunk=merged["chunk"],

@@ -37,9 +37,10 @@ from vibro.engines import ENGINE_KINDS, MujocoEngine, ReferenceEngine
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.poincare import stroboscopic
-from vibro.simulate import DEFAULT_TRANSIENT, RunConfig, RunResult, make_engine, simulate
+from vibro.simulate import RunConfig, RunResult, make_engine, simulate
 from vibro.sweep import SweepResult
 from vibro.systems import ImpactOscillator, Parameters, load_system
+from vibro.systems.scales import default_transient
 
 DEFAULT_DT = 1e-4  # s, MuJoCo timestep of the comparison
 REFERENCE = "reference"  # the variant the others are measured against: the exact penalty spring
@@ -340,7 +341,7 @@ def compare(
     chosen: Mapping[str, Variant],
     *,
     params: Parameters | None = None,
-    transient: float = DEFAULT_TRANSIENT,
+    transient: float | None = None,
     periods: int = 5,
     lyapunov_time: float = 100.0,
     initial_state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
@@ -432,9 +433,11 @@ def contact_time(params: Parameters) -> float:
 
 
 # -- convergence --------------------------------------------------------------------------
-def section_point(omega: float, *, params: Parameters | None = None, transient: float = DEFAULT_TRANSIENT):
-    """The reference's section point (1, 4) after ``transient`` s from rest, and its quarter period (1,)."""
+def section_point(omega: float, *, params: Parameters | None = None, transient: float | None = None):
+    """The reference's section point (1, 4) after ``transient`` s (None: the system's) from rest, and
+    its quarter period (1,)."""
     engine = ReferenceEngine(_oscillator(params), [omega])
+    transient = default_transient(engine.system) if transient is None else transient
     sec = stroboscopic(engine, np.zeros(engine.system.dim), transient=transient, periods=1)
     return sec.points[:, -1], sec.q0 + 4
 

@@ -34,7 +34,7 @@ from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
 from vibro.shooting import NEWTON_TOL, monodromy, orbit_gaps, sorted_eigenvalues
 from vibro.systems import ImpactOscillator, Parameters, SystemDescription, load_system
-from vibro.systems.base import state_scale
+from vibro.systems.scales import state_scale
 
 FD_STEP = 1e-6  # central-difference step of dP/dp, in units of the parameter scale
 CORRECTOR_ITER = 8  # Newton iterations of a corrector before the step is halved

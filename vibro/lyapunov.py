@@ -26,12 +26,11 @@ import numpy as np
 
 from vibro.engines.base import Engine, Segment, period
 from vibro.errors import VibroError
+from vibro.systems.scales import state_scale
 
-DEFAULT_D0 = 1e-9
+DEFAULT_D0 = 1e-9  # Benettin's separation, in units of the state scale (``state_scale``)
 ALIGN_PERIODS = 2  # periods left out of every average: the perturbation turns to the leading direction
-# chaos threshold, 1/s: an LLE above it is exponential divergence; |LLE| below it is within the
-# statistical spread of the estimate over ~100 periods (measured 0.02 1/s)
-LLE_TOL = 0.02
+# the chaos threshold on the LLE is the system's own: ``vibro.systems.scales.lle_tolerance``
 
 
 @dataclass(frozen=True)
@@ -93,7 +92,8 @@ def direction(dim: int) -> np.ndarray:
 
 
 class _Benettin:
-    """Twin trajectories d0 away, stepped with their runs in one batch of 2n."""
+    """Twin trajectories d0 away, stepped with their runs in one batch of 2n; separations are
+    measured in units of the state scale, so that the estimate is the same in any units."""
 
     method = "benettin"
 
@@ -101,12 +101,13 @@ class _Benettin:
         self.n = len(engine.omega)
         self.pair = engine.twins()
         self.d0 = d0
+        self.scale = state_scale(engine.system)
         self.direction = direction(engine.system.dim)
         self.twin = np.zeros((self.n, engine.system.dim))
         self.on = np.zeros(self.n, dtype=bool)
 
     def start(self, rows: np.ndarray, state: np.ndarray) -> None:
-        self.twin[rows] = state[rows] + self.d0 * self.direction
+        self.twin[rows] = state[rows] + self.d0 * self.scale * self.direction
         self.on[rows] = True
 
     def advance(self, state, q0, nq, active):
@@ -121,7 +122,7 @@ class _Benettin:
         )
         end, twin = seg.last[:n], seg.last[n:]
         sep = twin - end
-        dist = np.linalg.norm(sep, axis=1)
+        dist = np.linalg.norm(sep / self.scale, axis=1)
         failed = seg.failed[:n] | (track & seg.failed[n:])
         reason = np.where(seg.failed[:n], seg.reason[:n], seg.reason[n:])
         coincided = track & ~failed & ~(dist > 0)

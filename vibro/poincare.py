@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vibro.engines.base import Engine, Segment, period
-from vibro.systems.base import state_scale
+from vibro.systems.scales import state_scale
 
 MAX_PERIOD = 32  # longest period a label names
 # period labels: points that repeat to this fraction of the state scale (1e-6 m for the paper's

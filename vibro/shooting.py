@@ -21,7 +21,7 @@ import numpy as np
 
 from vibro.engines.base import Engine, TangentEngine, period
 from vibro.errors import VibroError
-from vibro.systems.base import free_rate, state_scale
+from vibro.systems.scales import free_rate, state_scale
 
 # residual |P^k(x) - x| of a converged orbit, in units of the state scale
 NEWTON_TOL = 1e-12

@@ -25,18 +25,17 @@ from vibro.poincare import detect_period, label_tolerance, stroboscopic
 from vibro.systems import ImpactOscillator, Parameters, SystemDescription, load_system
 from vibro.systems.description import parse_system
 from vibro.systems.oscillator import OBSTACLE_FORCES, omega_to_speed
+from vibro.systems.scales import default_transient
 
 LYAPUNOV_METHODS = ("benettin", "tangent")
-
-
-DEFAULT_TRANSIENT = 150.0  # s discarded before the kept part, everywhere it is not given
 
 
 @dataclass(frozen=True, kw_only=True)
 class RunConfig:
     """Everything that determines one run. Times in s, omega in rad/s.
 
-    transient: seconds discarded before the first kept section point.
+    transient: seconds discarded before the first kept section point; None for the system's
+      (``vibro.systems.scales.default_transient``).
     periods: kept section points (forcing periods).
     sample_dt: spacing of the kept trajectory samples, s (rounded to T / 4m).
     lyapunov_time: seconds over which the LLE is averaged, 0 for no LLE.
@@ -57,7 +56,7 @@ class RunConfig:
     model: ModelOptions = field(default_factory=ModelOptions)
     coarse_dt: float | None = None
     obstacle_force: str = "offset"
-    transient: float = DEFAULT_TRANSIENT
+    transient: float | None = None
     periods: int = 20
     sample_dt: float = 1e-3
     lyapunov_time: float = 0.0
@@ -77,6 +76,8 @@ class RunConfig:
                 f"params: {self.system} needs its parameters {self.description.parameters.names}"
             )
         dim = 2 * len(self.description.masses)
+        if self.transient is None:
+            object.__setattr__(self, "transient", default_transient(self.make_system()))
         if self.initial_state is None:
             object.__setattr__(self, "initial_state", (0.0,) * dim)
         _choice("engine", self.engine, ENGINES)

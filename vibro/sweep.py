@@ -11,9 +11,9 @@ forcing period per engine call, so the driver can stop it early:
   kept at least ``min_points`` points and ``min_time`` seconds (so that its LLE
   is averaged over both) stops there, its remaining points NaN;
 - extension: a run still undecided after ``periods`` points (no period over them to
-  the label tolerance, and an LLE so far <= ``vibro.lyapunov.LLE_TOL``, so not
+  the label tolerance, and an LLE so far <= the chaos threshold (``lle_tolerance``), so not
   chaotic) goes on, keeping its latest ``periods`` points, until they repeat to the
-  label tolerance, its LLE passes LLE_TOL, or it has run ``extend`` x ``periods``
+  label tolerance, its LLE passes the threshold, or it has run ``extend`` x ``periods``
   periods. Near a bifurcation an orbit converges at a rate -> 0: without this, a
   slowly converging period-2 orbit is labelled quasi-periodic (measured: the exact
   engine at omega = 2.82, 4.10 rad/s). Needs the LLE and the early stop.
@@ -53,10 +53,10 @@ from vibro import __version__
 from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
-from vibro.lyapunov import DEFAULT_D0, LLE_TOL, average, perturbations
+from vibro.lyapunov import DEFAULT_D0, average, perturbations
 from vibro.poincare import detect_period, first_section, label_tolerance
 from vibro.simulate import RunConfig, make_engine
-from vibro.systems.base import state_scale
+from vibro.systems.scales import default_min_time, lle_tolerance, state_scale
 
 MAX_POINTS_WITHOUT_YES = 10**6
 EARLY_STOP_PERIOD = 8  # longest period that stops a run early
@@ -97,7 +97,8 @@ class SweepConfig:
     run: everything else about each run (system, engine, parameters, model, coarse_dt,
       transient s, periods = the most points kept); its omega is ignored.
     lyapunov: compute the LLE at every point.
-    early_stop, tol (a fraction of the state scale), min_points, min_time (s): the periodic early
+    early_stop, tol (a fraction of the state scale), min_points, min_time (s; None: the system's,
+      ``vibro.systems.scales.default_min_time``, 30 s for the seed's oscillator): the periodic early
       stop; extend: the longest extension of undecided runs, in multiples of ``run.periods``
       (1: none) (module docstring).
     follow: None, or "up" / "down": a hysteresis sweep (``vibro.hysteresis``), each omega in
@@ -115,7 +116,7 @@ class SweepConfig:
     early_stop: bool = True
     tol: float = EARLY_STOP_RTOL
     min_points: int = 8
-    min_time: float = 30.0
+    min_time: float | None = None
     extend: int = EXTEND
     follow: str | None = None
     chunk: int = 64
@@ -140,6 +141,8 @@ class SweepConfig:
             raise VibroError(f"tol: must be > 0, got {self.tol}")
         if self.min_points < 1:
             raise VibroError(f"min-points: must be >= 1, got {self.min_points}")
+        if self.min_time is None:
+            object.__setattr__(self, "min_time", default_min_time(self.run.make_system()))
         if not (math.isfinite(self.min_time) and self.min_time >= 0):
             raise VibroError(f"min-time: must be >= 0 s, got {self.min_time}")
         if self.follow not in (None, "up", "down"):
@@ -248,7 +251,7 @@ def orbit_points(
     early_stop: bool = True,
     tol: float = EARLY_STOP_RTOL,
     min_points: int = 8,
-    min_time: float = 30.0,
+    min_time: float | None = None,
     extend: int = EXTEND,
     d0: float = DEFAULT_D0,
     method: str | None = None,
@@ -274,6 +277,8 @@ def orbit_points(
     T = period(omega)
     tracker = perturbations(engine, method, d0=d0) if lyapunov else None
     stop_tol = tol * state_scale(engine.system)
+    lle_tol = lle_tolerance(engine.system)
+    min_time = default_min_time(engine.system) if min_time is None else min_time
     dim = engine.system.dim
     state = np.array(np.broadcast_to(state0, (n, dim)), dtype=float)
     q = np.array(np.broadcast_to(q0, (n,)), dtype=np.int64)
@@ -328,7 +333,7 @@ def orbit_points(
         if extended.size:  # decided: periodic to the label tolerance, or chaotic
             window = _in_order(points[extended], count[extended])
             decided = detect_period(window, tol=label_tol[extended]) > 0
-            decided |= average(logs[extended], count[extended], omega[extended]) > LLE_TOL
+            decided |= average(logs[extended], count[extended], omega[extended]) > lle_tol
             done_now[extended[decided]] = True
         if early_stop:
             candidates = ok & ~done_now & (count >= min_points) & (count * T >= min_time)

@@ -43,7 +43,8 @@ from mujoco.batch import Batch
 from vibro.engines.base import Segment, failure_mask, period
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
-from vibro.systems.base import System, free_rate, state_scale
+from vibro.systems.base import System
+from vibro.systems.scales import free_rate, state_scale
 
 CHUNK = 2048  # steps per rollout call without a coarse timestep: bounds the recording buffers
 COARSE_STEPS = 10  # coarse steps per window

@@ -27,7 +27,8 @@ import numpy as np
 
 from vibro.engines.base import Segment, failure_mask, period
 from vibro.errors import VibroError
-from vibro.systems.base import System, state_scale
+from vibro.systems.base import System
+from vibro.systems.scales import state_scale
 
 # phase advanced per event-check step, rad, at the region's fastest rate
 DEFAULT_RESOLUTION = 0.1

@@ -21,9 +21,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from vibro.analysis import UNCERTAIN_RULE, classify, uncertain
+from vibro.analysis import UNCERTAIN_RULE, chaos_threshold, classify, uncertain
 from vibro.errors import VibroError
-from vibro.lyapunov import LLE_TOL
 from vibro.plots.paper import sweep_label
 from vibro.sweep import SweepResult
 
@@ -51,10 +50,12 @@ class MapGrid:
     period: G, the detected period (0: none); index: G, the category of each point in
     ``names`` / ``colors`` (RGB, 0-1); uncertain: G bool (``vibro.analysis.uncertain``).
     title: the engine, obstacle, dt, transient and periods; lyapunov: whether the LLE was computed.
+    unit: the parameter's; lle_tol: the system's chaos threshold, 1/s.
     """
 
     param: str
     unit: str
+    lle_tol: float
     omega: np.ndarray
     values: np.ndarray
     lle: np.ndarray
@@ -77,10 +78,11 @@ class MapGrid:
         return np.bincount(self.index.ravel(), minlength=len(self.names))
 
     def lle_norm(self) -> TwoSlopeNorm:
-        """Diverging norm centred at 0 over the finite LLEs (at least +-2 LLE_TOL)."""
+        """Diverging norm centred at 0 over the finite LLEs (at least +-2 lle_tol)."""
         finite = self.lle[np.isfinite(self.lle)]
-        low = min(float(finite.min()), -2 * LLE_TOL) if finite.size else -2 * LLE_TOL
-        high = max(float(finite.max()), 2 * LLE_TOL) if finite.size else 2 * LLE_TOL
+        tol = self.lle_tol
+        low = min(float(finite.min()), -2 * tol) if finite.size else -2 * tol
+        high = max(float(finite.max()), 2 * tol) if finite.size else 2 * tol
         return TwoSlopeNorm(vcenter=0.0, vmin=low, vmax=high)
 
     def lle_rgb(self) -> np.ndarray:
@@ -123,6 +125,7 @@ def map_grid(result: SweepResult) -> MapGrid:
     return MapGrid(
         param=cfg.param,
         unit=run.description.unit(cfg.param),
+        lle_tol=chaos_threshold(result),
         omega=result.omega[cols],
         values=result.values[rows],
         lle=result.lle[grid],
@@ -182,10 +185,10 @@ def plot_map(path: Path, result: SweepResult) -> Path:
     if missing < grid.lle.size:
         bar = fig.colorbar(mesh, ax=ax_lle, label="LLE (1/s); > 0: chaos", pad=0.02)
         bar.set_ticks(_ticks(norm))
-        for level in (-LLE_TOL, LLE_TOL):
+        for level in (-grid.lle_tol, grid.lle_tol):
             bar.ax.axhline(level, color="k", lw=0.6, ls="--")
     ax_lle.set_title(
-        f"(a) largest Lyapunov exponent; dashed on the bar: +-{LLE_TOL:g} 1/s\n"
+        f"(a) largest Lyapunov exponent; dashed on the bar: +-{grid.lle_tol:g} 1/s\n"
         + (f"grey: failed or not computed ({missing} points)" if grid.lyapunov else "not computed"),
         fontsize=9,
     )

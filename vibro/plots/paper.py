@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from vibro.analysis import chaos_threshold
 from vibro.engines import ENGINE_KINDS
-from vibro.lyapunov import LLE_TOL
 from vibro.sweep import SweepResult
 
 EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the reference), the others
@@ -100,7 +100,8 @@ def plot_lle(path: Path, results: list[SweepResult]) -> Path:
             label=f"{sweep_label(result)} ({ok.sum()} points)",
         )
     ax.axhline(0, color="k", lw=0.6)
-    ax.axhspan(-LLE_TOL, LLE_TOL, color="0.85", label=f"|LLE| <= {LLE_TOL} 1/s (spread)")
+    tol = chaos_threshold(results[0])
+    ax.axhspan(-tol, tol, color="0.85", label=f"|LLE| <= {tol:g} 1/s (spread)")
     ax.set_xlabel("omega (rad/s)")
     ax.set_ylabel("largest Lyapunov exponent (1/s)")
     ax.legend(fontsize=8, loc="upper left")

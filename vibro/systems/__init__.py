@@ -28,7 +28,8 @@ def load_system(name_or_path: str | Path) -> SystemDescription:
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
         raise VibroError(
-            f"system: unknown {str(name_or_path)!r}; accepted: {', '.join(SYSTEM_FILES)}, or a system .toml file"
+            f"system: unknown {str(name_or_path)!r}; accepted: {', '.join(SYSTEM_FILES)} "
+            "or a system .toml file"
         )
     return load_system_file(path)
 

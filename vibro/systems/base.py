@@ -85,30 +85,3 @@ class System(Protocol):
     def runaway_limits(self) -> tuple[float, float]:
         """(position m, velocity m/s) beyond which a run counts as diverged."""
         ...
-
-
-def free_rate(system: System) -> float:
-    """The fastest rate of the stop-free, compression-damped (region 0) dynamics, max |eigenvalue|, 1/s."""
-    return float(np.abs(np.linalg.eigvals(system.generators(1.0)[0, : system.dim, : system.dim])).max())
-
-
-def fastest_rate(system: System) -> float:
-    """The fastest rate of any region's dynamics, max |eigenvalue|, 1/s."""
-    g = system.generators(1.0)[:, : system.dim, : system.dim]
-    return float(np.abs(np.linalg.eigvals(g)).max())
-
-
-def state_scale(system: System) -> np.ndarray:
-    """(dim,) typical magnitudes of (q1, q1', ..., qN, qN'), m and m/s: tolerances scale with them.
-
-    The length is the largest static deflection under the forcing amplitudes (the paper's
-    oscillator: 0.029 m, the quarter car: its road amplitude), or the largest switching
-    offset if the system is unforced; velocities are that length times ``free_rate``.
-    """
-    d = system.dim
-    g = system.generators(1.0)[0]
-    static = np.linalg.lstsq(g[:d, :d], -g[:d, d] - g[:d, d + 2], rcond=None)[0]
-    length = float(np.abs(static[0::2]).max())
-    if not length > 0:
-        length = max((abs(s.offset) for s in system.surfaces), default=1.0) or 1.0
-    return np.array([length, length * free_rate(system)] * (d // 2))

@@ -182,7 +182,7 @@ class SystemDescription:
         names = params.to_dict()
         out: dict[tuple[str, str], float] = {}
         for element, fields in self._numbers():
-            for key, (required, unit, lower, strict) in fields.items():
+            for key, (_, unit, lower, strict) in fields.items():
                 raw = element.get(key)
                 if raw is None:
                     continue

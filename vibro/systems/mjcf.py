@@ -27,7 +27,7 @@ import numpy as np
 
 from vibro.errors import VibroError
 from vibro.models import ModelOptions, add_deadband_spring, direct_solref, solver_params, write_obstacle
-from vibro.systems.base import state_scale
+from vibro.systems.scales import state_scale
 
 PITCH, HEIGHT = 50, 30  # masses drawn PITCH u apart, HEIGHT u above the floor
 IMPACTOR_OFFSET, IMPACTOR_RADIUS = 9, 2  # the stop's sphere on its mass, u
@@ -192,9 +192,8 @@ def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: fl
         inverse_mass += 1.0 / system.masses[i]
     solref = direct_solref(stop.stiffness, inverse_mass, options, damping=stop.damping)
     name = stop.name
-    if options.obstacle == "spring":
-        if stop.damping:
-            raise VibroError(f"obstacle: {name} is damped; the 'spring' variant has no damping (use contact)")
+    if options.obstacle == "spring" and stop.damping:
+        raise VibroError(f"obstacle: {name} is damped; the 'spring' variant has no damping (use contact)")
     along = int(np.argmax(axis))
     single = stop.single
     if single is not None:

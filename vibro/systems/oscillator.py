@@ -292,7 +292,7 @@ class ImpactOscillator:
         return gap
 
     def runaway_limits(self) -> tuple[float, float]:
-        from vibro.systems.base import state_scale
+        from vibro.systems.scales import state_scale
 
         scale = state_scale(self)
         return RUNAWAY * float(scale[0]), RUNAWAY * float(scale[1])
@@ -314,7 +314,7 @@ class ImpactOscillator:
         Without the table: impact-refined stepping (a coarse dt) when a stop is STIFF_STOP times
         faster than free flight. With it: its dt, and its coarse_dt if it gives one (else none).
         """
-        from vibro.systems.base import fastest_rate, free_rate
+        from vibro.systems.scales import fastest_rate, free_rate
 
         table = self.description.mujoco
         fastest = fastest_rate(self)
@@ -340,7 +340,8 @@ class ImpactOscillator:
 
         if self.obstacle_force != "offset":
             raise VibroError(
-                "obstacle-force: MuJoCo's stops push with stiffness (d - gap); 'literal' needs --engine reference"
+                "obstacle-force: MuJoCo's stops push with stiffness (d - gap); "
+                "'literal' needs --engine reference"
             )
         spec = build_spec(self, options) if path is None else load_spec(path, required_names(self))
         return compile_spec(spec, options)

@@ -31,16 +31,24 @@ Public functions (``rec`` is a ``rerun.RecordingStream``)::
         a basin map (``vibro basins --rrd``): its figure, class-id image and legend, static
     replay_indices(t (S,), force (S,), *, rate: float = REPLAY_RATE) -> (m,) int
         the trajectory samples that are logged
+    scene_geometry(system: ImpactOscillator) -> Scene
+        the 3D scene's shapes, springs and contact points (arrays, m) from the system's MuJoCo model
 
 Entities of one run (prefix ``p``), on the ``sim_time`` duration timeline. The
 series are named after the system's state labels (x1, x1', x2, x2' for the
-vibro-impact oscillator, z1 ... for the quarter car, with ' written _dot); only
-the vibro-impact oscillator has a 3D scene::
+vibro-impact oscillator, z1 ... for the quarter car, with ' written _dot). The 3D
+scene is drawn from the system's MuJoCo model (``vibro.systems.mjcf``; ``scene_geometry``)::
 
-    /p/scene                 3D, z up: ground, wall at x = 0.61 + B, springs c1 and c2 (line strips)
-    /p/scene/{m1,m2,c1,c2}   posed by Transform3D columns: m1 at x1, m2 at 0.5 + x2 (with its
-                             impactor), each spring by a translation and an x scale
-    /p/scene/contact         a marker on the wall for FLASH_TIME s after each impact begins
+    /p/scene                 3D, z up, the drawing axis x or z
+    /p/scene/{mass}          the mass's box (the model's size and colour), posed by Transform3D
+                             columns at its body position + its coordinate along the axis
+    /p/scene/{mass}/{stop}_{impactor,pad,bumper}   a stop's geoms on the mass, moving with it
+    /p/scene/{stop}_wall     static: a single-mass stop's wall, a thin box behind its plane
+    /p/scene/ground/{mass}   static: the anchor of the mass's spring to ground (or base)
+    /p/scene/springs/{name}  zig-zag line strips ({mass}_ground, and {a}_{b} between two
+                             masses), posed by a translation and a scale along the axis
+    /p/scene/contact         a marker at the stop's contact point for FLASH_TIME s after each
+                             impact begins
     /p/series/{x1,x1_dot,x2,x2_dot,force}   scalars: m, m/s, m, m/s, N (obstacle force)
     /p/impacts               one row per impact: its peak force, at the peak's time
     /p/poincare/points       the section points, one row per section time (x2, x2')
@@ -94,17 +102,14 @@ TIMELINE = "sim_time"
 REPLAY_RATE = 100.0  # Hz, poses and scalars between impacts
 FLASH_TIME = 0.1  # s, how long the contact marker stays on after an impact begins
 
-# Scene geometry, from vibro/mjcf/vibro_impact.xml (m).
-Z = 0.3  # height of the masses
-M1_HALF = 0.1  # m1 box half size
-M2_ORIGIN = 0.5  # m2 is drawn at 0.5 + x2
-M2_HALF = 0.07  # m2 box half size
-IMPACTOR_X, IMPACTOR_R = 0.09, 0.02  # impactor sphere: offset from m2, radius
-WALL_X = 0.61  # the wall plane is at 0.61 + B: the impactor touches it when x2 = B
-GROUND_X = -0.35  # right face of the ground anchor of spring c1
+# Scene sizes, in the model's length unit u (``vibro.systems.mjcf.length_unit``)
+SPRING_LENGTH = 25  # a spring to ground at q = 0, from its anchor to its mass
+ANCHOR_HALF = 2  # half thickness of a ground anchor along the axis
+WALL_HALF = 1  # half thickness of a stop's wall, drawn behind its plane
+ZIGZAG = 3  # the springs' zig-zag amplitude
+FLASH_RADIUS = 3  # the contact marker
 
 RUN_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40))  # one per run, in order
-M1_COLOR, M2_COLOR = (51, 102, 204), (217, 89, 51)  # rgba of the MJCF geoms
 STEEL, SPRING, FLASH, FAILED = (150, 150, 150), (90, 90, 90), (255, 210, 0), (214, 39, 40)
 FRAME_WIDTH = 1.5  # width of the 2D plot frame (its height is 1)
 
@@ -158,17 +163,11 @@ def send_blueprint(
     rrb = rr.blueprint
     runs = runs or {}
     rows, shares = [], []
-    scenes = [
-        rrb.Spatial3DView(
-            origin=f"/{p}/scene",
-            name=_label(r),
-            eye_controls=rrb.EyeControls3D(
-                position=(0.15, -1.3, 0.5), look_target=(0.15, 0.0, 0.25), eye_up=(0, 0, 1)
-            ),
-        )
-        for p, r in runs.items()
-        if r.config.system == "vibro-impact"
-    ]
+    scenes = []
+    for p, r in runs.items():
+        position, target = scene_geometry(r.config.make_system()).eye()
+        eye = rrb.EyeControls3D(position=position, look_target=target, eye_up=(0, 0, 1))
+        scenes.append(rrb.Spatial3DView(origin=f"/{p}/scene", name=_label(r), eye_controls=eye))
     if scenes:
         rows.append(rrb.Horizontal(*scenes))
         shares.append(2)
@@ -456,8 +455,9 @@ def _log_run(
     t, s, f = result.t[idx], result.trajectory[idx], result.force[idx]
     times = [rr.TimeColumn(TIMELINE, duration=t)]
     start, peak_t, peak = _impacts(result.t, result.force)
-    if result.config.system == "vibro-impact":
-        _log_scene(rec, rr, f"{p}/scene", times, s[:, 0], s[:, 2], start, B=result.config.params["B"])
+    scene = scene_geometry(result.config.make_system())
+    at_start = result.trajectory[np.searchsorted(result.t, start), 0::2]
+    _log_scene(rec, rr, f"{p}/scene", times, scene, s[:, 0::2], start, scene.contact_points(at_start))
 
     # time series
     width = 4.0 if first else 1.5  # the first run drawn wider, so that overlaid equal curves both show
@@ -508,92 +508,61 @@ def _log_run(
 def _log_scene(
     rec: rr.RecordingStream,
     rr: Any,
-    scene: str,
+    path: str,
     times: list,
-    x1: np.ndarray,
-    x2: np.ndarray,
+    scene: Scene,
+    q: np.ndarray,
     impacts: np.ndarray,
-    *,
-    B: float,
+    contacts: np.ndarray,
 ) -> None:
-    """The vibro-impact oscillator in 3D: x1, x2 (m,) at the logged times; impacts (k,): start times, s."""
-    zeros, ones, height = np.zeros_like(x1), np.ones_like(x1), np.full_like(x1, Z)
-    # static geometry, then the poses over time
-    rec.log(scene, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    """The scene under ``path``: q (m, N) coordinates, m, at the logged times; impacts (k,) start
+    times, s, with their contact points (k, 3), m."""
+    rec.log(path, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     solid = rr.components.FillMode.Solid
-    rec.log(
-        f"{scene}/ground",
-        rr.Boxes3D(
-            centers=[(GROUND_X - 0.02, 0, Z)], half_sizes=[(0.02, 0.2, 0.2)], colors=STEEL, fill_mode=solid
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{scene}/wall",
-        rr.Boxes3D(
-            centers=[(WALL_X + B + 0.01, 0, Z)],
-            half_sizes=[(0.01, 0.25, 0.25)],
-            colors=STEEL,
-            fill_mode=solid,
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{scene}/m1",
-        rr.Boxes3D(half_sizes=[(M1_HALF,) * 3], colors=M1_COLOR, fill_mode=solid, labels="m1"),
-        static=True,
-    )
-    rec.log(
-        f"{scene}/m2",
-        rr.Boxes3D(half_sizes=[(M2_HALF,) * 3], colors=M2_COLOR, fill_mode=solid, labels="m2"),
-        static=True,
-    )
-    rec.log(
-        f"{scene}/m2/impactor",
-        rr.Ellipsoids3D(centers=[(IMPACTOR_X, 0, 0)], radii=[IMPACTOR_R], colors=STEEL, fill_mode=solid),
-        static=True,
-    )
-    rr.send_columns(
-        f"{scene}/m1",
-        indexes=times,
-        columns=rr.Transform3D.columns(translation=np.column_stack([x1, zeros, height])),
-        recording=rec,
-    )
-    rr.send_columns(
-        f"{scene}/m2",
-        indexes=times,
-        columns=rr.Transform3D.columns(translation=np.column_stack([M2_ORIGIN + x2, zeros, height])),
-        recording=rec,
-    )
-    # springs: a unit zig-zag along x, stretched from one attachment to the other
-    for name, left, right in (
-        ("c1", np.full_like(x1, GROUND_X), x1 - M1_HALF),
-        ("c2", x1 + M1_HALF, M2_ORIGIN + x2 - M2_HALF),
-    ):
+    for shape in scene.shapes:  # static geometry, in its mass's frame
+        kind = rr.Ellipsoids3D if shape.sphere else rr.Boxes3D
+        label = {"labels": shape.path} if shape.path in scene.coordinates else {}
         rec.log(
-            f"{scene}/{name}",
-            rr.LineStrips3D([_zigzag()], radii=rr.Radius.ui_points(1.5), colors=SPRING),
+            f"{path}/{shape.path}",
+            kind(
+                centers=[shape.center], half_sizes=[shape.half], colors=shape.rgba, fill_mode=solid, **label
+            ),
+            static=True,
+        )
+    poses = scene.translations(q)
+    for i, name in enumerate(scene.coordinates):  # the masses' poses
+        rr.send_columns(
+            f"{path}/{name}",
+            indexes=times,
+            columns=rr.Transform3D.columns(translation=poses[:, i]),
+            recording=rec,
+        )
+    along = int(np.argmax(scene.axis))
+    for spring in scene.springs:  # a unit zig-zag along the axis, stretched between its ends
+        start, stop = (scene.world(mass, point, q) for mass, point in spring.ends)
+        scale = np.ones_like(start)
+        scale[:, along] = (stop - start) @ scene.axis
+        strip = _zigzag(scene.axis, scene.lateral, amplitude=ZIGZAG * scene.unit)
+        rec.log(
+            f"{path}/springs/{spring.name}",
+            rr.LineStrips3D([strip], radii=rr.Radius.ui_points(1.5), colors=SPRING),
             static=True,
         )
         rr.send_columns(
-            f"{scene}/{name}",
+            f"{path}/springs/{spring.name}",
             indexes=times,
-            columns=rr.Transform3D.columns(
-                translation=np.column_stack([left, zeros, height]),
-                scale=np.column_stack([right - left, ones, ones]),
-            ),
+            columns=rr.Transform3D.columns(translation=start, scale=scale),
             recording=rec,
         )
     if len(impacts):
         # the marker appears when an impact begins and goes FLASH_TIME s later (or at the next impact)
         hold = np.minimum(FLASH_TIME, np.diff(impacts, append=np.inf) / 2)
-        rec.log(f"{scene}/contact", rr.Points3D.from_fields(radii=0.03, colors=FLASH), static=True)
+        radius = FLASH_RADIUS * scene.unit
+        rec.log(f"{path}/contact", rr.Points3D.from_fields(radii=radius, colors=FLASH), static=True)
         rr.send_columns(
-            f"{scene}/contact",
+            f"{path}/contact",
             indexes=[rr.TimeColumn(TIMELINE, duration=np.column_stack([impacts, impacts + hold]).ravel())],
-            columns=rr.Points3D.columns(positions=np.tile((WALL_X + B, 0.0, Z), (len(impacts), 1))).partition(
-                np.tile([1, 0], len(impacts))
-            ),
+            columns=rr.Points3D.columns(positions=contacts).partition(np.tile([1, 0], len(impacts))),
             recording=rec,
         )
 
@@ -629,14 +598,176 @@ def _lighter(color: tuple, *, amount: float = 0.4) -> tuple[int, int, int]:
     return tuple(round(c + amount * (255 - c)) for c in color)
 
 
-def _zigzag(*, turns: int = 8, amplitude: float = 0.03) -> np.ndarray:
-    """(2 turns + 4, 3) a spring from x = 0 to 1 along x: straight ends, a zig-zag in z between."""
-    x = np.linspace(0.15, 0.85, 2 * turns + 1)
-    z = amplitude * np.where(np.arange(2 * turns + 1) % 2, 1.0, -1.0)
-    z[0] = z[-1] = 0.0
-    xs = np.concatenate([[0.0], x, [1.0]])
-    zs = np.concatenate([[0.0], z, [0.0]])
-    return np.column_stack([xs, np.zeros_like(xs), zs])
+def _zigzag(axis: np.ndarray, lateral: np.ndarray, *, turns: int = 8, amplitude: float) -> np.ndarray:
+    """(2 turns + 3, 3) a spring from 0 to ``axis`` (3,): straight ends, a zig-zag along ``lateral``
+    (3,) of ``amplitude`` m between."""
+    along = np.concatenate([[0.0], np.linspace(0.15, 0.85, 2 * turns + 1), [1.0]])
+    across = amplitude * np.where(np.arange(2 * turns + 3) % 2, -1.0, 1.0)
+    across[[0, 1, -2, -1]] = 0.0
+    return np.outer(along, axis) + np.outer(across, lateral)
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A drawn geom: a box, or a sphere (``half`` (3,) its radius thrice), m, centred at ``center``
+    (3,) in its mass's frame, or in the world when ``mass`` (the coordinate index) is None.
+    path: its entity under the scene; rgba: (4,) uint8."""
+
+    path: str
+    mass: int | None
+    sphere: bool
+    center: np.ndarray
+    half: np.ndarray
+    rgba: np.ndarray
+
+
+@dataclass(frozen=True)
+class Spring:
+    """A spring drawn between its two ``ends``: (mass index or None, point (3,) m in that mass's
+    frame, or in the world for None)."""
+
+    name: str
+    ends: tuple[tuple[int | None, np.ndarray], tuple[int | None, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A system's 3D scene, from its MuJoCo model at q = 0 (``scene_geometry``); m, z up.
+
+    coordinates: the N masses, each an entity posed at origins[i] (N, 3) + q_i axis (3,);
+    lateral: (3,) the in-view direction across the axis, along which the springs zig-zag;
+    contacts: per stop, (mass index or None, point (3,) m) where it touches; stop k is engaged
+    when links[k] @ q > gaps[k] (links (K, N), gaps (K,) m); unit: the length unit u, m.
+    """
+
+    coordinates: tuple[str, ...]
+    axis: np.ndarray
+    lateral: np.ndarray
+    origins: np.ndarray
+    shapes: tuple[Shape, ...]
+    springs: tuple[Spring, ...]
+    contacts: tuple[tuple[int | None, np.ndarray], ...]
+    links: np.ndarray
+    gaps: np.ndarray
+    unit: float
+
+    def translations(self, q: np.ndarray) -> np.ndarray:
+        """(m, N, 3) the masses' positions for coordinates q (m, N), m."""
+        return self.origins + np.asarray(q)[..., None] * self.axis
+
+    def world(self, mass: int | None, point: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(m, 3) a point of ``mass``'s frame (of the world for None) in the world, for q (m, N)."""
+        if mass is None:
+            return np.tile(point, (len(q), 1))
+        return self.translations(q)[:, mass] + point
+
+    def contact_points(self, q: np.ndarray) -> np.ndarray:
+        """(k, 3) the contact point of the most engaged stop at each q (k, N), m."""
+        if not len(self.contacts):
+            return np.zeros((len(q), 3))
+        k = np.argmax(np.asarray(q) @ self.links.T - self.gaps, axis=1)
+        points = [self.world(*self.contacts[j], q[i : i + 1])[0] for i, j in enumerate(k)]
+        return np.array(points).reshape(-1, 3)
+
+    def bounds(self) -> np.ndarray:
+        """(2, 3) the lower and upper corners of the geometry at q = 0, m."""
+        q = np.zeros((1, len(self.coordinates)))
+        centers = np.array([self.world(s.mass, s.center, q)[0] for s in self.shapes])
+        halves = np.array([s.half for s in self.shapes])
+        return np.array([(centers - halves).min(axis=0), (centers + halves).max(axis=0)])
+
+    def eye(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The 3D view's eye position and look target, m: from -y, a little above, framing it all."""
+        lo, hi = self.bounds()
+        target = (lo + hi) / 2
+        size = hi - lo
+        distance = 1.1 * max(size[0] / 2, size[2]) + size[1] / 2
+        position = target + distance * np.array([0.0, -1.0, 0.2])
+        return tuple(map(float, position)), tuple(map(float, target))
+
+
+def scene_geometry(system: Any) -> Scene:
+    """The scene of an ``ImpactOscillator`` from its MuJoCo model (``vibro.systems.mjcf``) at q = 0.
+
+    Shapes: each mass's box (the mass entity itself), the stops' geoms (on their mass; a wall's
+    plane as a thin static box behind it) and a static anchor per spring to ground or base.
+    Springs: joint stiffness from the anchor to the mass, tendon stiffness between two masses;
+    one that would cross another mass is drawn beside the chain.
+    """
+    import dataclasses
+
+    import mujoco
+
+    from vibro.models import ModelOptions
+    from vibro.systems.mjcf import length_unit
+
+    system = dataclasses.replace(system, obstacle_force="offset")  # the model's only stop law
+    model = system.build_model(ModelOptions())
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    u, coordinates = length_unit(system), system.coordinates
+    axis = np.array((1.0, 0.0, 0.0) if system.description.axis == "x" else (0.0, 0.0, 1.0))
+    lateral = np.array((0.0, 0.0, 1.0) if system.description.axis == "x" else (1.0, 0.0, 0.0))
+    mass_of = {model.body(c).id: i for i, c in enumerate(coordinates)}
+    origins = data.xpos[[model.body(c).id for c in coordinates]].copy()
+    shapes, springs = [], []
+    for g in range(model.ngeom):
+        name, mass = model.geom(g).name, mass_of.get(int(model.geom_bodyid[g]))
+        center = data.geom_xpos[g] - (origins[mass] if mass is not None else 0.0)
+        rotation = np.abs(data.geom_xmat[g].reshape(3, 3))  # the drawn boxes are axis-aligned
+        size, kind = model.geom_size[g], mujoco.mjtGeom(int(model.geom_type[g]))
+        if kind == mujoco.mjtGeom.mjGEOM_PLANE:  # drawn behind its plane, the normal's other side
+            center = center - WALL_HALF * u * data.geom_xmat[g].reshape(3, 3)[:, 2]
+            size = np.array([size[0], size[1], WALL_HALF * u])
+        elif kind not in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_SPHERE):
+            continue
+        sphere = kind == mujoco.mjtGeom.mjGEOM_SPHERE
+        half = np.full(3, size[0]) if sphere else rotation @ size
+        path = name if mass is None or name == coordinates[mass] else f"{coordinates[mass]}/{name}"
+        shapes.append(Shape(path, mass, sphere, center, half, _rgb8(model.geom_rgba[g])))
+    half = np.array([s.half @ axis for s in shapes if s.path in coordinates])  # (N,) along the axis
+    order = np.argsort(origins @ axis)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+
+    def lane(adjacent: bool, *masses: int) -> np.ndarray:  # beside the chain if it would cross a mass
+        return np.zeros(3) if adjacent else -0.6 * half[list(masses)].min() * lateral
+
+    for j in np.flatnonzero(model.jnt_stiffness > 0):
+        i = mass_of[int(model.jnt_bodyid[j])]
+        face = -half[i] * axis + lane(rank[i] == 0, i)
+        anchor = origins[i] + face - SPRING_LENGTH * u * axis
+        springs.append(Spring(f"{coordinates[i]}_ground", ((None, anchor), (i, face))))
+        extent = np.full(3, (2.0 if rank[i] == 0 else 0.3) * half[i])
+        extent[int(np.argmax(axis))] = ANCHOR_HALF * u
+        center = anchor - ANCHOR_HALF * u * axis
+        shapes.append(Shape(f"ground/{coordinates[i]}", None, False, center, extent, np.array(STEEL)))
+    for t in np.flatnonzero(model.tendon_stiffness > 0):
+        adr, num = model.tendon_adr[t], model.tendon_num[t]
+        joints = model.wrap_objid[adr : adr + num]
+        if num != 2 or np.any(model.wrap_type[adr : adr + num] != mujoco.mjtWrap.mjWRAP_JOINT):
+            continue
+        a, b = sorted((mass_of[int(model.jnt_bodyid[j])] for j in joints), key=lambda i: rank[i])
+        side = lane(rank[b] - rank[a] == 1, a, b)
+        ends = ((a, half[a] * axis + side), (b, -half[b] * axis + side))
+        springs.append(Spring(model.tendon(t).name, ends))
+    contacts = []
+    for stop in system.stops:
+        if stop.single is not None:  # the wall's plane, on the mass's line
+            contacts.append((None, data.geom_xpos[model.geom(f"{stop.name}_wall").id].copy()))
+        else:  # the bumper's surface towards the pad
+            bumper, pad = (model.geom(f"{stop.name}_{part}").id for part in ("bumper", "pad"))
+            mass = mass_of[int(model.geom_bodyid[bumper])]
+            toward = np.sign((data.geom_xpos[pad] - data.geom_xpos[bumper]) @ axis) * axis
+            point = data.geom_xpos[bumper] + model.geom_size[bumper, 0] * toward - origins[mass]
+            contacts.append((mass, point))
+    links = np.array([stop.link.positions(len(coordinates)) for stop in system.stops]).reshape(
+        -1, len(coordinates)
+    )
+    gaps = np.array([stop.gap for stop in system.stops])
+    return Scene(
+        coordinates, axis, lateral, origins, tuple(shapes), tuple(springs), tuple(contacts), links, gaps, u
+    )
 
 
 @dataclass(frozen=True)
