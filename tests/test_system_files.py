@@ -5,11 +5,13 @@ variant), recorded from the code before the system files (at commit 5fe8548, wit
 car's tyre and suspension stiffness summed before the division by m1, the assembly order the
 files use: a change of <= 1.3e-14 m). Each config is run again from the shipped files.
 
-Re-recorded since, on purpose: the ``lle_running`` of the two Benettin runs (vi_mj_contact_refined,
-vi_ref_5.0_benettin), when the twin's separation became scale-free (d0 and the distance in units
-of the state scale, ``vibro.lyapunov``). Over their 10 s of averaging the LLE moved from -0.453
-to -0.555 1/s and from -0.172 to -0.258 1/s: the initial direction still weighs over so few
-periods. Their trajectories and section points are the built-ins' bit for bit.
+Re-recorded since, on purpose: ``lle_running`` of the runs with an LLE, when the perturbations
+became scale-free (Benettin's d0 and separations, and the tangent vectors, in units of the state
+scale, ``vibro.lyapunov``). Over their short averaging (4 to 25 periods) the LLE moved by up to
+0.1 1/s (vi_mj_contact_refined -0.453 -> -0.555, vi_ref_1.3 -0.399 -> -0.433): the initial
+direction still weighs over so few periods. On the paper's 326-point exact sweep (100 periods)
+no label changed (median |change| 0.018 1/s, 0.0036 among the chaotic points). Trajectories,
+forces and section points are the built-ins' bit for bit.
 """
 
 import hashlib

@@ -117,6 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     sim.add_argument("--rrd", type=Path, help="also write the run for the Rerun viewer (.rrd)")
     _add_replay_parser(sub)
+    mod = sub.add_parser("model", help="write a system's MuJoCo model (MJCF) and a viewing scene.xml")
+    add_system_args(mod)
+    mod.add_argument(
+        "--obstacle", default="contact", choices=OBSTACLES, help="stop variant (default: contact)"
+    )
+    mod.add_argument("--out", type=Path, required=True, metavar="DIR", help="directory (created)")
     cli_sweep.add_parsers(sub)
     cli_compare.add_parsers(sub)
     cli_map.add_parsers(sub)
@@ -309,8 +315,24 @@ def _display_available() -> bool:
     )
 
 
+def run_model(args: argparse.Namespace) -> int:
+    from vibro.systems.mjcf import write_model
+
+    system, description, params = system_params(args)
+    config = RunConfig(system=system, engine="reference", description=description, params=params)
+    oscillator = config.make_system()
+    if args.out.exists() and not args.out.is_dir() or not args.out.expanduser().resolve().parent.is_dir():
+        raise VibroError(f"out: cannot write in {str(args.out)!r}: not a directory, nor one to create")
+    args.out.mkdir(exist_ok=True)
+    dt, _ = oscillator.mujoco_stepping
+    for path in write_model(oscillator, ModelOptions(obstacle=args.obstacle, timestep=dt), args.out):
+        print(path)
+    return 0
+
+
 COMMANDS = {
     "simulate": run_simulate,
+    "model": run_model,
     "replay": run_replay,
     "sweep": cli_sweep.run_sweep_command,
     "figures": cli_sweep.run_figures,

@@ -128,6 +128,9 @@ def add_parsers(sub) -> None:
     sw.add_argument("--out", type=Path, help="results file, written after every chunk (default: sweep.npz)")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
     sw.add_argument("--classify", type=Path, help="also write the periodic/chaotic windows (CSV)")
+    sw.add_argument(
+        "--figure", type=Path, help="also draw a 1-D sweep: bifurcation diagram and LLE (.png, .pdf, .svg)"
+    )
     sw.add_argument("--rrd", type=Path, help="also log the bifurcation diagram for the Rerun viewer")
     sw.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     sw.add_argument("--yes", action="store_true", help="allow more than 10^6 points")
@@ -240,7 +243,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         model=ModelOptions(obstacle=merged["obstacle"], timestep=float(dt), integrator=merged["integrator"]),
         coarse_dt=coarse,
         obstacle_force=merged["obstacle_force"],
-        transient=float(merged["transient"]),
+        transient=None if merged["transient"] is None else float(merged["transient"]),
         periods=merged["periods"],
         initial_state=tuple(float(v) for v in state),
     )
@@ -281,6 +284,12 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         from vibro.figures import log_sweeps
 
         log_sweeps(args.rrd, {config.run.engine: result})
+    if args.figure is not None:
+        if config.param:
+            raise VibroError("figure: a 2-D sweep's figure is `vibro map`")
+        from vibro.plots.paper import plot_sweep
+
+        plot_sweep(args.figure, result)
     if args.classify is not None:
         if config.param:
             raise VibroError("classify: the windows table is for 1-D sweeps")

@@ -137,14 +137,16 @@ class _Benettin:
 
 
 class _Tangent:
-    """Tangent vectors carried by the engine's variational flow (``TangentEngine``)."""
+    """Tangent vectors carried by the engine's variational flow (``TangentEngine``), measured in
+    units of the state scale like Benettin's separations."""
 
     method = "tangent"
 
     def __init__(self, engine: Engine) -> None:
         self.engine = engine
         n = len(engine.omega)
-        self.direction = direction(engine.system.dim)
+        self.scale = state_scale(engine.system)
+        self.direction = direction(engine.system.dim) * self.scale
         self.vector = np.tile(self.direction, (n, 1))
         self.on = np.zeros(n, dtype=bool)
 
@@ -154,7 +156,7 @@ class _Tangent:
 
     def advance(self, state, q0, nq, active):
         seg, vector = self.engine.advance_tangent(state, q0, nq, self.vector, active=active)
-        norm = np.linalg.norm(vector, axis=1)
+        norm = np.linalg.norm(vector / self.scale, axis=1)
         ok = active & self.on & ~seg.failed & (norm > 0)
         growth = np.full(len(norm), np.nan)
         growth[ok] = np.log(norm[ok])

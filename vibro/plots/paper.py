@@ -84,6 +84,46 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
     return path
 
 
+def plot_sweep(path: Path, result: SweepResult) -> Path:
+    """A 1-D sweep of any system: (a) the plotted coordinate at the section against omega, the stops
+    on it dashed, failed points marked; (b) the LLE, its chaos threshold shaded (if computed)."""
+    system = result.config.run.make_system()
+    j, label = system.plotted, system.state_labels[system.plotted]
+    rows = 2 if np.isfinite(result.lle).any() else 1
+    fig = Figure(figsize=(10, 3.3 * rows + 0.6), layout="constrained")
+    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
+    ok = result.ok
+    points = result.poincare[..., j]
+    shown = ok[:, None] & np.isfinite(points)
+    w = np.broadcast_to(result.omega[:, None], points.shape)
+    color = _color(result.config.run.engine)
+    axes[0].scatter(w[shown], points[shown], s=0.8, color=color, linewidths=0)
+    for position in system.plotted_stops:
+        axes[0].axhline(position, color="0.6", lw=0.6, ls="--")
+    if (~ok).any():
+        axes[0].plot(
+            result.omega[~ok],
+            np.full((~ok).sum(), np.nanmin(points)),
+            "x",
+            color="red",
+            label=f"{(~ok).sum()} failed (not plotted)",
+        )
+        axes[0].legend(loc="upper left", fontsize=8)
+    axes[0].set_ylabel(f"(a) {label} at the section (m)")
+    if rows == 2:
+        tol = chaos_threshold(result)
+        finite = ok & np.isfinite(result.lle)
+        axes[1].plot(result.omega[finite], result.lle[finite], ".-", ms=3, lw=0.7, color=color)
+        axes[1].axhline(0, color="k", lw=0.6)
+        axes[1].axhspan(-tol, tol, color="0.85", label=f"|LLE| <= {tol:g} 1/s: the chaos threshold")
+        axes[1].set_ylabel("(b) LLE (1/s)")
+        axes[1].legend(loc="upper left", fontsize=8)
+    axes[-1].set_xlabel("omega (rad/s)")
+    fig.suptitle(f"{system.description.title}: {sweep_label(result)}", fontsize=10)
+    fig.savefig(path, dpi=150)
+    return path
+
+
 def plot_lle(path: Path, results: list[SweepResult]) -> Path:
     """Fig. 3: LLE against omega, engines overlaid."""
     fig = Figure(figsize=(10, 4), layout="constrained")

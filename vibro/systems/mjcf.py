@@ -260,3 +260,44 @@ def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: fl
         target.margin = 0.0
     elif options.obstacle == "spring":
         add_deadband_spring(spec, f"{name}_spring", coefs, stop.stiffness, free)
+
+
+def write_model(system, options: ModelOptions, directory) -> tuple:
+    """Write the model as ``<name>.xml`` and a viewing ``scene.xml`` that includes it (floor, light,
+    camera framing the masses) into ``directory``; returns both paths."""
+    from pathlib import Path
+
+    directory = Path(directory)
+    spec = build_spec(system, options)
+    spec.option.timestep, spec.option.gravity = options.timestep, [0.0, 0.0, 0.0]
+    model_file = directory / f"{system.name}.xml"
+    model_file.write_text(spec.to_xml())
+    u = length_unit(system)
+    span = PITCH * u * max(system.dof - 1, 1)
+    center = (span / 2, 0, HEIGHT * u) if system.description.axis == "x" else (0, 0, HEIGHT * u + span / 2)
+    distance = 3 * span + 60 * u
+    scene = f"""<!-- Viewing scene for {system.name}: floor, light, camera. -->
+<mujoco model="{system.name}_scene">
+  <include file="{model_file.name}"/>
+
+  <visual>
+    <global azimuth="90" elevation="-15"/>
+  </visual>
+
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
+             width="512" height="512"/>
+    <material name="grid" texture="grid" texrepeat="4 4" reflectance="0.1"/>
+  </asset>
+
+  <worldbody>
+    <light name="top" pos="{center[0]:g} 0 {center[2] + distance:g}" dir="0 0 -1"/>
+    <geom name="floor" type="plane" size="{distance:g} {distance:g} {u:g}" material="grid"
+          contype="0" conaffinity="0"/>
+    <camera name="side" pos="{center[0]:g} {-distance:g} {center[2]:g}" xyaxes="1 0 0 0 0 1"/>
+  </worldbody>
+</mujoco>
+"""
+    scene_file = directory / "scene.xml"
+    scene_file.write_text(scene)
+    return model_file, scene_file

@@ -108,6 +108,7 @@ ANCHOR_HALF = 2  # half thickness of a ground anchor along the axis
 WALL_HALF = 1  # half thickness of a stop's wall, drawn behind its plane
 ZIGZAG = 3  # the springs' zig-zag amplitude
 FLASH_RADIUS = 3  # the contact marker
+EYE_TAN = (0.55, 0.45)  # tan of the 3D view's half field of view across and up, with a margin
 
 RUN_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40))  # one per run, in order
 STEEL, SPRING, FLASH, FAILED = (150, 150, 150), (90, 90, 90), (255, 210, 0), (214, 39, 40)
@@ -677,13 +678,16 @@ class Scene:
         return np.array([(centers - halves).min(axis=0), (centers + halves).max(axis=0)])
 
     def eye(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """The 3D view's eye position and look target, m: from -y, a little above, framing it all."""
+        """The 3D view's eye position and look target, m: from -y and a little above, at the
+        nearest distance from which every corner of ``bounds`` is inside EYE_TAN."""
         lo, hi = self.bounds()
         target = (lo + hi) / 2
-        size = hi - lo
-        distance = 1.1 * max(size[0] / 2, size[2]) + size[1] / 2
-        position = target + distance * np.array([0.0, -1.0, 0.2])
-        return tuple(map(float, position)), tuple(map(float, target))
+        back = np.array([0.0, -1.0, 0.25]) / math.hypot(1.0, 0.25)  # from the target to the eye
+        right, up = np.array([1.0, 0.0, 0.0]), np.cross(back, [-1.0, 0.0, 0.0])
+        corners = np.array(np.meshgrid(*zip(lo, hi, strict=True))).reshape(3, -1).T - target
+        reach = np.abs(corners @ np.column_stack([right, up])) / EYE_TAN
+        distance = float(np.max(corners @ back + reach.max(axis=1)))
+        return tuple(map(float, target + distance * back)), tuple(map(float, target))
 
 
 def scene_geometry(system: Any) -> Scene:
@@ -725,7 +729,8 @@ def scene_geometry(system: Any) -> Scene:
         half = np.full(3, size[0]) if sphere else rotation @ size
         path = name if mass is None or name == coordinates[mass] else f"{coordinates[mass]}/{name}"
         shapes.append(Shape(path, mass, sphere, center, half, _rgb8(model.geom_rgba[g])))
-    half = np.array([s.half @ axis for s in shapes if s.path in coordinates])  # (N,) along the axis
+    along = {s.path: s.half @ axis for s in shapes}
+    half = np.array([along[c] for c in coordinates])  # (N,) the boxes' half sizes along the axis
     order = np.argsort(origins @ axis)
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
