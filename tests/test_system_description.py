@@ -238,3 +238,51 @@ def test_an_asymmetric_damper_to_the_base_is_refused(tmp_path):
     )
     with pytest.raises(VibroError, match="asymmetric damper to the base"):
         ImpactOscillator(load_system(_write(tmp_path, text))).generators(1.0)
+
+
+DAMPED_STOP = """
+name = "bouncer"
+[parameters]
+m = 1.0
+k_stop = 1.0e6
+c_stop = 400.0
+[[mass]]
+name = "x"
+mass = "m"
+[[spring]]
+between = ["x", "ground"]
+stiffness = 1.0e-3
+[[force]]
+on = "x"
+amplitude = 0.0
+[[stop]]
+on = "x"
+gap = 0.01
+stiffness = "k_stop"
+damping = "c_stop"
+"""
+
+
+@pytest.mark.parametrize("engine", ["reference", "mujoco"])
+def test_a_damped_stop_pushes_and_never_pulls(tmp_path, engine):
+    """One impact at 1 m/s on a stop of damping ratio 0.2: the rebound speed is the no-tension
+    spring-damper's (the contact ends when its force reaches 0, as MuJoCo's does), not the
+    Kelvin-Voigt one's (ending at zero penetration, pulling before it)."""
+    from vibro.compare import damped_restitution
+
+    system = ImpactOscillator(load_system(_write(tmp_path, DAMPED_STOP)))
+    zeta = 400.0 / (2 * np.sqrt(1e6 * 1.0))
+    kelvin_voigt, no_tension = damped_restitution(zeta)
+    omega = [2 * np.pi / 0.02]  # a "period" of 20 ms: approach, a ~3 ms contact, rebound
+    start = np.array([[0.01 - 1e-3, 1.0]])
+    if engine == "reference":
+        seg = ReferenceEngine(system, omega).advance(start, np.zeros(1, dtype=np.int64), 4, samples=400)
+    else:
+        mj = MujocoEngine(system, omega, options=ModelOptions(timestep=1e-6), samples_per_period=400)
+        seg = mj.advance(start, np.zeros(1, dtype=np.int64), 4, samples=400)
+    assert not seg.failed[0]
+    v_out = -seg.state[0, -1, 1]
+    assert seg.force[0].min() >= 0.0  # no pull
+    # measured: reference 0.571740, MuJoCo at 1e-6 s 0.571824; no-tension 0.571740, Kelvin-Voigt 0.5266
+    assert v_out == pytest.approx(no_tension, rel=1e-6 if engine == "reference" else 2e-3)
+    assert abs(v_out - kelvin_voigt) > 0.02

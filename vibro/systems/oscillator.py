@@ -198,24 +198,42 @@ class ImpactOscillator:
 
     @property
     def surfaces(self) -> tuple[Surface, ...]:
-        """The asymmetric dampers' switches (d' = 0), then the stops (d = gap)."""
+        """The asymmetric dampers' switches (d' = 0), then each stop's contact (d = gap) and, for
+        a damped stop, its release: the force stiffness (d - gap) + damping d' reaching 0 (a stop
+        pushes, never pulls: it is engaged beyond both)."""
         out = []
         for link, _, _ in self.asymmetric_dampers:
             normal = np.zeros(self.dim)
             normal[1::2] = link.positions(self.dof)
-            out.append(Surface(tuple(normal), 0.0, "damper"))
+            out.append(Surface(tuple(float(v) for v in normal), 0.0, "damper"))
         for stop in self.stops:
             normal = np.zeros(self.dim)
             normal[0::2] = stop.link.positions(self.dof)
-            out.append(Surface(tuple(normal), stop.gap, stop.name))
+            out.append(Surface(tuple(float(v) for v in normal), stop.gap, stop.name))
+            if stop.damping:
+                normal[1::2] = stop.damping / stop.stiffness * stop.link.positions(self.dof)
+                offset = stop.gap if self.obstacle_force == "offset" else 0.0
+                out.append(Surface(tuple(float(v) for v in normal), offset, f"{stop.name} release"))
         return tuple(out)
+
+    def _engaged(self, region: int) -> list[bool]:
+        """Whether each stop is engaged in ``region`` (bits in the order of ``surfaces``)."""
+        bit, out = len(self.asymmetric_dampers), []
+        for stop in self.stops:
+            engaged = bool(region >> bit & 1)
+            if stop.damping:
+                bit += 1
+                engaged &= bool(region >> bit & 1)
+            out.append(engaged)
+            bit += 1
+        return out
 
     # -- reference -------------------------------------------------------------------
     def generators(self, omega: float) -> np.ndarray:
         """(2**J, 2N+3, 2N+3) generators G of z' = G z, z = (s, sin wt, cos wt, 1), per region."""
         n, d = self.dof, self.dim
         dampers, stops = self.asymmetric_dampers, self.stops
-        out = np.zeros((2 ** (len(dampers) + len(stops)), d + 3, d + 3))
+        out = np.zeros((2 ** len(self.surfaces), d + 3, d + 3))
         masses = self.masses
         for region, g in enumerate(out):
             rows = np.zeros((n, d + 3))  # force on each mass over z, N
@@ -229,8 +247,8 @@ class ImpactOscillator:
                 j = next(switching)
                 link, extension, compression = dampers[j]
                 self._add(rows, link, extension if region >> j & 1 else compression, 1, omega)
-            for j, stop in enumerate(stops):
-                if region >> (len(dampers) + j) & 1:
+            for stop, engaged in zip(stops, self._engaged(region), strict=True):
+                if engaged:
                     self._add(rows, stop.link, stop.stiffness, 0, omega)
                     if stop.damping:
                         self._add(rows, stop.link, stop.damping, 1, omega)
@@ -279,8 +297,8 @@ class ImpactOscillator:
         for stop in self.stops:
             d = self._distance(stop, state[..., 0::2])
             law = stop.stiffness * (d - (stop.gap if self.obstacle_force == "offset" else 0.0))
-            if stop.damping:
-                law = law + stop.damping * self._distance(stop, state[..., 1::2])
+            if stop.damping:  # it pushes, never pulls
+                law = np.maximum(law + stop.damping * self._distance(stop, state[..., 1::2]), 0.0)
             total = total + np.where(d > stop.gap, law, 0.0)
         return total
 
