@@ -15,9 +15,8 @@ import argparse
 from pathlib import Path
 
 from vibro import compare
-from vibro.cli_args import integer, number, parameter_names
+from vibro.cli_args import add_system_args, integer, number, system_params
 from vibro.errors import VibroError
-from vibro.params import make_params, parse_overrides
 from vibro.sweep import parse_range
 
 
@@ -52,14 +51,7 @@ def add_parsers(sub) -> None:
     cmp.add_argument(
         "--dt", type=number, default=compare.DEFAULT_DT, help="MuJoCo timestep, s (default: 1e-4)"
     )
-    cmp.add_argument(
-        "--param",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a parameter of the seed's oscillator (SI units), repeatable: "
-        + parameter_names(compare.SYSTEM),
-    )
+    add_system_args(cmp)
 
 
 def run_compare(args: argparse.Namespace) -> int:
@@ -78,11 +70,11 @@ def run_compare(args: argparse.Namespace) -> int:
         raise VibroError(f"out: cannot write into {str(args.out)!r}: not a directory, nor one to create")
     if args.rrd is not None and not args.rrd.expanduser().resolve().parent.is_dir():
         raise VibroError(f"rrd: cannot write {str(args.rrd)!r}: its directory does not exist")
-    defaults = compare.paper_params()
-    params = make_params(parse_overrides(args.param, defaults), defaults)
+    system, _, params = system_params(args, compare.SYSTEM)
     rows, runs = compare.compare(
         omegas,
         chosen,
+        system=system,
         params=params,
         transient=args.transient,
         periods=args.periods,

@@ -71,10 +71,11 @@ class Variant:
     model: ModelOptions = dataclasses.field(default_factory=ModelOptions)
     obstacle_force: str = "offset"
 
-    def config(self, omega: float, params: Parameters, **run: float) -> RunConfig:
-        """The ``RunConfig`` of this variant at omega (rad/s); run: other RunConfig fields."""
+    def config(self, omega: float, params: Parameters, *, system: str = SYSTEM, **run) -> RunConfig:
+        """The ``RunConfig`` of this variant at omega (rad/s) for ``system`` (a shipped name or a
+        file); run: other RunConfig fields."""
         return RunConfig(
-            system=SYSTEM,
+            system=system,
             engine=self.engine,
             omega=omega,
             params=params,
@@ -144,14 +145,29 @@ class Impacts:
 
 
 def impacts(t: np.ndarray, state: np.ndarray, force: np.ndarray, B: float) -> Impacts:
-    """The complete contacts of a trajectory sampled at times t (S,), states (S, 4), force (S,) N.
+    """The complete contacts of the seed's oscillator (x2 > B, m) in a trajectory sampled at
+    times t (S,), states (S, 4), force (S,) N (``contacts``)."""
+    return contacts(t, state[:, 2] - B, state[:, 3], force)
 
-    A contact is a run of samples with x2 > B, m; one cut by either end of the
-    record is left out. Entry, exit and the deepest point are located by the cubic
-    Hermite interpolant of (x2, x2') between samples: the times to O(h^4) and
-    the velocities to O(h^3) in the sample spacing h.
+
+def stop_impacts(system: ImpactOscillator, t: np.ndarray, state: np.ndarray, force: np.ndarray) -> Impacts:
+    """The complete contacts on a system's first stop in a trajectory sampled at times t (S,),
+    states (S, d), force (S,) N (``contacts``); none for a system without stops."""
+    if not system.stops:
+        return contacts(t, np.full(len(t), -1.0), np.zeros(len(t)), force)
+    stop = system.stops[0]
+    d, rate = (stop.link.positions(system.dof) @ state[:, j::2].T for j in (0, 1))
+    return contacts(t, d - stop.gap, rate, force)
+
+
+def contacts(t: np.ndarray, x: np.ndarray, v: np.ndarray, force: np.ndarray) -> Impacts:
+    """The complete contacts of a penetration x (S,), m, with rate v (S,), m/s, sampled at t (S,).
+
+    A contact is a run of samples with x > 0; one cut by either end of the record is left
+    out. Entry, exit and the deepest point are located by the cubic Hermite interpolant of
+    (x, v) between samples: the times to O(h^4) and the velocities to O(h^3) in the sample
+    spacing h.
     """
-    x, v = state[:, 2] - B, state[:, 3]
     inside = x > 0
     edges = np.flatnonzero(np.diff(inside.astype(np.int8)))  # a crossing between k and k + 1
     starts = edges[~inside[edges]]
@@ -233,21 +249,37 @@ class EnergyBalance:
 
 
 def energy_balance(
-    params: Parameters, omega: float, t: np.ndarray, state: np.ndarray, samples_per_period: int
+    system: ImpactOscillator, omega: float, t: np.ndarray, state: np.ndarray, samples_per_period: int
 ) -> EnergyBalance:
     """Energy flows over the periods between section points of an evenly sampled trajectory.
 
-    t: (S,) times, s, and state: (S, 4), S = P * samples_per_period, each period's last
+    t: (S,) times, s, and state: (S, d), S = P * samples_per_period, each period's last
     sample at a section time (as ``simulate`` keeps them): P - 1 periods. Integrals by
-    the trapezoid rule.
+    the trapezoid rule. Kinetic energy, the springs' and the undamped stops' (offset law)
+    stored energy, the forces' work and the symmetric dampers' loss; a system with a moving
+    base, an asymmetric damper or a damped stop has no balance here (empty arrays).
     """
-    p = params
-    x1, v1, x2, v2 = state.T
-    c3 = _oscillator(params).stops[0].stiffness
-    energy = 0.5 * (p["m1"] * v1**2 + p["m2"] * v2**2 + p["c1"] * x1**2 + p["c2"] * (x1 - x2) ** 2)
-    energy = energy + 0.5 * c3 * np.clip(x2 - p["B"], 0, None) ** 2
-    power = np.sin(omega * t) * (p["a1"] * v1 + p["a2"] * v2)
-    loss = p["b1"] * v1**2 + p["b2"] * (v1 - v2) ** 2
+    description = system.description
+    has_base = any(system._link(e).base for e in (*description.springs, *description.dampers))
+    if has_base or system.asymmetric_dampers or any(s.damping for s in system.stops):
+        return EnergyBalance(np.zeros(0), np.zeros(0), np.zeros(0))
+    x, v = state[:, 0::2], state[:, 1::2]
+    energy = 0.5 * (v**2) @ system.masses
+    for element in description.springs:
+        d = x @ system._link(element).positions(system.dof)
+        energy = energy + 0.5 * system._value(element, "stiffness") * d**2
+    for stop in system.stops:
+        d = x @ stop.link.positions(system.dof)
+        energy = energy + 0.5 * stop.stiffness * np.clip(d - stop.gap, 0, None) ** 2
+    power = np.zeros(len(t))
+    for element in description.forces:
+        i = system.coordinates.index(element.get("on"))
+        phase = system._value(element, "phase", 0.0)
+        power = power + system._value(element, "amplitude") * np.sin(omega * t + phase) * v[:, i]
+    loss = np.zeros(len(t))
+    for element in description.dampers:
+        rate = v @ system._link(element).positions(system.dof)
+        loss = loss + system._value(element, "damping") * rate**2
     ends = np.arange(samples_per_period - 1, len(t), samples_per_period)
     work, dissipated, change = [], [], []
     for a, b in zip(ends[:-1], ends[1:], strict=True):
@@ -264,7 +296,8 @@ class Row:
     """One variant at one omega: the measures of ``compare`` (units in the field names).
 
     period: detected period of the kept section points (0: none); lle_diff: lle minus the
-    reference's, 1/s; section_err_x2_m: largest |x2 - x2_ref| over the kept section points;
+    reference's, 1/s; section_err_x2_m: largest |x2 - x2_ref| over the kept section points (x2:
+    the system's plotted coordinate);
     restitution, duration, peak force, penetration: over the complete contacts of the kept
     part; energy_residual_*: the period with the largest |residual| (``EnergyBalance``), in J
     and over that period's forcing work. NaN where not defined (no contact, no LLE, failed).
@@ -298,15 +331,16 @@ class Row:
 def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
     """The ``Row`` of the finished run of variant ``name``; reference: the reference run at its omega."""
     c = result.config
-    params = c.params
+    j = c.make_system().plotted
     mujoco_model = ENGINE_KINDS[c.engine].mujoco_model
     nan = math.nan
     if result.failed:
         hits, balance = Impacts(*([np.zeros(0)] * 6)), EnergyBalance(*([np.zeros(0)] * 3))
     else:
-        hits = impacts(result.t, result.trajectory, result.force, params["B"])
+        system = c.make_system()
+        hits = stop_impacts(system, result.t, result.trajectory, result.force)
         spp = len(result.t) // len(result.poincare)
-        balance = energy_balance(params, c.omega, result.t, result.trajectory, spp)
+        balance = energy_balance(system, c.omega, result.t, result.trajectory, spp)
     ref_ok = reference is not None and not reference.failed and not result.failed
     residual = balance.residual
     worst = int(np.argmax(np.abs(residual))) if residual.size else 0
@@ -321,7 +355,7 @@ def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
         period=result.period,
         lle=nan if result.lle is None else result.lle,
         lle_diff=(result.lle - reference.lle) if ref_ok and None not in (result.lle, reference.lle) else nan,
-        section_err_x2_m=float(np.abs(result.poincare[:, 2] - reference.poincare[:, 2]).max())
+        section_err_x2_m=float(np.abs(result.poincare[:, j] - reference.poincare[:, j]).max())
         if ref_ok
         else nan,
         impacts_per_period=len(hits) / c.periods,
@@ -340,21 +374,25 @@ def compare(
     omegas: Sequence[float],
     chosen: Mapping[str, Variant],
     *,
+    system: str = SYSTEM,
     params: Parameters | None = None,
     transient: float | None = None,
     periods: int = 5,
     lyapunov_time: float = 100.0,
-    initial_state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+    initial_state: tuple[float, ...] | None = None,
     on_run: Callable[[Row], None] | None = None,
 ) -> tuple[list[Row], dict[float, dict[str, RunResult]]]:
-    """Run every variant at every omega (rad/s) from ``initial_state`` and measure it.
+    """Run every variant at every omega (rad/s) from ``initial_state`` (None: rest) and measure it.
+
+    system: a shipped system's name or a system file (default: the seed's oscillator); params:
+    its parameters (None: the file's).
 
     Trajectories are sampled at every MuJoCo step (every REFERENCE_SAMPLE_DT s for
     the reference); ``lyapunov_time`` s of LLE averaging, 0 for none. The reference
     runs whether chosen or not (the differences need it). on_run(row) is called after
     each run. Returns the rows and the runs, by omega then variant name.
     """
-    params = params or paper_params()
+    params = params or load_system(system).parameters
     everything = {REFERENCE: variants()[REFERENCE], **chosen}
     rows, runs = [], {}
     for omega in omegas:
@@ -365,6 +403,7 @@ def compare(
             config = variant.config(
                 omega,
                 params,
+                system=system,
                 transient=transient,
                 periods=periods,
                 sample_dt=sample_dt,

@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from vibro.analysis import category, classify  # noqa: E402
-from vibro.compare import REFERENCE, Impacts, impacts  # noqa: E402
+from vibro.compare import REFERENCE, Impacts, stop_impacts  # noqa: E402
 from vibro.simulate import RunResult  # noqa: E402
 from vibro.sweep import SweepResult  # noqa: E402
 
@@ -23,19 +23,24 @@ WINDOW = 0.03  # s of force history drawn after each variant's first kept impact
 
 
 def plot_runs(runs: Mapping[str, RunResult], path: Path | str) -> None:
-    """One omega: the attractors (x2, x2') with section points, and the first kept impact's force.
+    """One omega: the attractors (plotted coordinate and its rate) with section points, and the
+    first kept impact's force on the first stop.
 
     runs: variant name -> run; the REFERENCE variant is drawn black and heavy.
     """
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8))
-    omega = next(iter(runs.values())).config.omega
+    first = next(iter(runs.values()))
+    omega, system = first.config.omega, first.config.make_system()
+    j, label = system.plotted, system.state_labels[system.plotted]
     for name, run in runs.items():
         if run.failed:
             continue
         style = dict(lw=1.6, color="black", zorder=5) if name == REFERENCE else dict(lw=0.8)
-        (line,) = ax.plot(run.trajectory[:, 2] * 1e3, run.trajectory[:, 3], label=name, alpha=0.8, **style)
-        ax.plot(run.poincare[:, 2] * 1e3, run.poincare[:, 3], "o", ms=4, color=line.get_color())
-        hits: Impacts = impacts(run.t, run.trajectory, run.force, run.config.params["B"])
+        (line,) = ax.plot(
+            run.trajectory[:, j] * 1e3, run.trajectory[:, j + 1], label=name, alpha=0.8, **style
+        )
+        ax.plot(run.poincare[:, j] * 1e3, run.poincare[:, j + 1], "o", ms=4, color=line.get_color())
+        hits: Impacts = stop_impacts(system, run.t, run.trajectory, run.force)
         if len(hits):
             keep = (run.t >= hits.t_in[0] - 0.002) & (run.t <= hits.t_in[0] + WINDOW)
             bx.plot(
@@ -43,9 +48,10 @@ def plot_runs(runs: Mapping[str, RunResult], path: Path | str) -> None:
                 run.force[keep] / 1e3,
                 **{**style, "color": line.get_color()},
             )
-    B = next(iter(runs.values())).config.params["B"]
-    ax.axvline(B * 1e3, color="grey", ls=":", lw=1)
-    ax.set(xlabel="x2 (mm)", ylabel="x2' (m/s)", title=f"attractor and section, omega = {omega:g} rad/s")
+    for position in system.plotted_stops:
+        ax.axvline(position * 1e3, color="grey", ls=":", lw=1)
+    title = f"attractor and section, omega = {omega:g} rad/s"
+    ax.set(xlabel=f"{label} (mm)", ylabel=f"{label}' (m/s)", title=title)
     bx.set(
         xlabel="time since contact begins (ms)",
         ylabel="obstacle force (kN)",
@@ -161,6 +167,8 @@ def write_comparison(rows, runs, out: Path, chosen, params) -> list[Path]:
     for omega, by_name in runs.items():
         files.append(out / f"compare_omega{omega:g}.png")
         plot_runs(by_name, files[-1])
+    if next(iter(next(iter(runs.values())).values())).config.system != compare.SYSTEM:
+        return files  # the single-impact experiment is the seed oscillator's (m2 on its wall)
     shots = {REFERENCE: compare.single_impact(compare.variants()[REFERENCE], params=params)}
     shots.update({name: compare.single_impact(v, params=params) for name, v in chosen.items()})
     compare.write_single_impacts(shots, out / "single_impact.csv")
