@@ -34,11 +34,15 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_sweep import cpu_name  # noqa: E402
 
 from vibro.basins import STEPPING, BasinConfig, run_basins  # noqa: E402
-from vibro.cli_basins import EARLY_STOP_RTOL  # noqa: E402
 from vibro.models import ModelOptions  # noqa: E402
+from vibro.poincare import PERIOD_RTOL  # noqa: E402
 from vibro.simulate import RunConfig  # noqa: E402
 from vibro.sweep import SweepConfig  # noqa: E402
-from vibro.systems import VibroImpact  # noqa: E402
+from vibro.systems import ImpactOscillator, load_system  # noqa: E402
+
+# runs stop early once their last 4k points repeat to the label tolerance (1e-6 m), as ``vibro
+# basins`` does, not to the sweeps' vibro.sweep.EARLY_STOP_RTOL (1e-9 m)
+EARLY_STOP_RTOL = PERIOD_RTOL
 
 
 def raw_batch(
@@ -46,7 +50,7 @@ def raw_batch(
 ) -> float:
     """sim-steps/s of Batch.step on the contact model: the masses moving into the wall (impacting),
     or swinging clear of it (free flight, where the basin runs use RK4)."""
-    model = VibroImpact().build_model(ModelOptions(timestep=timestep))
+    model = ImpactOscillator(load_system("vibro-impact")).build_model(ModelOptions(timestep=timestep))
     model.opt.integrator = integrator
     batch = Batch(model, nsim=nsim, nthread=nthread)
     batch.qvel[:, 1] = np.linspace(0.1, 0.5, nsim) if impacting else np.linspace(-0.1, 0.1, nsim)

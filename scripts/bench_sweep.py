@@ -34,7 +34,12 @@ from vibro.engines.mujoco import StepTally
 from vibro.figures import PAPER_OMEGA
 from vibro.models import ModelOptions
 from vibro.sweep import SweepResult, load_sweep, orbit_points
-from vibro.systems import VibroImpact
+from vibro.systems import ImpactOscillator, load_system
+
+
+def oscillator() -> ImpactOscillator:
+    """The seed's vibro-impact oscillator at its file's parameters."""
+    return ImpactOscillator(load_system("vibro-impact"))
 
 
 def cpu_name() -> str:
@@ -57,7 +62,7 @@ def raw_engine(
     timestep=1e-4,
 ) -> float:
     """sim-steps/s of Batch.step on the contact model, impacting (Euler, dt = 1e-4 by default)."""
-    model = VibroImpact().build_model(ModelOptions(timestep=timestep))
+    model = oscillator().build_model(ModelOptions(timestep=timestep))
     model.opt.integrator = integrator
     batch = Batch(model, nsim=nsim, nthread=nthread)
     batch.qvel[:, 1] = np.linspace(0.1, 1.0, nsim)  # m2 towards the wall: impacts in the run
@@ -70,7 +75,7 @@ def raw_engine(
 
 def naive_loop(omega: np.ndarray, *, seconds: float = 5.0) -> float:
     """sim-steps/s of a Python mj_step loop, one omega after another."""
-    model = VibroImpact().build_model(ModelOptions(timestep=1e-4))
+    model = oscillator().build_model(ModelOptions(timestep=1e-4))
     data = mujoco.MjData(model)
     steps = int(seconds / model.opt.timestep)
     start = time.perf_counter()
@@ -88,7 +93,7 @@ def sweep_driver(
     """(wall s, equivalent uniform-dt sim-steps/s, steps taken) of orbit_points with LLE."""
     tally = StepTally()
     engine = MujocoEngine(
-        VibroImpact(),
+        oscillator(),
         omega,
         options=ModelOptions(timestep=dt),
         coarse_dt=coarse_dt,
@@ -138,7 +143,7 @@ def main() -> None:
         if t == 1:
             single = wall
     print(f"   driver thread speed-up: {single / wall:.2f}x")
-    fine_dt, coarse_dt = VibroImpact.mujoco_stepping
+    fine_dt, coarse_dt = oscillator().mujoco_stepping
     wall, rate, tally = sweep_driver(omega, nthread=0, coarse_dt=coarse_dt, dt=fine_dt)
     rk4 = raw_engine(2, integrator=mujoco.mjtIntegrator.mjINT_RK4, timestep=coarse_dt)
     stepping = tally.fine_seconds + tally.coarse_seconds

@@ -29,13 +29,14 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vibro.engines import ReferenceEngine
-from vibro.params import QuarterCarParams
 from vibro.plots.quarter_car import plot_bump_stop_map, speed_sweep
 from vibro.poincare import detect_period, stroboscopic
-from vibro.systems.quarter_car import QuarterCar, speed_to_omega
+from vibro.systems import ImpactOscillator, Parameters, load_system
+from vibro.systems.oscillator import speed_to_omega
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
-C2 = QuarterCarParams().c2
+SYSTEM = "quarter-car"
+C2 = load_system(SYSTEM).parameters["c2"]
 STIFFNESS = {"soft": 100 * C2, "stiff": 1000 * C2}  # N/m: 2.4e6 (10 ms contacts), 2.4e7 (3 ms)
 PERIOD_TOL = 1e-7  # m, m/s: section points repeating to this are periodic
 LLE_TIME = 10.0  # s, map (second half averaged: 5-10 s)
@@ -49,13 +50,18 @@ SPOT_SPACING = 2.0
 SCALING_POINT = (STIFFNESS["soft"], 0.005, 20.0)
 
 
+def car_params(**changes: float) -> Parameters:
+    """The quarter car's parameters (its system file's) with ``changes``."""
+    return load_system(SYSTEM).parameters.replace(**changes)
+
+
 def row(stiffness: float, clearance: float, speeds: np.ndarray, periods: int) -> dict:
     """One clearance: LLE, orbit period and peak loads at every speed (reference engine)."""
-    params = QuarterCarParams(bump_stiffness=stiffness, clearance=clearance)
+    params = car_params(bump_stiffness=stiffness, clearance=clearance)
     sw = speed_sweep("reference", speeds, params=params, periods=periods, lle_time=LLE_TIME)
     return {
         "lle": sw.lle.tolist(),
-        "period": [detect_period(p, tol=PERIOD_TOL) for p in sw.points],
+        "period": [int(detect_period(p, tol=PERIOD_TOL)) for p in sw.points],
         "peak_force": sw.peak_force.tolist(),
         "tyre_unloading": sw.tyre_unloading.tolist(),
     }
@@ -63,21 +69,21 @@ def row(stiffness: float, clearance: float, speeds: np.ndarray, periods: int) ->
 
 def spot_check(stiffness: float, clearance: float, speed: float) -> dict:
     """The reference over CHECK_LLE_TIME and LONG_LLE_TIME, MuJoCo at each SPOT_DTS, at one point."""
-    params = QuarterCarParams(bump_stiffness=stiffness, clearance=clearance)
+    params = car_params(bump_stiffness=stiffness, clearance=clearance)
     out = {"speed": speed, "clearance": clearance, "stiffness": stiffness}
     ref = speed_sweep("reference", [speed], params=params, periods=16, lle_time=CHECK_LLE_TIME)
     long = speed_sweep("reference", [speed], params=params, periods=16, lle_time=LONG_LLE_TIME)
     out["reference"] = {
         "lle": float(ref.lle[0]),
         "lle_long": float(long.lle[0]),
-        "period": detect_period(ref.points[0], tol=PERIOD_TOL),
+        "period": int(detect_period(ref.points[0], tol=PERIOD_TOL)),
         "period1_spread": float(np.abs(np.diff(ref.points[0], axis=0)).max()),  # m, m/s
     }
     for dt in SPOT_DTS:
         mj = speed_sweep("mujoco", [speed], params=params, dt=dt, periods=16, lle_time=CHECK_LLE_TIME)
         out[f"mujoco dt={dt:g}"] = {
             "lle": float(mj.lle[0]),
-            "period": detect_period(mj.points[0], tol=1e-6),
+            "period": int(detect_period(mj.points[0], tol=1e-6)),
             "section_error": float(np.abs(mj.points[0, -1] - ref.points[0, -1]).max()),
         }
     return out
@@ -89,7 +95,7 @@ def scaling_check(stiffness: float, clearance: float, speed: float) -> dict:
         speed_sweep(
             "reference",
             [speed],
-            params=QuarterCarParams(bump_stiffness=stiffness, clearance=f * clearance, a=f * 0.01),
+            params=car_params(bump_stiffness=stiffness, clearance=f * clearance, a=f * 0.01),
             periods=4,
             lle_time=LLE_TIME,
         )
@@ -113,7 +119,7 @@ def main() -> None:
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    a = QuarterCarParams().a
+    a = car_params()["a"]
     cache = args.out / "bump_stop_study.json"
     study = json.loads(cache.read_text()) if args.reuse and cache.is_file() else {}
     if "maps" not in study:
@@ -153,7 +159,7 @@ def main() -> None:
             np.array(m.get("speeds", speeds)),
             np.array(m["clearances"]) / a,
             np.array(m["lle"]),
-            params=QuarterCarParams(bump_stiffness=m["stiffness"], clearance=0.0),
+            params=car_params(bump_stiffness=m["stiffness"], clearance=0.0),
             value_label=f"clearance / a (a = {a:g} m)",
             notes=notes,
             orbit_period=np.array(m["period"]),
@@ -204,10 +210,13 @@ def zoom_map(spot: dict, periods: int) -> dict:
 
 def section_points(spot: dict, *, transient: float = 100.0, count: int = 400) -> dict:
     """``count`` section points (z2, z2') of the reference after ``transient`` s at a spot."""
-    params = QuarterCarParams(bump_stiffness=spot["stiffness"], clearance=spot["clearance"])
-    omega = speed_to_omega(np.array([spot["speed"]]), params.L)
+    params = car_params(bump_stiffness=spot["stiffness"], clearance=spot["clearance"])
+    omega = speed_to_omega(np.array([spot["speed"]]), params["L"])
     sec = stroboscopic(
-        ReferenceEngine(QuarterCar(params), omega), np.zeros(4), transient=transient, periods=count
+        ReferenceEngine(ImpactOscillator(load_system(SYSTEM), params), omega),
+        np.zeros(4),
+        transient=transient,
+        periods=count,
     )
     return {
         **{k: spot[k] for k in ("speed", "clearance", "stiffness")},
@@ -252,7 +261,7 @@ def compute_maps(quick: bool, a: float) -> dict:
         grids = {"soft": np.arange(0, 12.1, 1.0) * 1e-3, "stiff": np.arange(0, 12.1, 2.0) * 1e-3}
     start = time.perf_counter()
     study: dict = {
-        "road": {"a": a, "L": QuarterCarParams().L},
+        "road": {"a": a, "L": car_params()["L"]},
         "speeds": speeds.tolist(),
         "lle_time": LLE_TIME,
         "period_tol": PERIOD_TOL,

@@ -32,18 +32,22 @@ from vibro import compare as cv
 from vibro.analysis import category, claims_report, classify, windows
 from vibro.lyapunov import benettin
 from vibro.models import ModelOptions
-from vibro.params import VibroImpactParams
 from vibro.plots.compare import plot_convergence, plot_lle_dt, plot_single_impacts, plot_sweeps
 from vibro.poincare import stroboscopic
-from vibro.simulate import DEFAULT_TRANSIENT, RunConfig, make_engine, simulate
+from vibro.simulate import RunConfig, make_engine, simulate
 from vibro.sweep import SweepConfig, load_sweep, run_sweep
+from vibro.systems import ImpactOscillator, Parameters, load_system
+from vibro.systems.scales import default_transient, lle_tolerance
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 FIGURES = DOCS / "figures" / "contact-vs-penalty"
+SYSTEM = "vibro-impact"  # the seed's oscillator (``vibro.compare.SYSTEM``)
+TRANSIENT = default_transient(ImpactOscillator(load_system(SYSTEM)))  # s, the system's default: 150
+CHAOS = lle_tolerance(ImpactOscillator(load_system(SYSTEM)))  # 1/s, the chaos threshold: 0.02
 OMEGAS = (1.3, 3.64, 4.64, 6.0)
 SWEEP_OMEGA = tuple(float(w) for w in np.round(0.5 + 0.02 * np.arange(326), 10))
-SWEEP_TRANSIENT, SWEEP_PERIODS = DEFAULT_TRANSIENT, 48
+SWEEP_TRANSIENT, SWEEP_PERIODS = TRANSIENT, 48
 SWEEP_MIN_POINTS = 16  # periodic early stop after 16 kept points, whatever their time (as the cached sweeps)
 COARSE_DTS = {"euler-2e-3": 2e-3, "euler-1e-3": 1e-3, "euler-5e-4": 5e-4}  # name -> s
 CONVERGENCE_DTS = (1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6)
@@ -59,13 +63,24 @@ D0S = (1e-9, 1e-7, 1e-5)  # m, Benettin's initial separation
 SEED_CHAOS = (3.644, 7.0)  # rad/s: the seed's "chaotic from 3.644 to 7"
 
 
+def seed_params(stiffness_factor: float | None = None) -> Parameters:
+    """The seed oscillator's parameters, with c3 = stiffness_factor * c1 if given."""
+    params = cv.paper_params()
+    return params if stiffness_factor is None else params.replace(stiffness_factor=stiffness_factor)
+
+
+def obstacle_stiffness(params: Parameters) -> float:
+    """c3, N/m: the obstacle's stiffness for ``params``."""
+    return ImpactOscillator(load_system(SYSTEM), params).stops[0].stiffness
+
+
 def stage_compare(cache: Path) -> None:
     """Every variant at OMEGAS: compare.csv, the figures, the rrd-free outputs of ``vibro compare``."""
     from vibro.plots.compare import write_comparison
 
     chosen = {n: v for n, v in cv.variants().items() if n != "reference"}
     rows, runs = cv.compare(OMEGAS, chosen, on_run=lambda r: print(f"  {r.omega:g} {r.variant}", flush=True))
-    write_comparison(rows, runs, FIGURES, chosen, VibroImpactParams())
+    write_comparison(rows, runs, FIGURES, chosen, seed_params())
     cv.write_csv(rows, cache / "compare.csv")
     (cache / "reference_lle.json").write_text(
         json.dumps({f"{w:g}": by["reference"].lle for w, by in runs.items()})
@@ -74,13 +89,13 @@ def stage_compare(cache: Path) -> None:
 
 def stage_single(cache: Path) -> None:
     """Single impacts: each variant, the tuned contact with damping, Euler's restitution against dt."""
-    params = VibroImpactParams()
+    params = seed_params()
     out: dict = {"contact_time_ms": 1e3 * cv.contact_time(params), "variants": {}, "damped": [], "dt": []}
     shots = {}
     for name, v in cv.variants().items():
         shots[name] = shot = cv.single_impact(v)
         out["variants"][name] = _impact_dict(shot[0])
-    omega_c = math.sqrt(params.c3 / params.m2)
+    omega_c = math.sqrt(obstacle_stiffness(params) / params["m2"])
     for zeta in DAMPING_RATIOS:
         v = cv.Variant(name="damped", model=ModelOptions(timestep=1e-5, contact_damping=2 * zeta * omega_c))
         hit = cv.single_impact(v)[0]
@@ -95,7 +110,7 @@ def stage_single(cache: Path) -> None:
         out["dt"].append({"dt": dt, "mean": np.mean(shifts), "min": np.min(shifts), "max": np.max(shifts)})
     (cache / "single.json").write_text(json.dumps(out, indent=1))
     cv.write_single_impacts(shots, FIGURES / "single_impact.csv")  # as ``vibro compare --out`` does
-    plot_single_impacts(shots, FIGURES / "single_impact.png", speed=1.0, B=params.B)
+    plot_single_impacts(shots, FIGURES / "single_impact.png", speed=1.0, B=params["B"])
 
 
 def _impact_dict(hit: cv.Impacts) -> dict:
@@ -145,7 +160,7 @@ def stage_lle(cache: Path) -> None:
     """LLE (Benettin) against dt, Euler with the tuned contact, and the reference (tangent)."""
     out = {}
     for omega in LLE_OMEGAS:
-        base = dict(omega=omega, transient=DEFAULT_TRANSIENT, periods=1, lyapunov_time=LLE_TIME)
+        base = dict(omega=omega, transient=TRANSIENT, periods=1, lyapunov_time=LLE_TIME)
         ref = simulate(RunConfig(engine="reference", **base)).lle
         lles = []
         for dt in LLE_DTS:
@@ -160,9 +175,9 @@ def stage_d0(cache: Path) -> None:
     """Is a standard-solref variant's positive LLE solver noise? Benettin with d0 = 1e-9 ... 1e-5 m."""
     out = {}
     for name in D0_VARIANTS:
-        config = cv.variants()[name].config(6.0, VibroImpactParams())
+        config = cv.variants()[name].config(6.0, seed_params())
         engine = make_engine(config, np.array([6.0]))
-        sec = stroboscopic(engine, np.zeros(4), transient=DEFAULT_TRANSIENT, periods=40)
+        sec = stroboscopic(engine, np.zeros(4), transient=TRANSIENT, periods=40)
         lles = [float(benettin(engine, sec.points[:, -1], sec.q0 + 4 * 40, 100, d0=d0).lle[0]) for d0 in D0S]
         spread = float(np.ptp(sec.points[0, :, 2]))
         out[name] = {"d0": D0S, "lle": lles, "section_x2_spread_m": spread}
@@ -174,7 +189,7 @@ def stage_stiffness(cache: Path) -> None:
     """Both engines at c3 = FACTORS x c1 and the four omegas (no LLE difference needed: both have LLE)."""
     rows = []
     for factor in FACTORS:
-        params = VibroImpactParams(stiffness_factor=factor)
+        params = seed_params(factor)
         chosen = {"contact": cv.variants()["contact"], "reference": cv.variants()["reference"]}
         got, _ = cv.compare(OMEGAS, chosen, params=params, periods=5)
         rows += [dict(r.to_dict(), stiffness_factor=factor) for r in got]
@@ -188,7 +203,7 @@ def sweep_configs() -> dict[str, SweepConfig]:
     def config(engine="reference", dt=1e-4, factor=1000.0, force="offset") -> SweepConfig:
         run = RunConfig(
             engine=engine,
-            params=VibroImpactParams(stiffness_factor=factor),
+            params=seed_params(factor),
             model=ModelOptions(timestep=dt),
             obstacle_force=force,
             transient=SWEEP_TRANSIENT,
@@ -440,7 +455,7 @@ def render(numbers: dict) -> str:
         "",
         f"omega = 0.5:7:0.02 (326 values), transient {SWEEP_TRANSIENT:g} s, at most {SWEEP_PERIODS} kept "
         "periods (periodic early stop), LLE by Benettin in the same batch; classification by "
-        "`vibro.analysis.classify` (period to 1e-6, LLE threshold 0.02 1/s). MuJoCo: tuned contact, Euler, "
+        f"`vibro.analysis.classify` (period to 1e-6, LLE threshold {CHAOS:g} 1/s). MuJoCo: tuned contact, Euler, "
         "no impact-refined stepping.",
         "",
         "| sweep | same category as reference | chaotic | chaotic, reference periodic | periodic, reference "
@@ -501,10 +516,12 @@ def _answers(numbers: dict) -> list[str]:
     d364, d6 = _row(numbers, 3.64, "mujoco-default"), _row(numbers, 6.0, "mujoco-default")
     r6 = _row(numbers, 6.0, "spring")
     std = [r for r in numbers["compare"] if r["variant"].startswith("std-") and r["omega"] > 3]
-    std_chaotic = [r for r in std if r["period"] == 0 and r["lle"] > 0.02]
+    std_chaotic = [r for r in std if r["period"] == 0 and r["lle"] > CHAOS]
     ref, coarse = sweeps["reference"], {k: v for k, v in sweeps.items() if k.startswith("euler-")}
     lle6 = numbers["lle"]["omega = 6"]
-    first_chaotic_dt = [d for d, v in zip(lle6["dt"], lle6["lle"], strict=True) if v is not None and v > 0.02]
+    first_chaotic_dt = [
+        d for d, v in zip(lle6["dt"], lle6["lle"], strict=True) if v is not None and v > CHAOS
+    ]
     ref_forms = {k: v for k, v in sweeps.items() if k.startswith("reference-")}
     d0_std = d0["std-0.005-1"]
     o13, o6 = orders["omega = 1.3 rad/s"], orders["omega = 6 rad/s"]
@@ -607,11 +624,11 @@ def _answers(numbers: dict) -> list[str]:
 def _stiffness_verdict(rows: list[dict], factor: float) -> str:
     """'c3 = F c1 (contact T ms, N steps): spurious chaos at ...' for the stiffness table."""
     pick = [r for r in rows if r["stiffness_factor"] == factor]
-    contact_ms = 1e3 * cv.contact_time(VibroImpactParams(stiffness_factor=factor))
+    contact_ms = 1e3 * cv.contact_time(seed_params(factor))
     spurious = [
         mj["omega"]
         for mj in pick
-        if mj["variant"] == "contact" and mj["period"] == 0 and mj["lle"] > 0.02
+        if mj["variant"] == "contact" and mj["period"] == 0 and mj["lle"] > CHAOS
         for ref in pick
         if ref["variant"] == "reference" and ref["omega"] == mj["omega"] and ref["period"] > 0
     ]

@@ -110,7 +110,7 @@ class ImpactOscillator:
         object.__setattr__(self, "_values", self.description.evaluate(self.params))
         free = self.generators(1.0)[0, : self.dim, : self.dim]
         stiffness = free[1::2, 0::2]
-        if np.linalg.matrix_rank(stiffness, tol=1e-12 * np.abs(stiffness).max(initial=1.0)) < self.dof:
+        if np.linalg.matrix_rank(stiffness, tol=1e-15 * np.abs(stiffness).max(initial=1.0)) < self.dof:
             raise VibroError(
                 f"{self.description.source}: the free-flight stiffness matrix is singular: some mass has "
                 "no spring path to ground or base (a rigid-body mode)"
