@@ -455,8 +455,8 @@ def render(numbers: dict) -> str:
         "",
         f"omega = 0.5:7:0.02 (326 values), transient {SWEEP_TRANSIENT:g} s, at most {SWEEP_PERIODS} kept "
         "periods (periodic early stop), LLE by Benettin in the same batch; classification by "
-        f"`vibro.analysis.classify` (period to 1e-6, LLE threshold {CHAOS:g} 1/s). MuJoCo: tuned contact, Euler, "
-        "no impact-refined stepping.",
+        f"`vibro.analysis.classify` (period to 1e-6, LLE threshold {CHAOS:g} 1/s). "
+        "MuJoCo: tuned contact, Euler, no impact-refined stepping.",
         "",
         "| sweep | same category as reference | chaotic | chaotic, reference periodic | periodic, reference "
         "chaotic | chaotic beyond 3.644 | wall s |",
