@@ -10,6 +10,11 @@ def paper() -> Parameters:
     return load_system("vibro-impact").parameters
 
 
+def vibro_impact_params(**changes: float) -> Parameters:
+    """The seed oscillator's parameters with ``changes``."""
+    return load_system("vibro-impact").parameters.replace(**changes)
+
+
 def vibro_impact(params: Parameters | None = None, obstacle_force: str = "offset") -> ImpactOscillator:
     """The seed's oscillator with ``params`` (its file's defaults when None)."""
     return ImpactOscillator(load_system("vibro-impact"), params, obstacle_force)
@@ -30,7 +35,12 @@ def free_generator(p: Parameters) -> np.ndarray:
     return np.array(
         [
             [0, 1, 0, 0],
-            [-(p["c1"] + p["c2"]) / p["m1"], -(p["b1"] + p["b2"]) / p["m1"], p["c2"] / p["m1"], p["b2"] / p["m1"]],
+            [
+                -(p["c1"] + p["c2"]) / p["m1"],
+                -(p["b1"] + p["b2"]) / p["m1"],
+                p["c2"] / p["m1"],
+                p["b2"] / p["m1"],
+            ],
             [0, 0, 0, 1],
             [p["c2"] / p["m2"], p["b2"] / p["m2"], -p["c2"] / p["m2"], -p["b2"] / p["m2"]],
         ]

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import vibro_impact
 
 from vibro.attractors import DIVERGED, UNSETTLED, Attractor, continue_attractors, identify
+from vibro.systems.scales import lle_tolerance
 
 SCALE = np.array([0.03, 1.0, 0.03, 1.0])  # m, m/s
 TOL = 1e-6 * SCALE
 P = 24  # kept points per run
+LLE_TOL = lle_tolerance(vibro_impact())  # the seed oscillator's chaos threshold, 0.02 1/s
 
 
 class Runs:
@@ -42,6 +45,7 @@ class Runs:
             tol=TOL,
             scale=SCALE,
             T=1.0,
+            lle_tol=LLE_TOL,
         )
 
 

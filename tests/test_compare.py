@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import vibro_impact
 from rerun.chunk import RrdReader
 
 from vibro.cli import main
@@ -19,18 +20,16 @@ from vibro.compare import (
 )
 from vibro.errors import VibroError
 from vibro.models import DEFAULT_SOLIMP, MIN_SOLIMP, ModelOptions
-from vibro.params import VibroImpactParams
 from vibro.simulate import RunConfig, simulate
-from vibro.systems import VibroImpact
 
 
 def obstacle_solver(options: ModelOptions) -> tuple[np.ndarray, np.ndarray]:
     """(solref, solimp) MuJoCo compiled for the obstacle: the wall geom's, or x2's limit."""
-    model = VibroImpact().build_model(options)
+    model = vibro_impact().build_model(options)
     if options.obstacle == "limit":
         x2 = model.joint("x2").id
         return model.jnt_solref[x2], model.jnt_solimp[x2]
-    wall = model.geom("wall").id
+    wall = model.geom("obstacle_wall").id
     return model.geom_solref[wall], model.geom_solimp[wall]
 
 
@@ -89,30 +88,30 @@ def test_rk4_order_is_set_by_where_the_forcing_is_evaluated(orbit_point, ctrl_ph
 
 
 # -- per-impact measures ------------------------------------------------------------------
-def test_penalty_spring_impact_is_elastic_with_the_half_period_contact():
-    p = VibroImpactParams()
+def test_penalty_spring_impact_is_elastic_with_the_half_period_contact(paper):
+    p = paper
+    c3 = vibro_impact(p).stops[0].stiffness
     hit, *_ = single_impact(variants()["reference"])  # exact solution, sampled every 1e-4 s
-    omega_c = np.sqrt(p.c3 / p.m2)
+    omega_c = np.sqrt(c3 / p["m2"])
     assert len(hit) == 1
     assert abs(hit.restitution[0] - 1.0) < 1e-9  # free-flight velocities before and after
     # entry and exit by Hermite interpolation of (x2, x2') between samples h = 1e-4 s apart
     assert abs(hit.duration[0] - contact_time(p)) < 1e-6  # pi sqrt(m2 / c3) = 4.5145 ms
     assert abs(hit.penetration[0] - 1.0 / omega_c) < 1e-8  # v / omega_c
-    assert abs(hit.peak_force[0] / (p.c3 / omega_c) - 1) < 1e-4
+    assert abs(hit.peak_force[0] / (c3 / omega_c) - 1) < 1e-4
 
 
-def test_mujoco_spring_impact_matches_the_penalty_spring():
-    p = VibroImpactParams()
+def test_mujoco_spring_impact_matches_the_penalty_spring(paper):
+    p = paper
     hit, *_ = single_impact(Variant(name="spring", model=ModelOptions(obstacle="spring", timestep=1e-5)))
     assert abs(hit.restitution[0] - 1.0) < 1e-4
     assert abs(hit.duration[0] - contact_time(p)) < 1e-5
 
 
 @pytest.mark.parametrize("zeta", [0.05, 0.2])
-def test_damped_direct_contact_restitution(zeta):
+def test_damped_direct_contact_restitution(zeta, paper):
     # direct solref (-c3 / m2, -b): m2 r'' = -c3 r - m2 b r', zeta = b / (2 omega_c)
-    p = VibroImpactParams()
-    damping = 2 * zeta * np.sqrt(p.c3 / p.m2)
+    damping = 2 * zeta * np.sqrt(vibro_impact(paper).stops[0].stiffness / paper["m2"])
     model = ModelOptions(timestep=1e-5, contact_damping=damping)
     hit, *_ = single_impact(Variant(name="damped", model=model))
     kelvin_voigt, no_tension = damped_restitution(zeta)
@@ -136,7 +135,7 @@ def test_energy_balance_closes_for_the_exact_solution():
     config = RunConfig(engine="reference", omega=6.0, transient=5.0, periods=3, sample_dt=2e-4)
     run = simulate(config)
     spp = len(run.t) // len(run.poincare)
-    balance = energy_balance(config.params, 6.0, run.t, run.trajectory, spp)
+    balance = energy_balance(config.make_system(), 6.0, run.t, run.trajectory, spp)
     assert len(balance.work) == 2 and (balance.work > 0).all()
     assert np.all(np.abs(balance.residual) < 1e-5 * balance.work)
 

@@ -2,13 +2,11 @@
 
 import numpy as np
 import pytest
-from conftest import steady_state
+from conftest import steady_state, vibro_impact, vibro_impact_params
 
 from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.models import ModelOptions
-from vibro.params import VibroImpactParams
 from vibro.poincare import detect_period, stroboscopic
-from vibro.systems import VibroImpact
 
 NO_IMPACT = dict(B=1.0)  # the wall is far beyond the ~0.03 m amplitude
 
@@ -17,8 +15,8 @@ NO_IMPACT = dict(B=1.0)  # the wall is far beyond the ~0.03 m amplitude
 def test_reference_matches_analytic_steady_state(omega):
     # the solution is exact; after 150 s the slowest transient (time constant ~2.5 s)
     # has decayed by e^-60, so only rounding is left
-    p = VibroImpactParams(**NO_IMPACT)
-    sec = stroboscopic(ReferenceEngine(VibroImpact(p), [omega]), np.zeros(4), transient=150, periods=3)
+    p = vibro_impact_params(**NO_IMPACT)
+    sec = stroboscopic(ReferenceEngine(vibro_impact(p), [omega]), np.zeros(4), transient=150, periods=3)
     expected = steady_state(p, omega, sec.t[0])
     np.testing.assert_allclose(sec.points[0], expected, atol=1e-11)
 
@@ -26,8 +24,8 @@ def test_reference_matches_analytic_steady_state(omega):
 def test_mujoco_matches_analytic_steady_state():
     # semi-implicit Euler is first order: the error is O(w_n dt) ~ 1e-3 of each
     # component's amplitude at dt = 1e-4 (measured 1.5e-4 for x2')
-    p = VibroImpactParams(**NO_IMPACT)
-    sec = stroboscopic(MujocoEngine(VibroImpact(p), [3.0]), np.zeros(4), transient=150, periods=2)
+    p = vibro_impact_params(**NO_IMPACT)
+    sec = stroboscopic(MujocoEngine(vibro_impact(p), [3.0]), np.zeros(4), transient=150, periods=2)
     expected = steady_state(p, 3.0, sec.t[0])
     amplitude = np.abs(steady_state(p, 3.0, np.linspace(0, 2 * np.pi / 3.0, 400))).max(axis=0)
     assert np.all(np.abs(sec.points[0] - expected) < 1e-3 * amplitude)
@@ -35,10 +33,10 @@ def test_mujoco_matches_analytic_steady_state():
 
 def single_impact(engine_cls, **kw):
     """m2 nearly free (c2 tiny, no forcing) hits the wall at 1 m/s; dense samples."""
-    p = VibroImpactParams(c2=1e-9, a2=0.0, B=0.03)
+    p = vibro_impact_params(c2=1e-9, a2=0.0, B=0.03)
     T = 0.04  # one 'period' of a dummy excitation frequency, s; the impact lasts ~4.5 ms
-    engine = engine_cls(VibroImpact(p), [2 * np.pi / T], **kw)
-    state = np.array([[0.0, 0.0, p.B - 0.005, 1.0]])  # 5 ms before contact
+    engine = engine_cls(vibro_impact(p), [2 * np.pi / T], **kw)
+    state = np.array([[0.0, 0.0, p["B"] - 0.005, 1.0]])  # 5 ms before contact
     seg = engine.advance(state, np.zeros(1, dtype=int), 4, samples=4000)  # every 1e-5 s
     return p, seg
 
@@ -67,11 +65,12 @@ def test_single_impact_restitution_and_contact_time(engine_cls, kw, tol):
     assert not seg.failed[0]
     assert v2[-1] < 0
     assert abs(-v2[-1] / 1.0 - 1.0) < tol  # restitution: elastic spring, no damping
-    in_contact = x2 > p.B
+    in_contact = x2 > p["B"]
     duration = np.ptp(t[in_contact]) + (t[1] - t[0])
-    expected = np.pi * np.sqrt(p.m2 / p.c3)  # half period of m2 on c3: 4.514 ms
+    c3 = vibro_impact(p).stops[0].stiffness
+    expected = np.pi * np.sqrt(p["m2"] / c3)  # half period of m2 on c3: 4.514 ms
     assert abs(duration - expected) < 2 * (t[1] - t[0])  # resolved to the sample spacing
-    energy_in, energy_out = 0.5 * p.m2 * 1.0**2, 0.5 * p.m2 * v2[-1] ** 2
+    energy_in, energy_out = 0.5 * p["m2"] * 1.0**2, 0.5 * p["m2"] * v2[-1] ** 2
     assert abs(energy_out / energy_in - 1) < 2 * tol
 
 
@@ -83,7 +82,7 @@ def test_mujoco_contact_force_is_the_penalty_spring(obstacle):
     # force[j] was computed at the start of the step ending at sample j, i.e. at state j-1
     x2_before = seg.state[0, :-1, 2]
     force = seg.force[0, 1:]
-    penalty = p.c3 * np.clip(x2_before - p.B, 0, None)
+    penalty = vibro_impact(p).stops[0].stiffness * np.clip(x2_before - p["B"], 0, None)
     touching = penalty > 0.01 * penalty.max()
     assert touching.sum() > 300
     # impedance d = 1e-4 leaves a fraction d of the force that cancels the free acceleration
@@ -93,11 +92,11 @@ def test_mujoco_contact_force_is_the_penalty_spring(obstacle):
 
 @pytest.fixture(scope="module")
 def period_one():
-    p = VibroImpactParams()
+    p = vibro_impact_params()
     sections = {}
     for name, engine in [
-        ("reference", ReferenceEngine(VibroImpact(p), [1.3])),
-        ("mujoco", MujocoEngine(VibroImpact(p), [1.3])),
+        ("reference", ReferenceEngine(vibro_impact(p), [1.3])),
+        ("mujoco", MujocoEngine(vibro_impact(p), [1.3])),
     ]:
         sections[name] = stroboscopic(engine, np.zeros(4), transient=150, periods=10)
     return sections
@@ -115,7 +114,7 @@ def test_period_one_orbit_mujoco_against_reference(period_one):
 
 def test_period_one_orbit_is_a_fixed_point_of_the_section_map(period_one):
     ref = period_one["reference"]
-    engine = ReferenceEngine(VibroImpact(), [1.3])
+    engine = ReferenceEngine(vibro_impact(), [1.3])
     p = ref.points[:, -1]
     image = engine.advance(p, ref.q0 + 4 * 9, 4).last
     np.testing.assert_allclose(image, p, atol=1e-12)
@@ -124,10 +123,10 @@ def test_period_one_orbit_is_a_fixed_point_of_the_section_map(period_one):
 def test_reference_section_points_are_converged():
     # refining the event-check spacing 5x changes nothing beyond 1e-8 m, periodic or not:
     # the solution between checks is exact and each switch is located to rounding
-    p = VibroImpactParams()
+    p = vibro_impact_params()
     runs = [
         stroboscopic(
-            ReferenceEngine(VibroImpact(p), [1.3, 2.4], resolution=r), np.zeros(4), transient=60, periods=4
+            ReferenceEngine(vibro_impact(p), [1.3, 2.4], resolution=r), np.zeros(4), transient=60, periods=4
         )
         for r in (0.1, 0.02)
     ]
@@ -137,17 +136,17 @@ def test_reference_section_points_are_converged():
 
 
 def test_rk4_and_implicitfast_run():
-    p = VibroImpactParams()
+    p = vibro_impact_params()
     for integrator in ("RK4", "implicitfast"):
-        e = MujocoEngine(VibroImpact(p), [1.3], options=ModelOptions(integrator=integrator, timestep=2e-4))
+        e = MujocoEngine(vibro_impact(p), [1.3], options=ModelOptions(integrator=integrator, timestep=2e-4))
         seg = e.advance(np.zeros((1, 4)), np.zeros(1, dtype=int), 8)
         assert not seg.failed[0]
 
 
 def test_divergence_is_reported_not_returned():
     # dt = 0.05 s is far beyond the explicit stability limit of the stiff contact
-    p = VibroImpactParams()
-    e = MujocoEngine(VibroImpact(p), [6.0], options=ModelOptions(timestep=0.05))
+    p = vibro_impact_params()
+    e = MujocoEngine(vibro_impact(p), [6.0], options=ModelOptions(timestep=0.05))
     seg = e.advance(np.array([[0.0, 0.0, 0.0, 5.0]]), np.zeros(1, dtype=int), 400)
     assert seg.failed[0]
     assert seg.reason[0]

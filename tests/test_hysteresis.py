@@ -5,6 +5,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import vibro_impact
 
 from vibro import hysteresis
 from vibro.analysis import classify
@@ -12,7 +13,6 @@ from vibro.cli import main
 from vibro.engines import ReferenceEngine
 from vibro.simulate import RunConfig
 from vibro.sweep import SweepConfig, load_sweep, orbit_points, run_sweep
-from vibro.systems import VibroImpact
 
 OMEGA = (4.40, 4.42, 4.44, 4.46, 4.48, 4.50, 4.52)
 
@@ -34,7 +34,7 @@ def test_each_omega_starts_from_the_previous_final_state(pair):
     up = results["up"]
     # omega[2] of the up sweep, run by hand from omega[1]'s last section point at phase pi/2
     handed = up.poincare[1, up.count[1] - 1]
-    engine = ReferenceEngine(VibroImpact(), [OMEGA[2]])
+    engine = ReferenceEngine(vibro_impact(), [OMEGA[2]])
     by_hand = orbit_points(engine, handed, transient=150.0, periods=100, lyapunov=True, q0=1)
     np.testing.assert_array_equal(by_hand.points[0, : by_hand.count[0]], up.poincare[2, : up.count[2]])
     assert by_hand.lle[0] == up.lle[2]

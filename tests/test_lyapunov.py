@@ -2,25 +2,24 @@
 
 import numpy as np
 import pytest
-from conftest import free_generator
+from conftest import free_generator, vibro_impact, vibro_impact_params
 
 from vibro import lyapunov
 from vibro.engines import MujocoEngine, ReferenceEngine
-from vibro.params import VibroImpactParams
 from vibro.poincare import stroboscopic
-from vibro.systems import VibroImpact
+from vibro.systems import Parameters
 
 
-def linear_lle(p: VibroImpactParams) -> float:
+def linear_lle(p: Parameters) -> float:
     """-zeta w_n of the slowest mode: the largest real part of the eigenvalues, 1/s."""
     return float(np.linalg.eigvals(free_generator(p)).real.max())
 
 
 @pytest.mark.parametrize("engine_cls", [ReferenceEngine, MujocoEngine])
 def test_lle_of_damped_linear_system(engine_cls):
-    p = VibroImpactParams(B=1.0)  # no impact: a damped linear 2-DOF oscillator
+    p = vibro_impact_params(B=1.0)  # no impact: a damped linear 2-DOF oscillator
     expected = linear_lle(p)  # -0.396 1/s; its mode is underdamped
-    engine = engine_cls(VibroImpact(p), [2.0])
+    engine = engine_cls(vibro_impact(p), [2.0])
     state = np.array([[0.001, 0.0, 0.002, 0.0]])
     result = lyapunov.benettin(engine, state, np.zeros(1, dtype=int), 60)
     # over 188 s, the O(1) offset of log|projection on the slowest mode| and the
@@ -29,8 +28,8 @@ def test_lle_of_damped_linear_system(engine_cls):
 
 
 def test_tangent_lle_of_damped_linear_system():
-    p = VibroImpactParams(B=1.0)
-    engine = ReferenceEngine(VibroImpact(p), [2.0])
+    p = vibro_impact_params(B=1.0)
+    engine = ReferenceEngine(vibro_impact(p), [2.0])
     result = lyapunov.tangent(engine, np.zeros((1, 4)), np.zeros(1, dtype=int), 60)
     assert abs(result.lle[0] - linear_lle(p)) < 0.01
 
@@ -40,8 +39,8 @@ def test_benettin_agrees_with_tangent_and_saltation(obstacle_force):
     # omega = 4.64 is chaotic in the accurate solution. The twin starts 1e-9 away and is
     # renormalised every quarter period, so it follows the tangent vector closely: the
     # two estimates agree far better than their statistical spread (~0.05 1/s).
-    p = VibroImpactParams()
-    engine = ReferenceEngine(VibroImpact(p, obstacle_force), [4.64, 1.3])
+    p = vibro_impact_params()
+    engine = ReferenceEngine(vibro_impact(p, obstacle_force), [4.64, 1.3])
     sec = stroboscopic(engine, np.zeros(4), transient=100, periods=1)
     start = sec.points[:, -1]
     q = sec.q0 + 4
@@ -56,19 +55,20 @@ def test_benettin_agrees_with_tangent_and_saltation(obstacle_force):
 def test_saltation_matters_for_the_literal_force():
     # the literal force jumps by c3 B at the switch: without the saltation matrix
     # the tangent flow would miss the stretching that the twin trajectory sees
-    p = VibroImpactParams()
-    engine = ReferenceEngine(VibroImpact(p, "literal"), [1.3])
+    p = vibro_impact_params()
+    engine = ReferenceEngine(vibro_impact(p, "literal"), [1.3])
     z = np.zeros(7)
-    z[2], z[3], z[6] = p.B, 0.5, 1.0
+    z[2], z[3], z[6] = p["B"], 0.5, 1.0
     s = engine._saltation(0, 0, 1, 0, z)
-    assert s[3, 2] == pytest.approx(-p.c3 * p.B / p.m2 / 0.5)
-    offset = ReferenceEngine(VibroImpact(p), [1.3])._saltation(0, 0, 1, 0, z)
+    c3 = vibro_impact(p).stops[0].stiffness
+    assert s[3, 2] == pytest.approx(-c3 * p["B"] / p["m2"] / 0.5)
+    offset = ReferenceEngine(vibro_impact(p), [1.3])._saltation(0, 0, 1, 0, z)
     np.testing.assert_allclose(offset, np.eye(4), atol=1e-9)
 
 
 def test_mujoco_lle_positive_at_a_chaotic_frequency():
-    p = VibroImpactParams()
-    engine = MujocoEngine(VibroImpact(p), [4.64])
+    p = vibro_impact_params()
+    engine = MujocoEngine(vibro_impact(p), [4.64])
     sec = stroboscopic(engine, np.zeros(4), transient=150, periods=1)
     result = lyapunov.benettin(engine, sec.points[:, -1], sec.q0 + 4, 100)
     assert result.lle[0] > 0.05

@@ -5,15 +5,17 @@ import dataclasses
 import numpy as np
 import pytest
 import rerun as rr
+from conftest import vibro_impact
 from matplotlib.image import imread
 from rerun.chunk import RrdReader
 
-from vibro.analysis import LLE_TOL, classify, uncertain
+from vibro.analysis import classify, uncertain
 from vibro.cli import main
-from vibro.params import UNITS, QuarterCarParams, VibroImpactParams
 from vibro.plots.maps import cell_edges, map_grid, plot_map
 from vibro.simulate import RunConfig
 from vibro.sweep import SweepConfig, SweepResult, load_sweep, save_sweep
+from vibro.systems import SYSTEM_FILES, load_system
+from vibro.systems.scales import lle_tolerance
 
 # a tiny real 2-D sweep: 3 obstacle positions x 6 omegas, short runs (seconds with the reference)
 SWEEP = ["--engine", "reference", "--omega", "1:6:1", "--param", "B=0.02:0.03:0.005"]
@@ -78,7 +80,7 @@ def test_2d_classify_equals_the_rows_1d_classify(sweep):
 
 
 def test_uncertain_rule():
-    t = LLE_TOL
+    t = lle_tolerance(vibro_impact())  # the chaos threshold of the synthetic sweeps' system
     period = [1, 2, 0, 0, 0, 0, 0, 0, 0, 3]
     lle = [-1.0, -0.5, 5 * t, 2.5 * t, 2 * t, 1.5 * t, 0.0, -0.5, np.nan, 0.5]
     status = ["ok"] * 9 + ["diverged"]
@@ -86,7 +88,7 @@ def test_uncertain_rule():
         "period-1",
         "period-2",
         "chaotic",
-        "chaotic",  # within LLE_TOL of the threshold LLE_TOL ...
+        "chaotic",  # within t of the threshold t ...
         "chaotic",
         "chaotic",
         "quasi-periodic",
@@ -138,9 +140,12 @@ def test_cell_edges():
 
 
 def test_every_parameter_has_a_unit():
-    for params in (VibroImpactParams, QuarterCarParams):
-        assert {f.name for f in dataclasses.fields(params)} <= set(UNITS)
-    assert UNITS["B"] == "m"
+    for name in SYSTEM_FILES:
+        description = load_system(name)
+        for parameter in description.parameters.names:
+            # stiffness_factor (c3 / c1) is dimensionless: it only enters an expression
+            assert description.unit(parameter) or parameter == "stiffness_factor", (name, parameter)
+    assert load_system("vibro-impact").unit("B") == "m"
 
 
 def test_map_command_writes_the_figure_and_the_rrd(sweep, tmp_path, capsys):

@@ -3,19 +3,18 @@
 
 import numpy as np
 import pytest
+from conftest import vibro_impact, vibro_impact_params
 
 from vibro.cli import main
 from vibro.continuation import Family, continue_orbits, save_continuation
 from vibro.engines.base import period
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.params import VibroImpactParams
 from vibro.shooting import shoot
 from vibro.sweep import orbit_points
-from vibro.systems import VibroImpact
-from vibro.systems.base import state_scale
+from vibro.systems.scales import state_scale
 
-SYSTEM = VibroImpact()
+SYSTEM = vibro_impact()
 OMEGA = np.array([1.3, 3.64])
 
 
@@ -34,15 +33,18 @@ def test_floquet_exponent_is_the_sweeps_lle(sweep_orbits):
     # The sweep averages log |M^j v| over the N - 2 kept periods after the first 2. The leading
     # multipliers are a complex pair r exp(+-i theta) (the others ~1e-7 and below), so
     # |M^j v| / r^j stays between the extreme singular values of the pair's real eigenvector
-    # basis [Re w, Im w]: the average is within log(cond) / ((N - 2) T) of log r / T.
+    # basis [Re w, Im w], in the units the LLE measures in (the state scale): the average is
+    # within log(cond) / ((N - 2) T) of log r / T.
     mu, w = np.linalg.eig(orbit.monodromy)
     lead = np.argmax(np.abs(mu), axis=1)
     basis = np.stack([w[np.arange(2), :, lead].real, w[np.arange(2), :, lead].imag], axis=2)
+    basis = basis / state_scale(engine.system)[None, :, None]
     spread = np.log(np.linalg.cond(basis)) / ((runs.kept - 2) * period(OMEGA))
     assert np.all(np.abs(orbit.multipliers[:, 1]) == pytest.approx(np.abs(orbit.multipliers[:, 0])))
     assert np.all(np.abs(runs.lle - orbit.floquet_exponent) <= spread + 1e-3)
     assert orbit.floquet_exponent == pytest.approx([-0.4054, -0.3424], abs=1e-4)
-    assert runs.lle == pytest.approx([-0.40, -0.33], abs=0.02)  # as the sweeps measure them
+    # as the sweeps measure them (tangent vectors in state-scale units): -0.439 and -0.345
+    assert runs.lle == pytest.approx([-0.44, -0.345], abs=0.005)
 
 
 def test_shooting_fixed_point_is_the_sweeps_section_point(sweep_orbits):
@@ -59,14 +61,14 @@ def test_shooting_fixed_point_is_the_sweeps_section_point(sweep_orbits):
 
 
 def test_linear_oscillator_matches_the_closed_form():
-    p = VibroImpactParams(B=10.0, a1=50.0)  # the obstacle far away: a linear 2-DOF oscillator
-    system = VibroImpact(p)
+    p = vibro_impact_params(B=10.0, a1=50.0)  # the obstacle far away: a linear 2-DOF oscillator
+    system = vibro_impact(p)
     omega = np.array([0.9, 2.5, 11.0])
     orbit = shoot(ReferenceEngine(system, omega), np.zeros(4))
-    mass = np.diag([p.m1, p.m2])
-    stiff = np.array([[p.c1 + p.c2, -p.c2], [-p.c2, p.c2]])
-    damp = np.array([[p.b1 + p.b2, -p.b2], [-p.b2, p.b2]])
-    force = np.array([p.a1, p.a2])
+    mass = np.diag([p["m1"], p["m2"]])
+    stiff = np.array([[p["c1"] + p["c2"], -p["c2"]], [-p["c2"], p["c2"]]])
+    damp = np.array([[p["b1"] + p["b2"], -p["b2"]], [-p["b2"], p["b2"]]])
+    force = np.array([p["a1"], p["a2"]])
     scale = state_scale(system)
     for w, x, mu in zip(omega, orbit.state, orbit.multipliers, strict=True):
         # x(t) = Im(X exp(i w t)), X = (K - w^2 M + i w C)^-1 F; the section is w t = pi / 2

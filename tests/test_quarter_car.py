@@ -5,19 +5,26 @@ import json
 import mujoco
 import numpy as np
 import pytest
+from conftest import quarter_car, quarter_car_params
 
 from vibro import lyapunov
 from vibro.cli import main
 from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.errors import VibroError
-from vibro.models import ModelOptions
-from vibro.params import QuarterCarParams
+from vibro.models import ModelOptions, compile_spec
 from vibro.poincare import detect_period, stroboscopic
 from vibro.simulate import load_run, simulate
-from vibro.systems import QuarterCar
-from vibro.systems.quarter_car import MODEL_FILE, omega_to_speed, speed_to_omega
+from vibro.systems import Parameters
+from vibro.systems.mjcf import build_spec
+from vibro.systems.oscillator import omega_to_speed, speed_to_omega
 
 BUMP = dict(bump_stiffness=100 * 24123.21, clearance=0.005)  # the study's stop, engaged near 10 m/s
+
+
+def damper_force(p: Parameters, state: np.ndarray) -> np.ndarray:
+    """Damper force on m2 (N) for states (..., 4): -b (z2' - z1'), b by the sign of (z2 - z1)'."""
+    rate = state[..., 3] - state[..., 1]
+    return -np.where(rate > 0, p["b_rebound"], p["b_compression"]) * rate
 
 
 def test_speed_to_omega():
@@ -34,55 +41,55 @@ def test_speed_to_omega():
 @pytest.mark.parametrize("rate, b, region", [(0.3, 2300.0, 1), (-0.3, 1351.0, 0)])
 def test_damper_force_in_both_engines(rate, b, region):
     """Rebound ((z2 - z1)' > 0) is resisted with 2300 N*s/m, compression with 1351."""
-    car = QuarterCar()
+    car = quarter_car()
     state = np.array([0.0, -rate / 2, 0.0, rate / 2])  # springs at rest: only the damper acts
     expected = -b * rate  # N on m2, opposing the suspension velocity
-    assert car.damper_force(state) == pytest.approx(expected, rel=1e-15)
+    assert damper_force(car.params, state) == pytest.approx(expected, rel=1e-15)
 
     engine = ReferenceEngine(car, [10.0])
     assert engine.region_of(state[None])[0] == region
     z = np.concatenate([state, [0.0, 1.0, 1.0]])  # at t = 0: sin = 0, cos = 1
     accel = engine.generator[0, region, :4] @ z
-    assert car.params.m2 * accel[3] == pytest.approx(expected, rel=1e-12)
-    assert car.params.m1 * accel[1] == pytest.approx(-expected, rel=1e-12)
+    assert car.params["m2"] * accel[3] == pytest.approx(expected, rel=1e-12)
+    assert car.params["m1"] * accel[1] == pytest.approx(-expected, rel=1e-12)
 
     model = car.build_model(ModelOptions())
     data = mujoco.MjData(model)
     data.qvel[:] = state[1::2]
     mujoco.mj_forward(model, data)
     # the active actuator carries the whole force, the other is clamped to zero
-    active = "damper_rebound" if rate > 0 else "damper_compression"
-    idle = "damper_compression" if rate > 0 else "damper_rebound"
+    active = "damper1_extension" if rate > 0 else "damper1_compression"
+    idle = "damper1_compression" if rate > 0 else "damper1_extension"
     assert data.actuator_force[model.actuator(active).id] == pytest.approx(expected, rel=1e-12)
     assert data.actuator_force[model.actuator(idle).id] == 0.0
-    assert car.params.m2 * data.qacc[1] == pytest.approx(expected, rel=1e-12)
+    assert car.params["m2"] * data.qacc[1] == pytest.approx(expected, rel=1e-12)
 
 
 # -- the linear case ----------------------------------------------------------------------
-def frequency_response(p: QuarterCarParams, omega: float) -> np.ndarray:
+def frequency_response(p: Parameters, omega: float) -> np.ndarray:
     """Complex amplitudes (Z1, Z2) of the linear car (one damper b) on the road z0 = a sin(wt).
 
     The textbook displacement form: the tyre spring c1 (z1 - z0) moves with the road.
     """
-    b = p.b_rebound
-    M = np.diag([p.m1, p.m2])
-    K = np.array([[p.c1 + p.c2, -p.c2], [-p.c2, p.c2]])
+    b = p["b_rebound"]
+    M = np.diag([p["m1"], p["m2"]])
+    K = np.array([[p["c1"] + p["c2"], -p["c2"]], [-p["c2"], p["c2"]]])
     C = np.array([[b, -b], [-b, b]])
-    return np.linalg.solve(K - omega**2 * M + 1j * omega * C, [p.c1 * p.a, 0.0])  # z = Im(Z e^{iwt})
+    return np.linalg.solve(K - omega**2 * M + 1j * omega * C, [p["c1"] * p["a"], 0.0])  # z = Im(Z e^{iwt})
 
 
 @pytest.mark.parametrize("speed", [3.0, 7.0, 20.0, 35.0])  # below, near and above the body mode (7 m/s)
 def test_linear_car_against_the_analytic_response(speed):
-    p = QuarterCarParams(b_compression=2300.0)  # equal coefficients: a linear 2-DOF system
-    omega = speed_to_omega(speed, p.L)
+    p = quarter_car_params(b_compression=2300.0)  # equal coefficients: a linear 2-DOF system
+    omega = speed_to_omega(speed, p["L"])
     Z = frequency_response(p, omega)
     for engine, tol in [
         # exact solution; after 20 s the slowest transient (rate ~2.4 1/s) is down by e^-48,
         # measured 1e-11 (rounding)
-        (ReferenceEngine(QuarterCar(p), [omega]), 1e-10),
+        (ReferenceEngine(quarter_car(p), [omega]), 1e-10),
         # Euler at dt = 1e-4 is first order: O(w_hop dt) ~ 8e-3 at the wheel-hop mode (83 rad/s),
         # measured <= 1.6e-3 relative in amplitude and 2.6e-3 rad in phase (at 35 m/s)
-        (MujocoEngine(QuarterCar(p), [omega]), 1e-2),
+        (MujocoEngine(quarter_car(p), [omega]), 1e-2),
     ]:
         sec = stroboscopic(engine, np.zeros(4), transient=20, periods=2)
         z, v = sec.points[0, -1, 0::2], sec.points[0, -1, 1::2]
@@ -95,22 +102,23 @@ def test_linear_car_against_the_analytic_response(speed):
 
 def test_road_force_is_the_moving_tyre_base():
     """c1 a sin(wt) on m1 (the model's form) = the tyre spring c1 (z1 - z0) on a moving road."""
-    car = QuarterCar(QuarterCarParams(a=0.02))
+    car = quarter_car(quarter_car_params(a=0.02))
     p, omega, dt = car.params, speed_to_omega(15.0, 5.0), 1e-4
-    force_form = car.build_model(ModelOptions(timestep=dt))
+    options = ModelOptions(timestep=dt)
+    force_form = car.build_model(options)
+    assert [name for name, _, _ in car.forcing] == ["base_spring_z1"]
 
-    spec = mujoco.MjSpec.from_file(str(MODEL_FILE))
-    car._write(spec, ModelOptions(timestep=dt))
+    spec = build_spec(car, options)
     spec.joint("z1").stiffness[0] = 0.0
-    spec.actuator("road").gear[0] = 0.0
+    spec.actuator("base_spring_z1").gear[0] = 0.0
     road = spec.worldbody.add_body(name="road", pos=[0, 0, 0.0])
     road.add_joint(name="z0", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
     road.add_geom(size=[0.05, 0.05, 0.01], type=mujoco.mjtGeom.mjGEOM_BOX, contype=0, conaffinity=0, mass=1)
     tyre = spec.add_tendon(name="tyre")
     tyre.wrap_joint("z1", 1.0)
     tyre.wrap_joint("z0", -1.0)
-    tyre.stiffness[0] = p.c1
-    displacement_form = spec.compile()
+    tyre.stiffness[0] = p["c1"]
+    displacement_form = compile_spec(spec, options)
 
     runs = []
     for model, drive in ((force_form, "ctrl"), (displacement_form, "road")):
@@ -119,11 +127,11 @@ def test_road_force_is_the_moving_tyre_base():
         out = []
         for _ in range(round(1.0 / dt)):
             if drive == "ctrl":
-                data.ctrl[model.actuator("road").id] = np.sin(omega * data.time)
+                data.ctrl[model.actuator("base_spring_z1").id] = np.sin(omega * data.time)
             else:  # the road's position and velocity are prescribed
                 data.qpos[2], data.qvel[2] = (
-                    p.a * np.sin(omega * data.time),
-                    p.a * omega * np.cos(omega * data.time),
+                    p["a"] * np.sin(omega * data.time),
+                    p["a"] * omega * np.cos(omega * data.time),
                 )
             mujoco.mj_step(model, data)
             out.append(np.r_[data.qpos[:2], data.qvel[:2]])
@@ -139,8 +147,8 @@ def at_20():
     omega = speed_to_omega(np.array([20.0]), 5.0)
     out = {}
     for name, engine, method in [
-        ("reference", ReferenceEngine(QuarterCar(), omega), lyapunov.tangent),
-        ("mujoco", MujocoEngine(QuarterCar(), omega), lyapunov.benettin),
+        ("reference", ReferenceEngine(quarter_car(), omega), lyapunov.tangent),
+        ("mujoco", MujocoEngine(quarter_car(), omega), lyapunov.benettin),
     ]:
         sec = stroboscopic(engine, np.zeros(4), transient=20, periods=6)
         out[name] = sec, method(engine, sec.points[:, -1], sec.q0 + 24, 400)
@@ -162,7 +170,7 @@ def test_negative_lle_at_20_mps(at_20):
     # the exact LLE of a period-1 orbit: its largest Floquet exponent, from the monodromy
     # matrix (the tangent flow of the four unit vectors over one period)
     omega = sec.omega[0]
-    engine = ReferenceEngine(QuarterCar(), [omega] * 4)
+    engine = ReferenceEngine(quarter_car(), [omega] * 4)
     _, monodromy = engine.advance_tangent(
         np.repeat(sec.points[:, -1], 4, axis=0), np.repeat(sec.q0 + 20, 4), 4, np.eye(4)
     )
@@ -176,10 +184,10 @@ def test_negative_lle_at_20_mps(at_20):
 
 # -- the bump stop -------------------------------------------------------------------------
 def test_bump_stop_engages_at_the_clearance():
-    car = QuarterCar(QuarterCarParams(**BUMP))
-    c = car.params.clearance
+    car = quarter_car(quarter_car_params(**BUMP))
+    c = car.params["clearance"]
     states = np.array([[c - 1e-6, 0, 0, 0], [c + 1e-3, 0, 0, 0]])
-    np.testing.assert_allclose(car.impact_force(states), [0.0, car.params.bump_stiffness * 1e-3])
+    np.testing.assert_allclose(car.impact_force(states), [0.0, car.params["bump_stiffness"] * 1e-3])
     assert ReferenceEngine(car, [10.0]).region_of(states).tolist() == [0, 2]
     model = car.build_model(ModelOptions())
     data = mujoco.MjData(model)
@@ -190,15 +198,16 @@ def test_bump_stop_engages_at_the_clearance():
         assert data.ncon == ncon
         forces[ncon] = data.qfrc_constraint[1]
     # impedance 1e-4 leaves a fraction 1e-4 of the free-acceleration term
-    assert forces[1] == pytest.approx(car.params.bump_stiffness * 1e-3, rel=1e-3)
+    assert forces[1] == pytest.approx(car.params["bump_stiffness"] * 1e-3, rel=1e-3)
     # without a bump stop nothing collides
-    plain = QuarterCar().build_model(ModelOptions())
+    assert len(quarter_car().stops) == 0
+    plain = quarter_car().build_model(ModelOptions())
     assert (plain.geom_contype == 0).all()
 
 
 @pytest.mark.parametrize("obstacle", ["contact", "limit", "spring"])
 def test_bump_stop_mujoco_against_reference(obstacle):
-    car = QuarterCar(QuarterCarParams(**BUMP))
+    car = quarter_car(quarter_car_params(**BUMP))
     omega = speed_to_omega(np.array([10.0]), 5.0)  # hits the stop every period
     ref = stroboscopic(
         ReferenceEngine(car, omega), np.zeros(4), transient=10, periods=2, samples_per_period=200
@@ -219,13 +228,13 @@ def test_bump_stop_mujoco_against_reference(obstacle):
 @pytest.mark.parametrize("obstacle", ["contact", "limit", "spring", "mujoco-default"])
 @pytest.mark.parametrize("integrator", ["Euler", "implicitfast", "RK4"])
 def test_variants_step_without_warnings(obstacle, integrator):
-    model = QuarterCar(QuarterCarParams(**BUMP)).build_model(
+    model = quarter_car(quarter_car_params(**BUMP)).build_model(
         ModelOptions(obstacle=obstacle, integrator=integrator)
     )
     data = mujoco.MjData(model)
     data.qvel[:] = [1.0, -1.0]  # drive the suspension into the stop
     for _ in range(round(1.0 / model.opt.timestep)):
-        data.ctrl[model.actuator("road").id] = np.sin(25.0 * data.time)
+        data.ctrl[model.actuator("base_spring_z1").id] = np.sin(25.0 * data.time)
         mujoco.mj_step(model, data)
     assert not data.warning.number.any()
     assert np.isfinite(data.qpos).all()
@@ -268,7 +277,7 @@ def test_json_and_npz_contract(capsys, tmp_path):
     assert len(summary["poincare"]) == 3 and len(summary["poincare"][0]) == 4
     assert summary["lle"] < 0
     config, arrays = load_run(out)
-    assert config.params == QuarterCarParams(a=0.02)
+    assert config.params == quarter_car_params(a=0.02)
     again = simulate(config)
     np.testing.assert_array_equal(again.poincare, arrays["poincare"])
 
@@ -282,7 +291,7 @@ def test_figures_are_written(tmp_path):
         speed_sweep,
     )
 
-    params = QuarterCarParams(**BUMP)
+    params = quarter_car_params(**BUMP)
     sweep = speed_sweep("reference", [10.0, 30.0], params=params, transient=2.0, periods=2, lle_time=1.0)
     assert sweep.points.shape == (2, 2, 4) and np.isfinite(sweep.lle).all()
     assert (sweep.peak_force > 0).any()  # the stop engages at 10 m/s

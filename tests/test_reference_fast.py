@@ -2,12 +2,10 @@
 
 import numpy as np
 import pytest
-from conftest import steady_state
+from conftest import quarter_car, quarter_car_params, steady_state, vibro_impact, vibro_impact_params
 
 from vibro.engines import ReferenceEngine, reference
 from vibro.engines.base import period
-from vibro.params import QuarterCarParams, VibroImpactParams
-from vibro.systems import QuarterCar, VibroImpact
 
 PLAIN = dict(skip_clear=False, resolution=0.02)
 BUMP = dict(bump_stiffness=100 * 24123.21, clearance=0.005)  # the study's stop
@@ -51,8 +49,8 @@ def test_impacting_orbits_periodic_chaotic_and_grazing():
     # 4.0 is period 1 with a 5e-5 m deep impact; 4.64 is chaotic and amplifies rounding
     # (the plain search at resolution 0.1 and 0.02 differ by 3e-10 there after 8 periods)
     omega = [1.3, 3.64, 6.0, 4.0, 4.64]
-    state, q = settle(VibroImpact(), omega, 100.0)
-    state_dev, tangent_dev, _ = deviations(VibroImpact(), omega, state, q, [1, 3, 6, 3, 6])
+    state, q = settle(vibro_impact(), omega, 100.0)
+    state_dev, tangent_dev, _ = deviations(vibro_impact(), omega, state, q, [1, 3, 6, 3, 6])
     assert state_dev < 1e-10  # m, m/s
     # unit tangents: the plain search itself at resolution 0.1 and 0.02 differs by 1.3e-9 here
     assert tangent_dev < 1e-8
@@ -60,7 +58,7 @@ def test_impacting_orbits_periodic_chaotic_and_grazing():
 
 def test_from_rest_through_the_transient():
     omega = [0.8, 2.4, 7.0]
-    state_dev, tangent_dev, _ = deviations(VibroImpact(), omega, np.zeros((3, 4)), [0, 0, 0], [1, 2, 4])
+    state_dev, tangent_dev, _ = deviations(vibro_impact(), omega, np.zeros((3, 4)), [0, 0, 0], [1, 2, 4])
     assert state_dev < 1e-10
     assert tangent_dev < 1e-8
 
@@ -68,34 +66,34 @@ def test_from_rest_through_the_transient():
 def test_literal_obstacle_force():
     # the force jumps by c3 B at the wall: short, stiff contacts and a non-trivial saltation
     omega = [2.25, 4.5, 4.64]
-    literal = VibroImpact(obstacle_force="literal")
+    literal = vibro_impact(obstacle_force="literal")
     state_dev, tangent_dev, end = deviations(literal, omega, np.zeros((3, 4)), [0, 0, 0], [2, 4, 4])
     assert state_dev < 1e-10
     assert tangent_dev < 1e-8
-    no_wall = VibroImpact(VibroImpactParams(B=1.0))
+    no_wall = vibro_impact(vibro_impact_params(B=1.0))
     _, _, free = deviations(no_wall, omega, np.zeros((3, 4)), [0, 0, 0], [2, 4, 4])
     assert (np.abs(end - free).max(axis=1) > 1e-4).all()  # every run did hit the wall
 
 
 def test_a_one_nanometre_graze_is_not_missed():
     # the impact-free steady state at 1.3 rad/s, with the wall moved to 1e-9 m below its peak
-    free = VibroImpactParams(B=1.0)
+    free = vibro_impact_params(B=1.0)
     omega = 1.3
     amplitude = np.abs(steady_state(free, omega, np.linspace(0, 2 * np.pi / omega, 20001))[:, 2]).max()
     start = steady_state(free, omega, np.zeros(1))
-    grazed = VibroImpact(free.replace(B=amplitude - 1e-9))
+    grazed = vibro_impact(free.replace(B=amplitude - 1e-9))
     state_dev, tangent_dev, end = deviations(grazed, [omega], start, [0], [1])
     assert state_dev < 1e-10
     # the tangent through a graze is ill-conditioned (the crossing time goes as 1 / sqrt(depth)):
     # the plain search itself at resolution 0.1 and 0.02 differs by 1.2e-6 here
     assert tangent_dev < 1e-5
-    _, _, untouched = deviations(VibroImpact(free), [omega], start, [0], [1])
+    _, _, untouched = deviations(vibro_impact(free), [omega], start, [0], [1])
     assert np.abs(end - untouched).max() > 1e-9  # the graze changed the orbit
 
 
 def test_quarter_car_damper_and_bump_stop():
     # two surfaces: the damper's switch at zero suspension rate and the bump stop
-    car = QuarterCar(QuarterCarParams(**BUMP))
+    car = quarter_car(quarter_car_params(**BUMP))
     omega = [12.566, 25.0]  # 10 and 20 m/s on the 5 m road: the stop engages every period
     state, q = settle(car, omega, 4.0)
     state_dev, tangent_dev, _ = deviations(car, omega, state, q, [2, 4])
@@ -105,9 +103,9 @@ def test_quarter_car_damper_and_bump_stop():
 
 def test_dense_samples_agree():
     omega = [3.64, 6.0]
-    state, q = settle(VibroImpact(), omega, 30.0)
-    fast = ReferenceEngine(VibroImpact(), omega).advance(state, q, 4, samples=200)
-    plain = ReferenceEngine(VibroImpact(), omega, **PLAIN).advance(state, q, 4, samples=200)
+    state, q = settle(vibro_impact(), omega, 30.0)
+    fast = ReferenceEngine(vibro_impact(), omega).advance(state, q, 4, samples=200)
+    plain = ReferenceEngine(vibro_impact(), omega, **PLAIN).advance(state, q, 4, samples=200)
     assert fast.force.max() > 0  # samples inside contacts
     # inside a contact the stiff mode's eigenvectors cost ~1e-10 m/s of rounding: the plain
     # search itself at resolution 0.1 and 0.02 differs by 1.04e-10 m/s here
@@ -116,7 +114,7 @@ def test_dense_samples_agree():
 
 
 def test_inactive_simulations_keep_state_and_tangent():
-    engine = ReferenceEngine(VibroImpact(), [1.3, 4.64])
+    engine = ReferenceEngine(vibro_impact(), [1.3, 4.64])
     state = np.array([[0.001, 0.0, 0.02, 0.1], [0.0, 0.1, 0.029, 0.2]])
     tangent = np.array([[1.0, 2.0, 3.0, 4.0], [0.5, 0.5, 0.5, 0.5]])
     active = np.array([False, True])
@@ -129,7 +127,7 @@ def test_inactive_simulations_keep_state_and_tangent():
 
 
 def test_exact_engine_has_no_step_and_prefers_the_tangent_method():
-    engine = ReferenceEngine(VibroImpact(), [1.0, 2.0])
+    engine = ReferenceEngine(vibro_impact(), [1.0, 2.0])
     assert np.isnan(engine.dt).all() and engine.dt.shape == (2,)
     assert ReferenceEngine.lyapunov_methods[0] == "tangent"
     assert set(ReferenceEngine.lyapunov_methods) == {"tangent", "benettin"}
@@ -137,7 +135,7 @@ def test_exact_engine_has_no_step_and_prefers_the_tangent_method():
 
 @pytest.mark.parametrize("skip_clear", [True, False])
 def test_with_omega_keeps_the_settings(skip_clear):
-    engine = ReferenceEngine(VibroImpact(), [1.0], resolution=0.05, skip_clear=skip_clear)
+    engine = ReferenceEngine(vibro_impact(), [1.0], resolution=0.05, skip_clear=skip_clear)
     twin = engine.twins()
     assert (twin.resolution, twin.skip_clear) == (0.05, skip_clear)
     assert twin.omega.tolist() == [1.0, 1.0]
@@ -150,6 +148,6 @@ def test_a_switch_at_the_very_start_still_moves_on():
     root = reference._root(weights, lam, np.array([0.5]), np.zeros(1), np.ones(1), np.zeros(1))
     assert 0 < root[0] <= 4e-16
     # this batch (the literal force's short, stiff contacts) stalled there at zero progress once
-    engine = ReferenceEngine(VibroImpact(obstacle_force="literal"), [4.64, 1.3])
+    engine = ReferenceEngine(vibro_impact(obstacle_force="literal"), [4.64, 1.3])
     seg = engine.advance(np.zeros((2, 4)), np.zeros(2, dtype=int), np.array([297, 85]))
     assert not seg.failed.any()

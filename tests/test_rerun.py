@@ -14,7 +14,7 @@ from rerun.chunk import RrdReader
 
 from vibro.cli import main
 from vibro.simulate import load_run
-from vibro.viz.rerun import GROUND_X, M1_HALF, M2_HALF, M2_ORIGIN, REPLAY_RATE, replay_indices
+from vibro.viz.rerun import REPLAY_RATE, replay_indices, scene_geometry
 
 OMEGA, TRANSIENT, PERIODS = 4.64, 10.0, 3  # impacts every period: about 4 s of replay
 
@@ -55,13 +55,13 @@ def test_entity_paths_and_blueprint(replay):
     paths = {c.entity_path for c in chunks}
     for run in ("mujoco", "reference"):
         for leaf in (
-            "scene/m1",
-            "scene/m2",
-            "scene/m2/impactor",
-            "scene/wall",
-            "scene/ground",
-            "scene/c1",
-            "scene/c2",
+            "scene/x1",
+            "scene/x2",
+            "scene/x2/obstacle_impactor",
+            "scene/obstacle_wall",
+            "scene/ground/x1",
+            "scene/springs/x1_ground",
+            "scene/springs/x1_x2",
             "scene/contact",
             "series/x1",
             "series/x1_dot",
@@ -103,18 +103,27 @@ def test_series_are_the_simulation_decimated_to_the_replay_rate(replay, engine):
 @pytest.mark.parametrize("engine", ["mujoco", "reference"])
 def test_poses_follow_the_displacements(replay, engine):
     _, runs, chunks = replay
-    _, a = runs[engine]
+    config, a = runs[engine]
     idx = replay_indices(a["t"], a["force"])
     x1, x2 = a["trajectory"][idx, 0], a["trajectory"][idx, 2]
-    _, m2 = temporal(chunks, f"/{engine}/scene/m2", "Transform3D:translation")
-    np.testing.assert_allclose(np.array(m2)[:, 0, 0], M2_ORIGIN + x2, atol=1e-6)
-    _, m1 = temporal(chunks, f"/{engine}/scene/m1", "Transform3D:translation")
-    np.testing.assert_allclose(np.array(m1)[:, 0, 0], x1, atol=1e-6)
-    # the springs span their attachments
-    _, c1 = temporal(chunks, f"/{engine}/scene/c1", "Transform3D:scale")
-    np.testing.assert_allclose(np.array(c1)[:, 0, 0], x1 - M1_HALF - GROUND_X, atol=1e-6)
-    _, c2 = temporal(chunks, f"/{engine}/scene/c2", "Transform3D:scale")
-    np.testing.assert_allclose(np.array(c2)[:, 0, 0], M2_ORIGIN + x2 - M2_HALF - (x1 + M1_HALF), atol=1e-6)
+    # the drawing axis is x; each mass at its body's position in the model, plus its coordinate
+    scene = scene_geometry(config.make_system())
+    assert scene.coordinates == ("x1", "x2") and scene.axis.tolist() == [1.0, 0.0, 0.0]
+    m1_origin, m2_origin = scene.origins[:, 0]
+    _, m2 = temporal(chunks, f"/{engine}/scene/x2", "Transform3D:translation")
+    np.testing.assert_allclose(np.array(m2)[:, 0, 0], m2_origin + x2, atol=1e-6)
+    _, m1 = temporal(chunks, f"/{engine}/scene/x1", "Transform3D:translation")
+    np.testing.assert_allclose(np.array(m1)[:, 0, 0], m1_origin + x1, atol=1e-6)
+    # the springs span their attachments: the ground anchor's face and the boxes' faces
+    shapes = {shape.path: shape for shape in scene.shapes}
+    m1_half, m2_half = shapes["x1"].half[0], shapes["x2"].half[0]
+    ground_x = shapes["ground/x1"].center[0] + shapes["ground/x1"].half[0]
+    _, c1 = temporal(chunks, f"/{engine}/scene/springs/x1_ground", "Transform3D:scale")
+    np.testing.assert_allclose(np.array(c1)[:, 0, 0], m1_origin + x1 - m1_half - ground_x, atol=1e-6)
+    _, c2 = temporal(chunks, f"/{engine}/scene/springs/x1_x2", "Transform3D:scale")
+    np.testing.assert_allclose(
+        np.array(c2)[:, 0, 0], m2_origin + x2 - m2_half - (m1_origin + x1 + m1_half), atol=1e-6
+    )
 
 
 @pytest.mark.parametrize("engine", ["mujoco", "reference"])
@@ -298,13 +307,14 @@ def test_import_vibro_does_not_import_rerun():
     assert proc.stdout.strip() == "False"
 
 
-def test_quarter_car_run_has_series_but_no_scene(capsys, tmp_path):
+def test_quarter_car_run_has_series_and_its_scene(capsys, tmp_path):
+    # every system's scene is drawn from its MuJoCo model now (tests/test_rerun_scene.py)
     rrd = tmp_path / "car.rrd"
     argv = ["simulate", "--system", "quarter-car", "--speed", "20", "--transient", "1", "--periods", "2"]
     code, _, _ = run_cli(capsys, *argv, "--rrd", str(rrd))
     assert code == 0
     chunks = RrdReader(rrd).stream().to_chunks()
-    assert not any("/scene" in c.entity_path for c in chunks)
+    assert {"/mujoco/scene/z1", "/mujoco/scene/z2"} <= {c.entity_path for c in chunks}
     t, z2 = scalars(chunks, "/mujoco/series/z2")
     assert len(t) > 0 and np.all(np.abs(z2) < 0.1)
     assert len(temporal(chunks, "/mujoco/poincare/points", "Points2D:positions")[0]) == 2

@@ -211,7 +211,7 @@ def test_cli_toml_and_override(capsys, tmp_path):
     assert code == 0
     result = load_sweep(out)
     assert result.config.run.periods == 6  # the option overrides the file
-    assert result.config.run.params.a2 == 90 and result.omega.tolist() == pytest.approx([1.3, 1.4, 1.5])
+    assert result.config.run.params["a2"] == 90 and result.omega.tolist() == pytest.approx([1.3, 1.4, 1.5])
     assert np.isfinite(result.lle).all()
 
 

@@ -5,16 +5,15 @@ keep their label, and the engine's own stepping error is never labelled as a per
 import mujoco
 import numpy as np
 import pytest
+from conftest import vibro_impact, vibro_impact_params
 
 from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.engines.base import Segment, period
-from vibro.lyapunov import LLE_TOL
 from vibro.models import ModelOptions
-from vibro.params import VibroImpactParams
 from vibro.poincare import detect_period, label_tolerance
 from vibro.simulate import RunConfig
 from vibro.sweep import SweepConfig, orbit_points, run_sweep
-from vibro.systems import VibroImpact
+from vibro.systems.scales import lle_tolerance
 
 FINE_DT, COARSE_DT = 2.5e-5, 3e-3  # the sweeps' impact-refined stepping
 
@@ -47,14 +46,15 @@ def test_a_point_is_the_same_alone_in_any_batch_chunk_and_thread_count():
 def test_the_twin_starts_at_its_runs_time():
     # one kept period: the twin must start d0 away at the same forcing phase as its run. On
     # today's main it started at phase 0: separation 0.18 m after one period, LLE +11 1/s
-    engine = MujocoEngine(VibroImpact(), [3.64, 1.3], options=ModelOptions(timestep=1e-4))
+    engine = MujocoEngine(vibro_impact(), [3.64, 1.3], options=ModelOptions(timestep=1e-4))
     orbits = orbit_points(
         engine, np.zeros(4), transient=30.0, periods=1, lyapunov=True, min_points=1, min_time=0
     )
-    # one period of growth from d0 = 1e-9 along (1, 1, 1, 1)/2 on these stable orbits: measured
-    # e^-0.15 (3.64) and e^-2.6 (1.3); a mis-phased twin grows by log(0.18 / 1e-9) = +19 per period
+    # one period of growth from d0 = 1e-9 state scales along (1, 1, 1, 1)/2 on these stable
+    # orbits: measured e^+0.17 (3.64: the first period's transient growth) and e^-1.9 (1.3); a
+    # mis-phased twin grows by log(0.18 m / 3e-11 m) = +22 per period
     T = period(engine.omega)
-    assert (orbits.lle < 0).all() and (orbits.lle * T > -5).all(), orbits.lle
+    assert (np.abs(orbits.lle * T) < 5).all(), orbits.lle
 
 
 class SwitchingError:
@@ -81,8 +81,8 @@ class SwitchingError:
 
 def test_a_mujoco_error_in_one_simulation_leaves_the_others_unchanged():
     omega = [1.3, 2.0, 3.64]
-    clean = MujocoEngine(VibroImpact(), omega, coarse_dt=COARSE_DT, options=ModelOptions(timestep=FINE_DT))
-    faulty = MujocoEngine(VibroImpact(), omega, coarse_dt=COARSE_DT, options=ModelOptions(timestep=FINE_DT))
+    clean = MujocoEngine(vibro_impact(), omega, coarse_dt=COARSE_DT, options=ModelOptions(timestep=FINE_DT))
+    faulty = MujocoEngine(vibro_impact(), omega, coarse_dt=COARSE_DT, options=ModelOptions(timestep=FINE_DT))
     faulty.batch = SwitchingError(faulty.batch, bad=1)
     state = np.zeros((3, 4))
     q0 = np.zeros(3, dtype=np.int64)
@@ -100,7 +100,7 @@ class CycleEngine:
     lyapunov_methods = ("benettin",)
 
     def __init__(self, omega, k: int):
-        self.system = VibroImpact()
+        self.system = vibro_impact()
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
         self.k = k
         self.dt = np.full(len(self.omega), np.nan)
@@ -146,16 +146,17 @@ def test_a_slowly_converging_orbit_runs_until_its_period_shows():
     # 1/s). After 100 kept periods its points still differ by more than the 1e-6 m label
     # tolerance, and without the extension it was labelled quasi-periodic; measured: it repeats
     # with period 2 after 39 periods (60 s) more. 5.4 is chaotic: stopped at 100 points either way.
-    ref = ReferenceEngine(VibroImpact(), [4.10, 5.4])
+    ref = ReferenceEngine(vibro_impact(), [4.10, 5.4])
     kw = dict(transient=150.0, periods=100, lyapunov=True)
     short = orbit_points(ref, np.zeros(4), extend=1, **kw)
     long = orbit_points(ref, np.zeros(4), **kw)
-    assert short.period[0] == 0 and abs(short.lle[0]) < LLE_TOL
+    lle_tol = lle_tolerance(ref.system)  # the chaos threshold, 0.02 1/s
+    assert short.period[0] == 0 and abs(short.lle[0]) < lle_tol
     assert long.period[0] == 2 and 100 < long.kept[0] < 200 and long.count[0] == 100
     # the kept ring comes back oldest first: its latest points are the ones that repeat
     window = long.points[0]
     assert detect_period(window, tol=label_tolerance(ref)[0]) == 2
-    assert long.kept[1] == short.kept[1] == 100 and long.lle[1] > LLE_TOL
+    assert long.kept[1] == short.kept[1] == 100 and long.lle[1] > lle_tol
     np.testing.assert_array_equal(long.points[1], short.points[1])
     assert long.sim_time[1] == short.sim_time[1]
 
@@ -165,7 +166,7 @@ def test_an_alternating_convergence_is_not_a_period_doubling():
     # over 64 kept points the points repeat with period 2 (to 1.3e-8 m) before period 1 (1.2e-7
     # m), and it was labelled period-2. 2.80 lies between the period doublings at 2.784 and 2.830:
     # a real period-2 orbit
-    ref = ReferenceEngine(VibroImpact(), [2.10, 2.80])
+    ref = ReferenceEngine(vibro_impact(), [2.10, 2.80])
     orbits = orbit_points(ref, np.zeros(4), transient=100.0, periods=64, lyapunov=True)
     assert orbits.period.tolist() == [1, 2]
 
@@ -176,8 +177,8 @@ def test_stepping_error_is_not_a_period_doubling():
     # points differ by ~2e-6 m: a discretisation artefact, below the engine's section tolerance
     omega = [4.0]
     kw = dict(transient=150.0, periods=40, lyapunov=False, min_time=0)
-    mj = MujocoEngine(VibroImpact(), omega, options=ModelOptions(timestep=FINE_DT), coarse_dt=COARSE_DT)
-    ref = ReferenceEngine(VibroImpact(), omega)
+    mj = MujocoEngine(vibro_impact(), omega, options=ModelOptions(timestep=FINE_DT), coarse_dt=COARSE_DT)
+    ref = ReferenceEngine(vibro_impact(), omega)
     mj_orbit, ref_orbit = orbit_points(mj, np.zeros(4), **kw), orbit_points(ref, np.zeros(4), **kw)
     assert ref_orbit.period[0] == 1 and mj_orbit.period[0] == 1
     split = np.abs(np.diff(mj_orbit.points[0, : mj_orbit.count[0], 2])).max()
@@ -186,17 +187,18 @@ def test_stepping_error_is_not_a_period_doubling():
 
 def test_spring_variant_reports_the_force_of_the_step_start():
     # Segment.force is the force of the step that ends at the sample, evaluated at its start
-    p = VibroImpactParams(c2=1e-9, a2=0.0, B=0.03)
+    p = vibro_impact_params(c2=1e-9, a2=0.0, B=0.03)
     T = 0.04
     engine = MujocoEngine(
-        VibroImpact(p),
+        vibro_impact(p),
         [2 * np.pi / T],
         options=ModelOptions(timestep=1e-5, obstacle="spring"),
         samples_per_period=4000,
     )
-    seg = engine.advance(np.array([[0.0, 0.0, p.B - 0.005, 1.0]]), np.zeros(1, dtype=int), 4, samples=4000)
+    seg = engine.advance(np.array([[0.0, 0.0, p["B"] - 0.005, 1.0]]), np.zeros(1, dtype=int), 4, samples=4000)
     x2 = seg.state[0, :, 2]
-    expected = np.where(x2[:-1] > p.B, p.c3 * (x2[:-1] - p.B), 0.0)
+    c3 = engine.system.stops[0].stiffness
+    expected = np.where(x2[:-1] > p["B"], c3 * (x2[:-1] - p["B"]), 0.0)
     np.testing.assert_allclose(seg.force[0, 1:], expected, rtol=1e-9, atol=1e-9)
     assert seg.force[0].max() > 1e3  # the impact happened
 

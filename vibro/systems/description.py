@@ -47,7 +47,7 @@ import math
 import operator
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -134,7 +134,7 @@ class SystemDescription:
 
     name: str
     title: str
-    source: str
+    source: str = field(compare=False)
     masses: tuple[Element, ...]
     springs: tuple[Element, ...]
     dampers: tuple[Element, ...]
