@@ -141,7 +141,7 @@ def reproduce(
         write_windows_csv(out / f"windows_{engine}.csv", result.omega, classify(result), engine)
         written.append(out / f"windows_{engine}.csv")
     claims = out / "claims.md"
-    claims.write_text(claims_report({engine_label(r): r for r in sweeps}))
+    claims.write_text(claims_report({engine_label(r.config.run): r for r in sweeps}))
     written.append(claims)
 
     omegas = tuple(w for ws in ATTRACTOR_FIGURES.values() for w in ws)

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from vibro.analysis import chaos_threshold
 from vibro.engines import ENGINE_KINDS
+from vibro.simulate import RunConfig
 from vibro.sweep import SweepResult
 
 EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the reference), the others
@@ -22,10 +23,8 @@ EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the r
 ATTRACTOR_FIGURES = {4: (1.3,), 5: (3.64,), 6: (2.4, 3.14, 3.32), 7: (4.64, 5.36, 6.0)}
 
 
-def engine_label(result_or_run) -> str:
+def engine_label(run: RunConfig) -> str:
     """'MuJoCo contact, Euler, dt = 1e-04 s' or 'reference (exact, offset force)'."""
-    run = getattr(result_or_run, "config", result_or_run)
-    run = getattr(run, "run", run)
     kind = ENGINE_KINDS[run.engine]
     if not kind.mujoco_model:
         return f"{kind.title} (exact, {run.obstacle_force} force)"
@@ -41,8 +40,8 @@ def sweep_label(result: SweepResult) -> str:
     free flight RK4 at 0.003 s'."""
     run = result.config.run
     if ENGINE_KINDS[run.engine].mujoco_model and run.coarse_dt:
-        return f"{engine_label(result)} around impacts, free flight RK4 at {run.coarse_dt:g} s"
-    return engine_label(result)
+        return f"{engine_label(run)} around impacts, free flight RK4 at {run.coarse_dt:g} s"
+    return engine_label(run)
 
 
 def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
