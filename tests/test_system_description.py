@@ -17,7 +17,7 @@ from vibro.engines import MujocoEngine, ReferenceEngine
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.poincare import detect_period, label_tolerance, stroboscopic
-from vibro.simulate import RunConfig
+from vibro.simulate import RunConfig, simulate
 from vibro.sweep import SweepConfig, run_sweep
 from vibro.systems import ImpactOscillator, load_system
 from vibro.systems.description import parse_system
@@ -286,3 +286,29 @@ def test_a_damped_stop_pushes_and_never_pulls(tmp_path, engine):
     # measured: reference 0.571740, MuJoCo at 1e-6 s 0.571824; no-tension 0.571740, Kelvin-Voigt 0.5266
     assert v_out == pytest.approx(no_tension, rel=1e-6 if engine == "reference" else 2e-3)
     assert abs(v_out - kelvin_voigt) > 0.02
+
+
+@pytest.mark.parametrize("obstacle", ["contact", "limit"])
+def test_mujoco_resolves_the_force_of_two_opposite_stops(obstacle):
+    """The absorber's two end stops act along opposite directions on one pair of masses: MuJoCo's
+    constraint force is resolved onto the stop engaged at each step, not split between both (which
+    summed to 0)."""
+    path = next(p for p in DOCS_SYSTEMS if p.name == "absorber.toml")
+    runs = {
+        engine: simulate(
+            RunConfig(
+                system=str(path),
+                engine=engine,
+                omega=25.0,
+                model=ModelOptions(obstacle=obstacle),
+                transient=20.0,
+                periods=3,
+                sample_dt=2e-4,
+            )
+        )
+        for engine in ("mujoco", "reference")
+    }
+    peak = {engine: r.force.max() for engine, r in runs.items()}
+    # measured (contact): MuJoCo 48.17 N, exact 48.20 N; both stops are hit every period
+    assert peak["mujoco"] == pytest.approx(peak["reference"], rel=0.01)
+    assert (runs["mujoco"].force >= 0).all()

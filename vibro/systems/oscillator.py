@@ -374,8 +374,17 @@ class ImpactOscillator:
         if len(self.stops) == 1:  # the force on any end e of the stop is -sign_e F
             i, sign = self.stops[0].link.ends[-1]
             return qfrc_constraint[..., i] if sign < 0 else -qfrc_constraint[..., i]
+        # several stops: resolve the constraint force onto the stops engaged at the step's start
         directions = np.stack([stop.link.positions(self.dof) for stop in self.stops], axis=1)  # (N, J)
-        return -(qfrc_constraint @ np.linalg.pinv(directions).T).sum(axis=-1)
+        positions = step_start[..., 0::2]
+        engaged = np.stack([self._distance(s, positions) > s.gap for s in self.stops], axis=-1)
+        code = engaged @ (1 << np.arange(len(self.stops)))  # (m, s) the engaged set, as bits
+        total = np.zeros(code.shape)
+        for pattern in np.unique(code[code > 0]):
+            active = (pattern >> np.arange(len(self.stops))) & 1 == 1
+            here = code == pattern
+            total[here] = -(qfrc_constraint[here] @ np.linalg.pinv(directions[:, active]).T).sum(axis=-1)
+        return total
 
     # -- evaluation ------------------------------------------------------------------
     def _value(self, element, key: str, default: float | None = None) -> float:

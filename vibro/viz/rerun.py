@@ -173,7 +173,10 @@ def send_blueprint(
         rows.append(rrb.Horizontal(*scenes))
         shares.append(2)
     if runs:
-        labels = _state_labels(next(iter(runs.values())))
+        first_run = next(iter(runs.values()))
+        labels = _state_labels(first_run)
+        k = first_run.config.make_system().plotted  # the section plane (q_k, q_k')
+        order = [k, *(i for i in range(0, len(labels), 2) if i != k)]  # positions: plotted first
 
         def series(j: int, unit: str) -> Any:
             return rrb.TimeSeriesView(
@@ -185,7 +188,7 @@ def send_blueprint(
         rows.append(
             rrb.Horizontal(
                 rrb.Vertical(
-                    rrb.Tabs(series(2, "m"), series(0, "m"), series(3, "m/s"), series(1, "m/s")),
+                    rrb.Tabs(*(series(i, "m") for i in order), *(series(i + 1, "m/s") for i in order)),
                     rrb.TimeSeriesView(
                         name="obstacle force (N)",
                         origin="/",
@@ -193,7 +196,7 @@ def send_blueprint(
                     ),
                 ),
                 rrb.Spatial2DView(
-                    name=f"Poincaré section ({labels[2]}, {labels[3]}) and attractor",
+                    name=f"Poincaré section ({labels[k]}, {labels[k + 1]}) and attractor",
                     origin="/",
                     contents=["/section/**", *(f"/{p}/poincare/**" for p in runs)],
                     time_ranges=rrb.VisibleTimeRange(
@@ -242,9 +245,10 @@ def log_runs(rec: rr.RecordingStream, runs: Mapping[str, RunResult]) -> None:
         return
     first = next(iter(ok.values()))
     labels = _state_labels(first)
-    plane = np.concatenate([r.trajectory[:, 2:4] for r in ok.values()])
+    k = first.config.make_system().plotted  # the section plane (q_k, q_k')
+    plane = np.concatenate([r.trajectory[:, k : k + 2] for r in ok.values()])
     frame = _Frame.around(plane[:, 0], plane[:, 1])
-    frame.log(rec, "/section/frame", x_title=f"{labels[2]} (m)", y_title=f"{labels[3]} (m/s)")
+    frame.log(rec, "/section/frame", x_title=f"{labels[k]} (m)", y_title=f"{labels[k + 1]} (m/s)")
     for i, (prefix, result) in enumerate(runs.items()):
         if prefix in ok:
             color = RUN_COLORS[i % len(RUN_COLORS)]
@@ -456,7 +460,9 @@ def _log_run(
     t, s, f = result.t[idx], result.trajectory[idx], result.force[idx]
     times = [rr.TimeColumn(TIMELINE, duration=t)]
     start, peak_t, peak = _impacts(result.t, result.force)
-    scene = scene_geometry(result.config.make_system())
+    system = result.config.make_system()
+    k = system.plotted  # the section plane (q_k, q_k')
+    scene = scene_geometry(system)
     at_start = result.trajectory[np.searchsorted(result.t, start), 0::2]
     _log_scene(rec, rr, f"{p}/scene", times, scene, s[:, 0::2], start, scene.contact_points(at_start))
 
@@ -486,7 +492,7 @@ def _log_run(
     rec.log(
         f"{p}/poincare/attractor",
         rr.LineStrips2D(
-            [frame.map(s[:, 2], s[:, 3])],
+            [frame.map(s[:, k], s[:, k + 1])],
             radii=rr.Radius.ui_points(0.5),
             colors=(*color, 60),
         ),
@@ -497,7 +503,7 @@ def _log_run(
         f"{p}/poincare/points",
         indexes=[rr.TimeColumn(TIMELINE, duration=result.section_t)],
         columns=rr.Points2D.columns(
-            positions=frame.map(result.poincare[:, 2], result.poincare[:, 3]),
+            positions=frame.map(result.poincare[:, k], result.poincare[:, k + 1]),
             # lighter than the attractor, the first run's larger: equal points show as a ring and a dot
             colors=np.tile(_lighter(color), (n, 1)),
             radii=np.full(n, rr.Radius.ui_points(6.0 if first else 3.5)),
