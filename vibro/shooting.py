@@ -5,8 +5,10 @@ P advances a state by one forcing period from a section, q = 1 + 4j quarter peri
 from every section and the shooting starts at q = 1. Newton's method solves
 F(x) = P^k(x) - x with the Jacobian M - I, M = DP^k the monodromy matrix, carried by an
 engine's tangent flow (``TangentEngine``: the exact engine, saltation matrices included) as
-4 copies of each state with tangents e_1..e_4. The Floquet multipliers are M's eigenvalues;
-the orbit is stable when all |mu| < 1. A stroboscopic section needs no phase condition.
+4 copies of each state with tangents e_1..e_4. An engine without a tangent flow (MuJoCo) gets M
+by central differences (``fd_monodromy``): 2d copies x +- h_j e_j and x itself, stepped alike in
+one batch, which needs uniform steps (``Engine.uniform_steps``). The Floquet multipliers are M's
+eigenvalues; the orbit is stable when all |mu| < 1. A stroboscopic section needs no phase condition.
 
 The orbit's distance to the obstacle is read from samples of it (``orbit_gaps``): the gap's
 cubic Hermite interpolant (gap and rate at both ends of each sample interval) at every local
@@ -33,6 +35,9 @@ GRAZING_RTOL = 3.4e-6
 # Hermite interpolant's error at a free-flight peak is ~ (rate h)^4 / 384 of the amplitude
 # (the paper's oscillator: h = 5 ms, 3e-9 m)
 GAP_SAMPLE_PHASE = 0.155
+# central-difference step of ``fd_monodromy``, in units of the state scale (5.9e-5 m, 1.8e-3 m/s for
+# the paper's oscillator), from the measured error against the step (docs/contact-vs-penalty.md, section 8)
+FD_STEP = 2e-3
 
 
 @dataclass(frozen=True)
@@ -96,16 +101,68 @@ def monodromy(
     return seg.last[::d], matrix, failed, seg.reason[::d]
 
 
+def fd_monodromy(
+    engine: Engine, state: np.ndarray, k: int, *, step: float = FD_STEP
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """P^k and its Jacobian by central differences at n states (n, d), one per frequency of
+    ``engine``, for any engine with uniform steps.
+
+    Column j of DP^k is (P^k(x + h_j e_j) - P^k(x - h_j e_j)) / (2 h_j), h_j = step * the state
+    scale's component j; the 2d copies and x itself are 2d + 1 simulations per frequency in one
+    ``advance``. Returns as ``monodromy``: P^k(state) (n, d), DP^k (n, d, d), failed, reason (n,).
+    """
+    if not engine.uniform_steps:
+        raise VibroError(
+            f"engine: finite differences need uniform steps; this {engine.name} engine refines them "
+            "around impacts (coarse_dt), build it without"
+        )
+    n, d = len(engine.omega), engine.system.dim
+    h = step * state_scale(engine.system)
+    offsets = np.concatenate([np.zeros((1, d)), np.diag(h), -np.diag(h)])  # (2d + 1, d)
+    copies = engine.with_omega(np.repeat(engine.omega, 2 * d + 1))
+    start = (np.asarray(state, dtype=float)[:, None] + offsets).reshape(-1, d)
+    seg = copies.advance(start, np.ones(len(start), dtype=np.int64), 4 * k)
+    end = seg.last.reshape(n, 2 * d + 1, d)
+    # row j of the difference is column j of M
+    matrix = ((end[:, 1 : d + 1] - end[:, d + 1 :]) / (2 * h[:, None])).transpose(0, 2, 1)
+    failed = seg.failed.reshape(n, 2 * d + 1)
+    reason = seg.reason.reshape(n, 2 * d + 1)[np.arange(n), failed.argmax(axis=1)]
+    return end[:, 0], matrix, failed.any(axis=1), reason
+
+
+def jacobian(
+    engine: Engine, state: np.ndarray, k: int, *, fd_step: float = FD_STEP
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``monodromy`` where the engine has a tangent flow, else ``fd_monodromy`` with step fd_step."""
+    if "tangent" in engine.lyapunov_methods:
+        return monodromy(engine, state, k)
+    return fd_monodromy(engine, state, k, step=fd_step)
+
+
 def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
     """The gaps of the orbits through states (n, d) over k periods (``System.impact_gap``).
 
     Returns min_gap (n,) m, peak_gap (n,) m (the signed gap of the peak nearest to the obstacle),
     impacts (n,) peaks in contact, and returns (n, k, d) P^j(state), j = 1..k.
     """
-    n, quarters = len(engine.omega), 4 * k
     h = GAP_SAMPLE_PHASE / free_rate(engine.system)
-    per_quarter = int(np.ceil(period(engine.omega).max() / (4 * h)))
     state = np.asarray(state, dtype=float)
+    if np.isnan(engine.dt).all():
+        return _gaps(engine, state, k, int(np.ceil(period(engine.omega).max() / (4 * h))))
+    # a stepped engine samples on its steps: one frequency at a time, at the fewest samples that
+    # divide its quarter period's steps
+    parts = []
+    for i, omega in enumerate(engine.omega):
+        steps = round(period(omega) / (4 * engine.dt[i]))
+        least = int(np.ceil(period(omega) / (4 * h)))
+        samples = next((s for s in range(least, steps) if steps % s == 0), steps)
+        parts.append(_gaps(engine.with_omega(engine.omega[i : i + 1]), state[i : i + 1], k, samples))
+    return tuple(np.concatenate(values) for values in zip(*parts, strict=True))
+
+
+def _gaps(engine: Engine, state: np.ndarray, k: int, per_quarter: int) -> tuple[np.ndarray, ...]:
+    """``orbit_gaps`` from per_quarter samples of each quarter period."""
+    n, quarters = len(engine.omega), 4 * k
     # the quarter periods' starts, then every quarter sampled at once: one simulation each
     starts = engine.advance(state, np.ones(n, dtype=np.int64), quarters, samples=quarters).state
     starts = np.concatenate([state[:, None], starts[:, :-1]], axis=1)  # (n, 4k, d)
@@ -147,17 +204,20 @@ def shoot(
     tol: float = NEWTON_TOL,
     max_iter: int = MAX_NEWTON,
     grazing_rtol: float = GRAZING_RTOL,
+    fd_step: float = FD_STEP,
 ) -> Orbit:
     """Period-k orbits by Newton's method on P^k(x) - x, at each of the engine's n frequencies.
 
     Args:
-      engine: a ``TangentEngine`` (the reference) with n frequencies.
+      engine: n frequencies; the monodromy matrix comes from its tangent flow (a
+        ``TangentEngine``: the reference), else by central differences (``fd_monodromy``).
       state0: (d,) or (n, d) initial guesses of the section point at q = 1, m and m/s.
       period: k, forcing periods per orbit.
       tol: convergence, |P^k(x) - x| in units of the state scale (``state_scale``).
       max_iter: Newton iterations before giving up.
       grazing_rtol: an orbit with a peak this close to the obstacle (in units of the state
         scale) is an error; 0 accepts every orbit.
+      fd_step: the central-difference step without a tangent flow, in units of the state scale.
     Raises VibroError naming the frequency when Newton diverges or the orbit grazes.
     """
     if not (isinstance(period, int | np.integer) and period >= 1):
@@ -171,7 +231,7 @@ def shoot(
     matrix = np.zeros((n, d, d))
     todo = np.ones(n, dtype=bool)
     for it in range(max_iter + 1):
-        end, m, failed, reason = monodromy(engine, x, period)
+        end, m, failed, reason = jacobian(engine, x, period, fd_step=fd_step)
         if failed.any():
             i = int(np.argmax(failed))
             raise VibroError(f"shooting: omega={engine.omega[i]:g} rad/s: the run failed ({reason[i]})")

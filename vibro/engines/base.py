@@ -52,6 +52,9 @@ class Engine(Protocol):
     section_tolerance: (n, d) the engine's own error bound on a section point, per state
       component (m, m/s): two points closer than this are one state as far as this engine can
       tell, so a period or a bifurcation below it is not reported as dynamics.
+    uniform_steps: every simulation at one frequency takes the same steps from any state (an
+      exact engine has none), so copies of a state differ by the dynamics alone: what finite
+      differences across copies need (``vibro.shooting.fd_monodromy``).
     """
 
     name: str
@@ -60,6 +63,7 @@ class Engine(Protocol):
     dt: np.ndarray
     lyapunov_methods: tuple[str, ...]
     section_tolerance: np.ndarray
+    uniform_steps: bool
 
     def advance(
         self,

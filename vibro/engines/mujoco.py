@@ -153,6 +153,8 @@ class MujocoEngine:
         coarse_factor = 1 if coarse_dt is None else max(1, round(coarse_dt / options.timestep))
         self.unit = min(UNIT_STEPS, coarse_factor)  # fine steps between impact checks
         self.coarse_factor = self.unit * max(1, round(coarse_factor / self.unit))
+        # impact-refined steps follow each trajectory (``Engine``)
+        self.uniform_steps = self.coarse_factor == 1
         self.scale = state_scale(system)
         # window: fine steps per rollout call; with a coarse step, whole windows fill every quarter
         self.window = COARSE_STEPS * self.coarse_factor if self.coarse_factor > 1 else CHUNK

@@ -57,6 +57,7 @@ class ReferenceEngine:
 
     name = "reference"
     lyapunov_methods = ("tangent", "benettin")
+    uniform_steps = True  # exact: no steps (``Engine``)
 
     def __init__(
         self,
