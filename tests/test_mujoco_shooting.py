@@ -101,10 +101,10 @@ def test_locate_finds_the_exact_period_doubling_from_nearby():
 
 
 def test_locate_extrapolates_the_exact_fold():
-    # the fold at 6.9696208 (docs/orbits.md), its orbits below it, from 6.97: the parabola of
-    # test^2 through 6.93-6.965 reaches 0 at +8.5e-5 rad/s from it (the line through the two
-    # closest at -7.3e-5)
+    # the fold at 6.9696208 (docs/orbits.md), its orbits below it, from 6.97: the line of test^2
+    # through 6.93-6.965 reaches 0 7.7e-4 rad/s before it, the line through the two closest 7.3e-5
+    # (test^2 is not linear that far from the fold)
     located = locate(ReferenceEngine(SYSTEM, [6.97]), "fold", 6.97, lower_orbit(6.96), side=-1)
-    assert located.omega - 6.9696208 == pytest.approx(8.5e-5, abs=2e-6)
+    assert located.omega - 6.9696208 == pytest.approx(-7.7e-4, abs=2e-5)
     assert located.bracket[1] - 6.9696208 == pytest.approx(-7.3e-5, abs=2e-6)
     assert located.samples.shape == (4, 2)

@@ -8,10 +8,11 @@ are the continuation's (``vibro.continuation.TESTS``):
   once bracketed;
 - fold, prod(mu - 1): past the fold the orbit does not exist, so the test function vanishes
   like sqrt(|omega - omega_fold|) on the side where it does; its square is linear in omega, and
-  its least-squares parabola through orbits 0.005-0.04 rad/s from the known fold extrapolates
-  it to 0. Closer, MuJoCo's orbits are not reached by Newton, or their test function is lost in the
-  differences' error: its Euler map is piecewise affine, and its Jacobian jumps wherever a
-  contact gains or loses a step.
+  its least-squares line through orbits 0.005-0.04 rad/s from the known fold extrapolates it
+  to 0 (for the exact map, 7.7e-4 rad/s before the fold at 6.9696: an engine's fold is best
+  measured against the exact one extrapolated alike). Closer, MuJoCo's orbits are not reached
+  by Newton, or their test function is lost in the differences' error: its Euler map is
+  piecewise affine, and its Jacobian jumps wherever a contact gains or loses a step.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ class Located:
     bracket: (2,) rad/s: the two orbits that bracket the sign change, or the fold and the root of
       the line through the two orbits closest to it (the extrapolation's spread).
     slope: d test / d omega, the least-squares line through every orbit evaluated (a period
-      doubling), or d test^2 / d omega through the two closest to the fold, (rad/s)^-1.
+      doubling) or of test^2 (a fold), (rad/s)^-1.
     state: (d,) the section point of the orbit closest to it, m and m/s; multipliers: (d,) there,
       largest |mu| first; test: the test function there.
     samples: (m, 2) every orbit evaluated, in order: omega rad/s, the test function.
@@ -175,7 +176,7 @@ def _fold(
     evaluate: Callable[[float, np.ndarray], _Orbit], omega: float, state: np.ndarray, side: int, period: int
 ) -> Located:
     """test^2 against omega through the orbits FOLD_DISTANCES from the known fold on its side
-    ``side`` (those that can be shot): the root of its least-squares parabola nearest to them."""
+    ``side`` (those that can be shot): the root of its least-squares line."""
     points: list[_Orbit] = []
     for distance in FOLD_DISTANCES:
         w = omega + side * distance
@@ -185,17 +186,12 @@ def _fold(
             continue
     if len(points) < 3:
         raise VibroError(f"locate: fewer than 3 orbits near the fold at omega={omega:.9g} rad/s")
-    w = np.array([p.omega for p in points]) - omega
+    w = np.array([p.omega for p in points])
     square = np.array([p.test**2 for p in points])
-    roots = np.roots(np.polyfit(w, square, 2))
-    roots = roots[np.isreal(roots)].real
-    if roots.size == 0:
-        raise VibroError(f"locate: test^2 near the fold at omega={omega:.9g} rad/s does not reach 0")
-    estimate = roots[np.argmin(np.abs(roots - w[-1]))]
-    slope = (square[-1] - square[-2]) / (w[-1] - w[-2])
-    linear = w[-1] - square[-1] / slope  # the line through the two closest: the bracket's other end
+    slope, intercept = np.polyfit(w, square, 1)
+    closest = w[-1] - square[-1] * (w[-1] - w[-2]) / (square[-1] - square[-2])
     return _located(
-        "fold", period, omega + estimate, (omega + estimate, omega + linear), slope, points[-1], points
+        "fold", period, -intercept / slope, (-intercept / slope, closest), slope, points[-1], points
     )
 
 
