@@ -33,6 +33,7 @@ MAX_SHIFT = 0.05  # rad/s, longest secant step of omega before the sign change i
 # rad/s from a known fold, on its orbits' side: where test^2 is sampled. Closer, MuJoCo's test
 # function (~0.03 at 0.005) is lost in the differences' error (~3e-3 at omega = 6.97, dt = 2.5e-5)
 FOLD_DISTANCES = (0.04, 0.02, 0.01, 0.005)
+FOLD_REACH = 0.01  # rad/s: the closest orbit is this near to the line's root, or the window moves there
 WINDOW = 0.5  # rad/s: no sign change this far from the start is an error
 MAX_EVALUATIONS = 40
 # |P^k(x) - x| of the orbits without a tangent flow, in units of the state scale (1.5e-6 m for the
@@ -129,7 +130,7 @@ def locate(
 
     state = np.asarray(state, dtype=float)
     if kind == "fold":
-        return _fold(evaluate, omega, state, side, period)
+        return _fold(evaluate, omega, state, side, period, window)
     first = evaluate(omega, state)
     second = OMEGA_START if slope is None else float(np.clip(-first.test / slope, -MAX_SHIFT, MAX_SHIFT))
     return _secant(evaluate, first, omega + second, period, tol, window)
@@ -173,25 +174,41 @@ def _secant(
 
 
 def _fold(
-    evaluate: Callable[[float, np.ndarray], _Orbit], omega: float, state: np.ndarray, side: int, period: int
+    evaluate: Callable[[float, np.ndarray], _Orbit],
+    omega: float,
+    state: np.ndarray,
+    side: int,
+    period: int,
+    window: float,
 ) -> Located:
-    """test^2 against omega through the orbits FOLD_DISTANCES from the known fold on its side
-    ``side`` (those that can be shot): the root of its least-squares line."""
+    """test^2 against omega through the orbits FOLD_DISTANCES from a center on the fold's orbits'
+    side ``side`` (those that can be shot): the root of its least-squares line. The center starts
+    at the known fold and moves to the root until the closest orbit is within FOLD_REACH of it;
+    where fewer than 3 orbits can be shot it moves away from the fold by the largest distance."""
     points: list[_Orbit] = []
-    for distance in FOLD_DISTANCES:
-        w = omega + side * distance
-        try:
-            points.append(evaluate(w, _predict(points, w) if points else state))
-        except VibroError:  # MuJoCo's fold is further out, or Newton cannot reach the orbit
+    center = omega
+    while abs(center - omega) <= window:
+        near = []
+        for distance in FOLD_DISTANCES:
+            w = center + side * distance
+            try:
+                near.append(evaluate(w, _predict(points + near, w) if points + near else state))
+            except VibroError:  # past the fold, or Newton cannot reach the orbit
+                continue
+        points += near
+        if len(near) < 3:
+            center += side * FOLD_DISTANCES[0]
             continue
-    if len(points) < 3:
-        raise VibroError(f"locate: fewer than 3 orbits near the fold at omega={omega:.9g} rad/s")
-    w = np.array([p.omega for p in points])
-    square = np.array([p.test**2 for p in points])
-    slope, intercept = np.polyfit(w, square, 1)
-    closest = w[-1] - square[-1] * (w[-1] - w[-2]) / (square[-1] - square[-2])
-    return _located(
-        "fold", period, -intercept / slope, (-intercept / slope, closest), slope, points[-1], points
+        w = np.array([p.omega for p in near])
+        square = np.array([p.test**2 for p in near])
+        slope, intercept = np.polyfit(w, square, 1)
+        estimate = -intercept / slope
+        if abs(near[-1].omega - estimate) <= FOLD_REACH:
+            closest = w[-1] - square[-1] * (w[-1] - w[-2]) / (square[-1] - square[-2])
+            return _located("fold", period, estimate, (estimate, closest), slope, near[-1], points)
+        center = estimate
+    raise VibroError(
+        f"locate: no fold within {window:g} rad/s of omega={omega:.9g} rad/s ({len(points)} orbits)"
     )
 
 
