@@ -33,7 +33,7 @@ from vibro.continuation import TESTS, Family, continue_orbits  # noqa: E402
 from vibro.engines.mujoco import MujocoEngine  # noqa: E402
 from vibro.engines.reference import ReferenceEngine  # noqa: E402
 from vibro.errors import VibroError  # noqa: E402
-from vibro.locate import ORBIT_TOL, locate  # noqa: E402
+from vibro.locate import ORBIT_ITER, ORBIT_TOL, locate  # noqa: E402
 from vibro.shooting import FD_STEP, fd_monodromy, orbit_gaps, shoot, sorted_eigenvalues  # noqa: E402
 from vibro.systems import ImpactOscillator, load_system  # noqa: E402
 from vibro.systems.scales import state_scale  # noqa: E402
@@ -182,7 +182,9 @@ def stage_locate(cache: Path) -> None:
                     "mu": np.abs(found.multipliers).tolist(),
                     "samples": found.samples.tolist(),
                     "alternatives": (alternatives := _alternatives(engine, found)),
-                    "error_fd": max(found.omega_error(t - found.test) for t in alternatives),
+                    "error_fd": max(
+                        (found.omega_error(t - found.test) for t in alternatives), default=np.nan
+                    ),
                     "wall": time.perf_counter() - start,
                 }
             print(
@@ -193,12 +195,18 @@ def stage_locate(cache: Path) -> None:
 
 
 def _alternatives(engine: MujocoEngine, found) -> list[float]:
-    """The test function at the orbit closest to the located point, with each of ERROR_STEPS."""
-    single = engine.with_omega(found.bracket[:1] if found.kind == "fold" else np.array([found.omega]))
-    return [
-        TESTS[found.kind](shoot(single, found.state, tol=ORBIT_TOL, fd_step=step).multipliers[0])
-        for step in ERROR_STEPS
-    ]
+    """The test function at the orbit closest to the located point (a fold's: the last sampled)
+    with each of ERROR_STEPS; those whose orbit Newton cannot reach are left out."""
+    at = found.samples[-1, 0] if found.kind == "fold" else found.omega
+    single = engine.with_omega(np.array([at]))
+    out = []
+    for step in ERROR_STEPS:
+        try:
+            orbit = shoot(single, found.state, tol=ORBIT_TOL, max_iter=ORBIT_ITER, fd_step=step)
+        except VibroError:
+            continue
+        out.append(TESTS[found.kind](orbit.multipliers[0]))
+    return out
 
 
 # -- report ---------------------------------------------------------------------------------
@@ -258,35 +266,24 @@ def collect(cache: Path) -> dict:
 
 
 def plot_shifts(numbers: dict, path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(11, 4.8))
+    """The signed shift per bifurcation and variant, symlog, with its error bar; x: not found."""
+    fig, ax = plt.subplots(figsize=(11, 5))
     rows = numbers["rows"]
-    x = np.arange(len(rows))
     for i, name in enumerate(VARIANTS):
+        offset = 0.15 * (i - 1.5)
         got = [(j, r["variants"][name]) for j, r in enumerate(rows) if "shift" in r["variants"].get(name, {})]
-        if not got:
-            continue
-        j = np.array([g[0] for g in got]) + 0.15 * (i - 1.5)
+        j = np.array([g[0] for g in got], dtype=float) + offset
         shift = np.array([g[1]["shift"] for g in got])
         err = np.array([g[1]["error"] for g in got])
-        (line,) = ax.plot(j, np.abs(shift), "o", label=name, ms=6)
-        ax.errorbar(
-            j,
-            np.abs(shift),
-            yerr=[np.minimum(err, 0.999 * np.abs(shift)), err],
-            fmt="none",
-            ecolor=line.get_color(),
-            capsize=2,
-        )
-        neg = shift < 0
-        ax.plot(j[neg], np.abs(shift[neg]), "o", ms=9, mfc="none", mec=line.get_color())
-    ax.set_yscale("log")
-    ax.set_xticks(
-        x, [f"{'PD' if r['kind'] == 'period-doubling' else 'fold'}\n{r['omega_exact']:.4f}" for r in rows]
-    )
-    ax.set_ylabel("|omega_MuJoCo - omega_exact|, rad/s (ringed: negative)")
-    ax.set_title(
-        "Bifurcation points on MuJoCo's map: shift from the exact ones (error bar: FD step and bracket)"
-    )
+        bars = ax.errorbar(j, shift, yerr=err, fmt="o", ms=5, capsize=3, label=name)
+        lost = [j for j, r in enumerate(rows) if "failure" in r["variants"].get(name, {})]
+        ax.plot(np.array(lost) + offset, np.zeros(len(lost)), "x", ms=8, color=bars[0].get_color())
+    ax.axhline(0, color="black", lw=0.6)
+    ax.set_yscale("symlog", linthresh=1e-4)
+    labels = [f"{'PD' if r['kind'] == 'period-doubling' else 'fold'}\n{r['omega_exact']:.4f}" for r in rows]
+    ax.set_xticks(np.arange(len(rows)), labels)
+    ax.set_ylabel("omega_MuJoCo - omega_exact, rad/s (symlog, linear below 1e-4)")
+    ax.set_title("Bifurcation points on MuJoCo's map (error bar: FD step + bracket; x: not found)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
@@ -434,11 +431,13 @@ def _answers(numbers: dict) -> list[str]:
                 else "every shift within its error bar"
             )
         if missing:
-            reasons = sorted({_reason(r["variants"][name]["failure"]) for r in missing})
-            line += f"{'; ' if found else ''}not found at " + ", ".join(
-                f"{r['omega_exact']:.4f}" for r in missing
-            )
-            line += f" ({'; '.join(reasons)})"
+            reasons: dict[str, list[str]] = {}
+            for r in missing:
+                reasons.setdefault(_reason(r["variants"][name]["failure"]), []).append(
+                    f"{r['omega_exact']:.4f}"
+                )
+            line += "; " if found else ""
+            line += "; ".join(f"at {', '.join(at)}: {why}" for why, at in reasons.items())
         out.append(line + ".")
     both = [
         (r, r["variants"]["contact"], r["variants"]["contact-1e-4"])
@@ -455,18 +454,55 @@ def _answers(numbers: dict) -> list[str]:
             )
             + "."
         )
+    out.append(_verdict(rows))
     total = sum(numbers["wall_s"].values())
     out.append(f"- Locating took {total:.0f} s on 2 shared cores.")
     return out
 
 
+def _verdict(rows: list[dict]) -> str:
+    """The answer in one bullet: how far the tuned contact moves the points; do the soft ones keep them."""
+
+    def found(name: str, kind: str | None = None) -> list[dict]:
+        return [
+            r["variants"][name]
+            for r in rows
+            if "shift" in r["variants"].get(name, {}) and kind in (None, r["kind"])
+        ]
+
+    def worst(values: list[dict]) -> str:
+        v = max(values, key=lambda v: abs(v["shift"]))
+        return f"{v['shift']:+.1e} +- {v['error']:.0e}"
+
+    parts = []
+    for name, dt in (("contact", "2.5e-5"), ("contact-1e-4", "1e-4")):
+        for kind in ("period-doubling", "fold"):
+            if found(name, kind):
+                parts.append(f"{kind}s at most {worst(found(name, kind))} rad/s at dt = {dt}")
+    soft = [n for n in VARIANTS if not n.startswith("contact")]
+    kept = {n: len(found(n)) for n in soft}
+    return (
+        "- **Answer.** The tuned contact keeps every smooth bifurcation near its exact place: "
+        + "; ".join(parts)
+        + ". The soft contacts keep "
+        + ", ".join(f"{k} of {len(rows)} ({n})" for n, k in kept.items())
+        + " within 0.5 rad/s: their dissipative impacts keep the period-1 orbit's multipliers away "
+        "from -1 and +1 (or move the orbit itself), so a diagram drawn with them has other bifurcations, "
+        "not shifted ones."
+    )
+
+
 def _reason(failure: str) -> str:
     if "Newton diverged" in failure:
-        return "Newton from the exact orbit does not converge: no period-1 orbit of this map near it"
+        residual = re.search(r"residual (\S+) of", failure)
+        return (
+            "Newton from the exact orbit does not reach 5e-5 of the state scale in 8 iterations "
+            f"(residual {residual.group(1) if residual else '?'}): no orbit of this map close to it"
+        )
     if "no fold" in failure or "fewer than" in failure:
         return "no turn of the branch within 0.5 rad/s of the exact fold"
     if "no period-doubling" in failure:
-        return "the test function keeps its sign over 40 orbits within 0.5 rad/s"
+        return "no period doubling, prod(mu + 1) keeps its sign over 40 orbits within 0.5 rad/s"
     return failure
 
 
@@ -497,8 +533,9 @@ TEXT_LIMITS = """
 - **Folds are extrapolated**, 0.005-0.04 rad/s out: closer, MuJoCo's orbits are not reached by Newton,
   or their test function is lost in the differences' error.
 - **The soft contacts' orbits are looked for near the exact ones only.** Where Newton from the exact
-  orbit diverges, the soft contact has no period-1 orbit nearby (its impacts dissipate most of the
-  energy, section 2): the branch itself has moved, not just its bifurcations.
+  orbit does not converge, the soft contact has no period-1 orbit close to it (its impacts dissipate
+  most of the energy, section 2), or one that 8 iterations on its rough map do not reach; where it
+  converges, prod(mu + 1) stays near 0.7 for 0.5 rad/s around the exact point.
 - **Only the period-1 branch**, only uniform Euler. The sweeps' impact-refined stepping cannot be
   differenced (refused); the numbers hold for uniform steps at dt.
 """
