@@ -334,10 +334,12 @@ def render(numbers: dict) -> str:
         "`tangent` in its `lyapunov_methods`; the reference keeps its tangent flow, bit for bit.",
         f"- **Period doubling.** Orbits shot at fixed omegas from the exact orbit, and the sign change of "
         f"prod(mu + 1) located by the secant method, Illinois once bracketed, to {numbers['tol']:g} rad/s "
-        "(`vibro.locate.locate`).",
+        "(`vibro.locate.locate`). MuJoCo's orbits are shot to 5e-5 of the state scale (1.5e-6 m): "
+        "below that its map is rough (*Limits*).",
         "- **Fold.** Past it the orbit does not exist, so omega cannot cross it: prod(mu - 1)^2 is linear "
         "in omega on the side where it does, and its least-squares line through orbits 0.04, 0.02, 0.01, "
-        "0.005 rad/s from the fold is extrapolated to 0. That line misses the exact folds by the *bias* "
+        "0.005 rad/s from the fold is extrapolated to 0 (the window moves to that root until its closest "
+        "orbit is within 0.01 rad/s of it). That line misses the exact folds by the *bias* "
         "column (the test function is not that linear 0.04 rad/s out), so MuJoCo's fold is measured "
         "against the exact one extrapolated alike.",
         "- **Error bar.** The differences: the test function at the located orbit again with "
@@ -454,6 +456,14 @@ def _answers(numbers: dict) -> list[str]:
             )
             + "."
         )
+        for r, c, d in both:
+            if abs(d["shift"]) > d["error"]:
+                out.append(
+                    f"- **The shift shrinks with dt.** At {r['omega_exact']:.4f} the shift at dt = 1e-4, "
+                    f"{d['shift']:+.1e} +- {d['error']:.0e} rad/s, is beyond its error bar; at 2.5e-5 it is "
+                    f"{c['shift']:+.1e} +- {c['error']:.0e} (first order in dt: {d['shift'] / 4:+.1e}). "
+                    "Elsewhere both steps' shifts are within their error bars, which the differences set."
+                )
     out.append(_verdict(rows))
     total = sum(numbers["wall_s"].values())
     out.append(f"- Locating took {total:.0f} s on 2 shared cores.")
@@ -476,13 +486,18 @@ def _verdict(rows: list[dict]) -> str:
 
     parts = []
     for name, dt in (("contact", "2.5e-5"), ("contact-1e-4", "1e-4")):
-        for kind in ("period-doubling", "fold"):
-            if found(name, kind):
-                parts.append(f"{kind}s at most {worst(found(name, kind))} rad/s at dt = {dt}")
+        kinds = [
+            f"{kind}s at most {worst(found(name, kind))}"
+            for kind in ("period-doubling", "fold")
+            if found(name, kind)
+        ]
+        parts.append(
+            f"at dt = {dt} it keeps {len(found(name))} of {len(rows)}, " + " and ".join(kinds) + " rad/s"
+        )
     soft = [n for n in VARIANTS if not n.startswith("contact")]
     kept = {n: len(found(n)) for n in soft}
     return (
-        "- **Answer.** The tuned contact keeps every smooth bifurcation near its exact place: "
+        "- **Answer.** The tuned contact keeps the smooth bifurcations near their exact places: "
         + "; ".join(parts)
         + ". The soft contacts keep "
         + ", ".join(f"{k} of {len(rows)} ({n})" for n, k in kept.items())
