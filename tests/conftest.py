@@ -1,4 +1,5 @@
 import numpy as np
+import pyarrow as pa
 import pytest
 
 from vibro.systems import ImpactOscillator, Parameters, load_system
@@ -56,3 +57,17 @@ def steady_state(p: Parameters, omega: float, t: np.ndarray) -> np.ndarray:
     e = np.exp(1j * omega * np.asarray(t))[:, None]
     x, v = (X * e).imag, (1j * omega * X * e).imag
     return np.stack([x[:, 0], v[:, 0], x[:, 1], v[:, 1]], axis=1)
+
+
+def temporal(chunks, path: str, component: str) -> tuple[np.ndarray, list]:
+    """(rows,) sim_time in s and the rows of ``component`` logged on ``path``, in time order."""
+    t, rows = [], []
+    for chunk in chunks:
+        if chunk.entity_path == path and not chunk.is_static:
+            batch = chunk.to_record_batch()
+            if component in batch.schema.names:
+                t.append(batch.column("sim_time").cast(pa.int64()).to_numpy() / 1e9)
+                rows += batch.column(component).to_pylist()
+    t = np.concatenate(t)
+    order = np.argsort(t, kind="stable")
+    return t[order], [rows[i] for i in order]

@@ -7,9 +7,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import pytest
 import rerun as rr
+from conftest import temporal
 from rerun.chunk import RrdReader
 
 from vibro.cli import main
@@ -29,20 +29,6 @@ def replay(tmp_path_factory):
     assert main([*argv, "--rrd", str(rrd), "--out", str(tmp / "runs")]) == 0
     runs = {engine: load_run(tmp / "runs" / f"{engine}.npz") for engine in ("mujoco", "reference")}
     return rrd, runs, RrdReader(rrd).stream().to_chunks()
-
-
-def temporal(chunks, path: str, component: str) -> tuple[np.ndarray, list]:
-    """(rows,) sim_time in s and the rows of ``component`` logged on ``path``, in time order."""
-    t, rows = [], []
-    for chunk in chunks:
-        if chunk.entity_path == path and not chunk.is_static:
-            batch = chunk.to_record_batch()
-            if component in batch.schema.names:
-                t.append(batch.column("sim_time").cast(pa.int64()).to_numpy() / 1e9)
-                rows += batch.column(component).to_pylist()
-    t = np.concatenate(t)
-    order = np.argsort(t, kind="stable")
-    return t[order], [rows[i] for i in order]
 
 
 def scalars(chunks, path: str) -> tuple[np.ndarray, np.ndarray]:

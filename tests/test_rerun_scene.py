@@ -6,9 +6,9 @@ Three short exact-engine runs: the vibro-impact oscillator, the quarter car with
 
 import mujoco
 import numpy as np
-import pyarrow as pa
 import pytest
 import rerun as rr
+from conftest import temporal
 from rerun.chunk import RrdReader
 
 from vibro.models import ModelOptions
@@ -91,20 +91,6 @@ def static(chunks, path: str, component: str):
             if component in batch.schema.names:
                 return batch.column(component).to_pylist()[0]
     raise KeyError(f"{path} {component}")
-
-
-def temporal(chunks, path: str, component: str) -> tuple[np.ndarray, list]:
-    """(rows,) sim_time in s and the rows of ``component`` logged on ``path``, in time order."""
-    t, rows = [], []
-    for chunk in chunks:
-        if chunk.entity_path == path and not chunk.is_static:
-            batch = chunk.to_record_batch()
-            if component in batch.schema.names:
-                t.append(batch.column("sim_time").cast(pa.int64()).to_numpy() / 1e9)
-                rows += batch.column(component).to_pylist()
-    t = np.concatenate(t)
-    order = np.argsort(t, kind="stable")
-    return t[order], [rows[i] for i in order]
 
 
 def axis_of(model) -> np.ndarray:
