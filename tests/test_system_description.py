@@ -166,7 +166,7 @@ def test_a_three_dof_system_with_two_stops_matches_the_exact_engine(tmp_path):
     assert detect_period(ref.points[0], tol=tol) == 1
     # both stops are hit on the orbit: it is a two-impact orbit, not free flight
     seg = ReferenceEngine(system, omega).advance(ref.points[:, -1], ref.q0 + 32, 4, samples=2000)
-    gaps = [stop.gap - ImpactOscillator._distance(stop, seg.state[0][:, 0::2]) for stop in system.stops]
+    gaps = [stop.gap - ImpactOscillator.distance(stop, seg.state[0][:, 0::2]) for stop in system.stops]
     assert all((g < 0).any() for g in gaps), [g.min() for g in gaps]
     # the seed's contract (1e-5 m on its 0.029 m state scale), in units of this system's scale
     scale = state_scale(system)

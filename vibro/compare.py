@@ -260,26 +260,26 @@ def energy_balance(
     base, an asymmetric damper or a damped stop has no balance here (empty arrays).
     """
     description = system.description
-    has_base = any(system._link(e).base for e in (*description.springs, *description.dampers))
+    has_base = any(system.link(e).base for e in (*description.springs, *description.dampers))
     if has_base or system.asymmetric_dampers or any(s.damping for s in system.stops):
         return EnergyBalance(np.zeros(0), np.zeros(0), np.zeros(0))
     x, v = state[:, 0::2], state[:, 1::2]
     energy = 0.5 * (v**2) @ system.masses
     for element in description.springs:
-        d = x @ system._link(element).positions(system.dof)
-        energy = energy + 0.5 * system._value(element, "stiffness") * d**2
+        d = x @ system.link(element).positions(system.dof)
+        energy = energy + 0.5 * system.value(element, "stiffness") * d**2
     for stop in system.stops:
         d = x @ stop.link.positions(system.dof)
         energy = energy + 0.5 * stop.stiffness * np.clip(d - stop.gap, 0, None) ** 2
     power = np.zeros(len(t))
     for element in description.forces:
         i = system.coordinates.index(element.get("on"))
-        phase = system._value(element, "phase", 0.0)
-        power = power + system._value(element, "amplitude") * np.sin(omega * t + phase) * v[:, i]
+        phase = system.value(element, "phase", 0.0)
+        power = power + system.value(element, "amplitude") * np.sin(omega * t + phase) * v[:, i]
     loss = np.zeros(len(t))
     for element in description.dampers:
-        rate = v @ system._link(element).positions(system.dof)
-        loss = loss + system._value(element, "damping") * rate**2
+        rate = v @ system.link(element).positions(system.dof)
+        loss = loss + system.value(element, "damping") * rate**2
     ends = np.arange(samples_per_period - 1, len(t), samples_per_period)
     work, dissipated, change = [], [], []
     for a, b in zip(ends[:-1], ends[1:], strict=True):

@@ -46,10 +46,10 @@ def length_unit(system) -> float:
 def forcing_actuators(system) -> tuple[tuple[str, float, int], ...]:
     """(actuator name, phase rad, power of omega) of the forcing motors, in model order."""
     out = [
-        (_force_name(i), system._value(f, "phase", 0.0), 0) for i, f in enumerate(system.description.forces)
+        (_force_name(i), system.value(f, "phase", 0.0), 0) for i, f in enumerate(system.description.forces)
     ]
     if system.description.base is not None:
-        _, phase = system._base_motion()
+        _, phase = system.base_motion()
         for name, _, order in _base_drives(system):
             out.append((name, phase + (math.pi / 2 if order else 0.0), order))
     return tuple(out)
@@ -92,7 +92,7 @@ def build_spec(system, options: ModelOptions) -> mujoco.MjSpec:
         bodies.append(body)
     tendons = _links(spec, system)
     for i, element in enumerate(system.description.forces):
-        _motor(spec, _force_name(i), element.get("on"), system._value(element, "amplitude"))
+        _motor(spec, _force_name(i), element.get("on"), system.value(element, "amplitude"))
     for name, (coordinate, gear), _ in _base_drives(system):
         _motor(spec, name, coordinate, gear)
     for k, (link, extension, compression) in enumerate(system.asymmetric_dampers):
@@ -125,14 +125,14 @@ def _base_drives(system):
     """(actuator, (coordinate, gear N), order) of the base's springs (order 0) and dampers (1)."""
     if system.description.base is None:
         return []
-    amplitude, _ = system._base_motion()
+    amplitude, _ = system.base_motion()
     out = []
     for order, (table, key) in enumerate((("springs", "stiffness"), ("dampers", "damping"))):
         for element in getattr(system.description, table):
-            link = system._link(element)
+            link = system.link(element)
             if link.base and element.get(key) is not None:
                 ((i, sign),) = link.ends
-                gear = -sign * link.base * system._value(element, key) * amplitude
+                gear = -sign * link.base * system.value(element, key) * amplitude
                 name = f"base_{'damper' if order else 'spring'}_{system.coordinates[i]}"
                 out.append((name, (system.coordinates[i], gear), order))
     return out
@@ -156,12 +156,12 @@ def _links(spec: mujoco.MjSpec, system) -> dict[tuple[int, int], tuple[mujoco.Mj
     tendons: dict[tuple[int, int], tuple[mujoco.MjsTendon, dict[int, float]]] = {}
     for table, key, attribute in (("springs", "stiffness", "stiffness"), ("dampers", "damping", "damping")):
         for element in getattr(system.description, table):
-            link = system._link(element)
+            link = system.link(element)
             if len(link.ends) == 1:
                 ((i, _),) = link.ends
                 if element.get(key) is not None:
                     joint = spec.joint(system.coordinates[i])
-                    getattr(joint, attribute)[0] += system._value(element, key)
+                    getattr(joint, attribute)[0] += system.value(element, key)
                 continue
             pair = _pair(system, link)
             if pair not in tendons:
@@ -173,7 +173,7 @@ def _links(spec: mujoco.MjSpec, system) -> dict[tuple[int, int], tuple[mujoco.Mj
                 tendon.springlength = [0.0, 0.0]
                 tendons[pair] = (tendon, coefs)
             if element.get(key) is not None:
-                getattr(tendons[pair][0], attribute)[0] += system._value(element, key)
+                getattr(tendons[pair][0], attribute)[0] += system.value(element, key)
     return {pair: (tendon, _orientation(system, pair, coefs)) for pair, (tendon, coefs) in tendons.items()}
 
 

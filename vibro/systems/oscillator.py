@@ -20,7 +20,7 @@ import numpy as np
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
 from vibro.systems.base import Surface
-from vibro.systems.description import BASE, GROUND, Parameters, SystemDescription
+from vibro.systems.description import BASE, GROUND, Element, Parameters, SystemDescription
 
 # the stops' force forms: stiffness (d - gap), or stiffness d as the seed prints its obstacle law
 OBSTACLE_FORCES = ("offset", "literal")
@@ -152,25 +152,25 @@ class ImpactOscillator:
     @property
     def masses(self) -> np.ndarray:
         """(N,) kg."""
-        return np.array([self._value(m, "mass") for m in self.description.masses])
+        return np.array([self.value(m, "mass") for m in self.description.masses])
 
     @property
     def stops(self) -> tuple[Stop, ...]:
         """The stops with a stiffness > 0 (a stop of stiffness 0 is off: no switching surface)."""
         out = []
         for i, element in enumerate(self.description.stops):
-            if self._value(element, "stiffness") == 0:
+            if self.value(element, "stiffness") == 0:
                 continue
-            link = self._link(element, stop=True)
+            link = self.link(element)
             if element.get("side", "positive") == "negative":
                 link = Link(tuple((c, -s) for c, s in link.ends))
             out.append(
                 Stop(
                     name=element.get("name") or f"stop{i + 1}",
                     link=link,
-                    gap=self._value(element, "gap"),
-                    stiffness=self._value(element, "stiffness"),
-                    damping=self._value(element, "damping", 0.0),
+                    gap=self.value(element, "gap"),
+                    stiffness=self.value(element, "stiffness"),
+                    damping=self.value(element, "damping", 0.0),
                 )
             )
         return tuple(out)
@@ -181,20 +181,20 @@ class ImpactOscillator:
         out = []
         for element in self.description.dampers:
             if element.get("damping") is None:
-                link = self._link(element)
+                link = self.link(element)
                 if link.base:
                     raise VibroError(
                         f"{self.description.source}: {element.where}: an asymmetric damper to the base is "
                         "not supported (its switch would move with the base)"
                     )
-                out.append((link, self._value(element, "extension"), self._value(element, "compression")))
+                out.append((link, self.value(element, "extension"), self.value(element, "compression")))
         return tuple(out)
 
     @property
     def wavelength(self) -> float | None:
         """The base's wavelength, m (omega = 2 pi v / wavelength), None if it has none."""
         base = self.description.base
-        return None if base is None or base.get("wavelength") is None else self._value(base, "wavelength")
+        return None if base is None or base.get("wavelength") is None else self.value(base, "wavelength")
 
     @property
     def surfaces(self) -> tuple[Surface, ...]:
@@ -238,11 +238,11 @@ class ImpactOscillator:
         for region, g in enumerate(out):
             rows = np.zeros((n, d + 3))  # force on each mass over z, N
             for element in self.description.springs:
-                self._add(rows, self._link(element), self._value(element, "stiffness"), 0, omega)
+                self._add(rows, self.link(element), self.value(element, "stiffness"), 0, omega)
             switching = iter(range(len(dampers)))
             for element in self.description.dampers:
                 if element.get("damping") is not None:
-                    self._add(rows, self._link(element), self._value(element, "damping"), 1, omega)
+                    self._add(rows, self.link(element), self.value(element, "damping"), 1, omega)
                     continue
                 j = next(switching)
                 link, extension, compression = dampers[j]
@@ -257,7 +257,7 @@ class ImpactOscillator:
                             rows[i, d + 2] += sign * stop.stiffness * stop.gap
             for element in self.description.forces:
                 i = self.coordinates.index(element.get("on"))
-                amplitude, phase = self._value(element, "amplitude"), self._value(element, "phase", 0.0)
+                amplitude, phase = self.value(element, "amplitude"), self.value(element, "phase", 0.0)
                 rows[i, d] += amplitude * math.cos(phase)
                 rows[i, d + 1] += amplitude * math.sin(phase)
             for i in range(n):
@@ -278,7 +278,7 @@ class ImpactOscillator:
                     rows[i, 2 * j + order] += coefficient
             if link.base:
                 # d holds base * y, y = A sin(wt + phi), y' = A w cos(wt + phi): on e, -sign k base y
-                amplitude, phase = self._base_motion()
+                amplitude, phase = self.base_motion()
                 pull = -sign * link.base * coefficient * amplitude
                 if order:
                     rows[i, d] += pull * omega * -math.sin(phase)
@@ -287,18 +287,19 @@ class ImpactOscillator:
                     rows[i, d] += pull * math.cos(phase)
                     rows[i, d + 1] += pull * math.sin(phase)
 
-    def _base_motion(self) -> tuple[float, float]:
+    def base_motion(self) -> tuple[float, float]:
+        """(amplitude m, phase rad) of the base's motion amplitude sin(wt + phase)."""
         base = self.description.base
-        return self._value(base, "amplitude"), self._value(base, "phase", 0.0)
+        return self.value(base, "amplitude"), self.value(base, "phase", 0.0)
 
     def impact_force(self, state: np.ndarray) -> np.ndarray:
         """Total force of the engaged stops (N) for states (..., 2N)."""
         total = np.zeros(np.shape(state)[:-1])
         for stop in self.stops:
-            d = self._distance(stop, state[..., 0::2])
+            d = self.distance(stop, state[..., 0::2])
             law = stop.stiffness * (d - (stop.gap if self.obstacle_force == "offset" else 0.0))
             if stop.damping:  # it pushes, never pulls
-                law = np.maximum(law + stop.damping * self._distance(stop, state[..., 1::2]), 0.0)
+                law = np.maximum(law + stop.damping * self.distance(stop, state[..., 1::2]), 0.0)
             total = total + np.where(d > stop.gap, law, 0.0)
         return total
 
@@ -306,7 +307,7 @@ class ImpactOscillator:
         """Distance to the nearest stop, gap - d, m, for states (..., 2N) (< 0 engaged; inf: none)."""
         gap = np.full(np.shape(state)[:-1], np.inf)
         for stop in self.stops:
-            gap = np.minimum(gap, stop.gap - self._distance(stop, state[..., 0::2]))
+            gap = np.minimum(gap, stop.gap - self.distance(stop, state[..., 0::2]))
         return gap
 
     def runaway_limits(self) -> tuple[float, float]:
@@ -316,7 +317,7 @@ class ImpactOscillator:
         return RUNAWAY * float(scale[0]), RUNAWAY * float(scale[1])
 
     @staticmethod
-    def _distance(stop: Stop, positions: np.ndarray) -> np.ndarray:
+    def distance(stop: Stop, positions: np.ndarray) -> np.ndarray:
         """d of a stop for positions (..., N)."""
         (i, sign), *rest = stop.link.ends
         d = positions[..., i] if sign > 0 else -positions[..., i]
@@ -338,8 +339,8 @@ class ImpactOscillator:
         fastest = fastest_rate(self)
         fine = FINE_STEP / fastest
         if table is not None:
-            coarse = self._value(table, "coarse_dt") if table.get("coarse_dt") is not None else None
-            return self._value(table, "dt", fine), coarse
+            coarse = self.value(table, "coarse_dt") if table.get("coarse_dt") is not None else None
+            return self.value(table, "dt", fine), coarse
         return fine, (COARSE_STEP / fastest if fastest > STIFF_STOP * free_rate(self) else None)
 
     @property
@@ -377,7 +378,7 @@ class ImpactOscillator:
         # several stops: resolve the constraint force onto the stops engaged at the step's start
         directions = np.stack([stop.link.positions(self.dof) for stop in self.stops], axis=1)  # (N, J)
         positions = step_start[..., 0::2]
-        engaged = np.stack([self._distance(s, positions) > s.gap for s in self.stops], axis=-1)
+        engaged = np.stack([self.distance(s, positions) > s.gap for s in self.stops], axis=-1)
         code = engaged @ (1 << np.arange(len(self.stops)))  # (m, s) the engaged set, as bits
         total = np.zeros(code.shape)
         for pattern in np.unique(code[code > 0]):
@@ -387,7 +388,8 @@ class ImpactOscillator:
         return total
 
     # -- evaluation ------------------------------------------------------------------
-    def _value(self, element, key: str, default: float | None = None) -> float:
+    def value(self, element: Element, key: str, default: float | None = None) -> float:
+        """The evaluated number of ``element``'s ``key`` for these parameters (default if absent)."""
         value = self._values.get((element.where, key))
         if value is None:
             if default is None:
@@ -395,7 +397,8 @@ class ImpactOscillator:
             return default
         return value
 
-    def _link(self, element, *, stop: bool = False) -> Link:
+    def link(self, element: Element) -> Link:
+        """The ``Link`` of an element's ``on`` or ``between`` (ground dropped, base noted)."""
         if element.get("on") is not None:
             return Link(((self.coordinates.index(element.get("on")), 1.0),))
         first, second = element.get("between")
