@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import sys
 import time
 from pathlib import Path
 
@@ -27,6 +28,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).parent))
+from doc_sections import markers, write_section  # noqa: E402
 
 from vibro import compare as cv  # noqa: E402
 from vibro.continuation import TESTS, Family, continue_orbits  # noqa: E402
@@ -59,7 +63,8 @@ STEPS = (1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2,
 ERROR_STEPS = (1e-3, 5e-3)  # the test function again with these steps: the FD part of the error bar
 TOL = 1e-5  # rad/s, the bracket of each sign change
 FOLD_SIDE = 0.01  # rad/s: a fold's orbits exist on the side where the exact orbit this far from it is shot
-BEGIN, END = "<!-- contact_bifurcations: begin -->", "<!-- contact_bifurcations: end -->"
+SECTION = "contact_bifurcations"  # its section of docs/contact-vs-penalty.md
+BEGIN, END = markers(SECTION)
 
 
 def transient_orbit(omega: float):
@@ -562,14 +567,7 @@ def stage_report(cache: Path) -> None:
     plot_shifts(numbers, DOCS / "figures" / "contact_bifurcations.png")
     plot_steps(numbers, DOCS / "figures" / "contact_bifurcations_fd_step.png")
     doc = DOCS / "contact-vs-penalty.md"
-    text, section = doc.read_text(), render(numbers)
-    pattern = re.compile(re.escape(BEGIN) + ".*" + re.escape(END), re.S)
-    text = (
-        pattern.sub(lambda _: section, text)
-        if pattern.search(text)
-        else text.rstrip() + "\n\n" + section + "\n"
-    )
-    doc.write_text(text)
+    write_section(doc, SECTION, render(numbers))
     print(f"wrote {doc}")
 
 

@@ -23,21 +23,25 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from vibro import compare as cv
-from vibro.analysis import category, claims_report, classify, windows
-from vibro.lyapunov import benettin
-from vibro.models import ModelOptions
-from vibro.plots.compare import plot_convergence, plot_lle_dt, plot_single_impacts, plot_sweeps
-from vibro.poincare import stroboscopic
-from vibro.simulate import RunConfig, make_engine, simulate
-from vibro.sweep import SweepConfig, load_sweep, run_sweep
-from vibro.systems import ImpactOscillator, Parameters, load_system
-from vibro.systems.scales import default_transient, lle_tolerance
+sys.path.insert(0, str(Path(__file__).parent))
+from doc_sections import write_page  # noqa: E402
+
+from vibro import compare as cv  # noqa: E402
+from vibro.analysis import category, claims_report, classify, windows  # noqa: E402
+from vibro.lyapunov import benettin  # noqa: E402
+from vibro.models import ModelOptions  # noqa: E402
+from vibro.plots.compare import plot_convergence, plot_lle_dt, plot_single_impacts, plot_sweeps  # noqa: E402
+from vibro.poincare import stroboscopic  # noqa: E402
+from vibro.simulate import RunConfig, make_engine, simulate  # noqa: E402
+from vibro.sweep import SweepConfig, load_sweep, run_sweep  # noqa: E402
+from vibro.systems import ImpactOscillator, Parameters, load_system  # noqa: E402
+from vibro.systems.scales import default_transient, lle_tolerance  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
@@ -235,7 +239,7 @@ def stage_sweeps(cache: Path) -> None:
 def stage_report(cache: Path) -> None:
     numbers = collect(cache)
     (DOCS / "figures" / "contact_vs_penalty.json").write_text(json.dumps(numbers, indent=1))
-    (DOCS / "contact-vs-penalty.md").write_text(render(numbers))
+    write_page(DOCS / "contact-vs-penalty.md", render(numbers))  # keeps section 8
     print(f"wrote {DOCS / 'contact-vs-penalty.md'}")
 
 
