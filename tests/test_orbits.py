@@ -6,7 +6,7 @@ import pytest
 from conftest import vibro_impact, vibro_impact_params
 
 from vibro.cli import main
-from vibro.continuation import Family, continue_orbits, save_continuation
+from vibro.continuation import Family, continue_orbits, follow, save_continuation
 from vibro.engines.base import period
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
@@ -133,6 +133,58 @@ def test_branch_files(transition, tmp_path):
         assert f["values"].shape == (sum(len(b.values) for b in transition.branches),)
         assert set(f["bif_kind"]) == {"grazing", "period-doubling"}
     assert paths[2].read_text().splitlines()[0].startswith("kind,omega,period")
+
+
+def _settled(omega: float, periods: int = 100) -> np.ndarray:
+    """(4,) the period-1 fixed point at omega, from the state after ``periods`` from rest."""
+    engine = ReferenceEngine(SYSTEM, [omega])
+    settled = engine.advance(np.zeros((1, 4)), np.zeros(1, dtype=np.int64), 1 + 4 * periods).last
+    return shoot(engine, settled).state[0]
+
+
+@pytest.fixture(scope="module")
+def doubled():
+    """The period-1 branch over 2.70-2.90 rad/s and the period-2 branch switched onto."""
+    return continue_orbits(Family(), _settled(2.70), 2.70, bounds=(2.70, 2.90), max_period=2)
+
+
+def test_a_period_doubling_switches_onto_the_period_2_branch(doubled):
+    """The sweep's period-2 window near 2.8 rad/s: the period-1 orbit doubles at 2.7841 and again
+    at 2.8303; the period-2 branch born at the first is stable throughout and returns to period 1
+    exactly at the second (located on it independently: 6e-10 rad/s apart)."""
+    one, two = doubled.branches
+    flips = [b.value for b in one.bifurcations if b.kind == "period-doubling"]
+    assert flips == pytest.approx([2.7841071, 2.8302967], abs=1e-7)
+    assert two.period == 2 and two.origin.value == flips[0]
+    assert two.returns is not None and abs(two.returns.value - flips[1]) < 1e-8
+    assert two.bifurcations == ()  # the pitchforks at its ends are not folds
+    assert two.stable[1:-1].all() and (np.diff(two.values[1:-1]) > 0).all()
+    # at both ends P^2's leading multiplier is +1 (P's is -1), and its halves coincide
+    assert np.abs(two.multipliers[[0, -1], 0] - 1) == pytest.approx([0, 0], abs=1e-5)
+    scale = state_scale(SYSTEM)
+    spread = np.abs((two.points[:, 0] - two.state) / scale).max(axis=1)
+    assert spread[[0, -1]].max() < 1e-6 and spread.max() > 0.05
+    # the branch holds the sweep's attractor at 2.80: shooting from the branch's nearest point
+    # lands on the sweep's period-2 orbit, in one of its two phases
+    engine = ReferenceEngine(SYSTEM, [2.80])
+    runs = orbit_points(engine, np.zeros(4), transient=400.0, periods=64, lyapunov=False)
+    assert runs.period[0] == 2
+    nearest = two.state[np.argmin(np.abs(two.values - 2.80))]
+    orbit = shoot(engine, nearest, period=2)
+    phases = runs.points[0, runs.count[0] - 2 : runs.count[0]]
+    assert np.abs((phases - orbit.state) / scale).max(axis=1).min() < 1e-6
+
+
+def test_a_non_smooth_fold_at_a_grazing_is_crossed():
+    """Past the smooth fold at 2.43525 rad/s the unstable orbit's second impact grazes at 2.43472:
+    there the branch turns back (|mu| jumps from 2 to 0.57) as a stable one-impact orbit, which the
+    continuation crosses by Newton at fixed omega and reports as a fold and a grazing."""
+    branch = follow(Family(), _settled(2.42), 2.42, bounds=(2.40, 2.46), step=0.002)
+    assert branch.end == "left the range" and branch.values[-1] > 2.46
+    events = [(b.kind, round(b.value, 5)) for b in branch.bifurcations]
+    assert events == [("fold", 2.43525), ("fold", 2.43472), ("grazing", 2.43472)]
+    assert abs(branch.bifurcations[1].value - branch.bifurcations[2].value) < 1e-6
+    assert branch.impacts[0] == 2 and branch.impacts[-1] == 1 and branch.stable[-1]
 
 
 @pytest.mark.parametrize(

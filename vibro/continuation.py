@@ -12,7 +12,7 @@ multipliers, and located by safeguarded regula falsi (Illinois) on the chord bet
 
 - fold: prod(mu - 1) (a multiplier through +1 where the parameter turns back; else a branch point);
 - period doubling: prod(mu + 1) (through -1); the period-2k branch is then followed from the
-  point, started along the -1 eigenvector;
+  point, started along the -1 eigenvector, until it returns to period k at another doubling;
 - Neimark-Sacker: prod_{i<j} (mu_i mu_j - 1), where the pair is complex (a real pair with
   mu_i mu_j = 1 is a neutral saddle, not a bifurcation);
 - grazing: the number of impacts changes; located on the signed gap of the peak nearest to the
@@ -22,6 +22,7 @@ multipliers, and located by safeguarded regula falsi (Illinois) on the chord bet
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 import time
 from collections.abc import Callable
@@ -39,17 +40,16 @@ from vibro.systems.scales import state_scale
 FD_STEP = 1e-6  # central-difference step of dP/dp, in units of the parameter scale
 CORRECTOR_ITER = 8  # Newton iterations of a corrector before the step is halved
 GRAZING_FRACTION = 0.5  # longest step near grazing, as a fraction of the predicted distance to it
+# parameter shifts (parameter scale) tried across a grazing where the arclength step fails
+PARAMETER_JUMPS = (1e-6, 1e-5, 1e-4, 1e-3)
 MAX_TURN = 0.2  # rad, largest angle between consecutive tangents
 LOCATE_TOL = 1e-9  # bifurcation points to this fraction of the parameter scale
 LOCATE_ITER = 60
-# a period-2k orbit whose halves coincide to this fraction of the state scale has returned to
-# the period-k branch (a period-halving point, found on that branch)
-COLLAPSE_RTOL = 1e-6
-# branch switching at a period doubling: parameter shifts (parameter scale) and displacements
-# along the -1 eigenvector (state scale) tried as starts of the period-2k orbit
-SWITCH_SHIFTS = (1e-3, 1e-2)
-SWITCH_AMPLITUDES = (1e-4, 1e-3, 1e-2, 0.1)
-SWITCH_ITER = 40  # Newton iterations of a switch: P^2k - I is nearly singular near the point
+MATCH_RTOL = 1e-6  # two bifurcation points this close (parameter scale) are the same point
+# branch switching at a period doubling: first steps along the -1 eigenvector (state scale),
+# and the least distance between the two halves of a period-2k orbit that is not period k
+SWITCH_STEPS = (1e-3, 1e-2)
+DISTINCT_RTOL = 1e-5
 KINDS = ("fold", "branch-point", "period-doubling", "neimark-sacker", "grazing")
 
 
@@ -112,6 +112,8 @@ class Branch:
       P^j(state), j = 1..k (the last is state); multipliers (m, d), largest |mu| first; stable (m,).
     min_gap, peak_gap: (m,) m (``vibro.shooting.Orbit``); impacts: (m,) per orbit.
     bifurcations: located on this branch; end: why the continuation stopped.
+    origin: for a period-2k branch, the period doubling of a period-k branch it was born at;
+    returns: the period doubling where it returned to period k, if it did (its last point).
     """
 
     param: str
@@ -126,16 +128,21 @@ class Branch:
     impacts: np.ndarray
     bifurcations: tuple[Bifurcation, ...]
     end: str
+    origin: Bifurcation | None = None
+    returns: Bifurcation | None = None
 
 
 @dataclass(frozen=True)
 class Continuation:
     """All branches of one continuation (the first from the start point, then those switched
-    onto at period doublings), and the wall time, s."""
+    onto at period doublings), and the wall time, s. labels: (d,) the state's names; plotted:
+    the index of the coordinate the figures draw."""
 
     param: str
     branches: tuple[Branch, ...]
     wall_time: float
+    labels: tuple[str, ...]
+    plotted: int
 
     @property
     def bifurcations(self) -> list[tuple[int, Bifurcation]]:
@@ -258,13 +265,15 @@ def follow(
     min_step: float = 1e-5,
     max_step: float = 0.05,
     max_points: int = 2000,
-    collapse: bool = False,
+    halving: bool = False,
 ) -> Branch:
     """Follow the branch of period-k orbits through (state (d,), value) inside bounds.
 
     direction: +1 / -1 along the parameter, or a (d + 1,) scaled tangent to start along (a branch
     switch); step, min_step, max_step: arclength in scaled units (the state scale, the parameter
-    scale); collapse: stop where the orbit returns to period k / 2 (a period-2k branch).
+    scale); halving: the branch is period-2k' with k' = period / 2 (switched onto at a period
+    doubling): it ends where its two halves meet again, at a period doubling of the period-k'
+    branch, located to ``LOCATE_TOL``.
     """
     prob = _Problem(family, period, value)
     y0 = np.append(np.asarray(state, dtype=float) / prob.xs, value / prob.ps)
@@ -285,8 +294,10 @@ def follow(
         point = seed[0]
         t = prob.tangent(point, t)
     points, tangents = [prob.with_gaps(point)], [t]
-    ds, end = step, "max-points"
-    far = collapse and _spread(point, period // 2, prob.xs) > 10 * COLLAPSE_RTOL
+    if halving:  # the branch starts at the doubling it is born at
+        points.insert(0, prob.with_gaps(prob.evaluate(y0)[1]))
+        tangents.insert(0, t)
+    ds, end, returns = step, "max-points", None
     while len(points) < max_points:
         ds = min(ds, _grazing_limit(points, prob, max_step), max_step)
         ds = max(ds, min_step)
@@ -295,33 +306,88 @@ def follow(
         new_t = None if result is None else prob.tangent(result[0], t)
         # a sharp turn is a jump to another branch, unless the step is already the shortest (grazing)
         if result is None or (new_t @ t < np.cos(MAX_TURN) and ds > min_step):
-            if ds <= min_step:
+            if ds > min_step:
+                ds *= 0.5
+                continue
+            result = _cross_grazing(prob, point, max_step)
+            if result is None:
                 end = f"step below {min_step:g} at {family.param} = {point.p:.6g}"
                 break
-            ds *= 0.5
-            continue
+            new_t = prob.tangent(result[0], result[0].y - point.y)
         new, iterations = result
-        points.append(prob.with_gaps(new))
+        prob.with_gaps(new)
+        if halving and _half_step(new, prob) @ _half_step(point, prob) < 0:
+            # the halves swapped: the orbit passed through period k / 2 between the two points
+            returns = _doubling_between(family, period // 2, point, new, t)
+            if returns is None:
+                end = f"passed through period {period // 2} near {family.param} = {new.p:.6g}"
+            else:
+                y = np.append(returns.state / prob.xs, returns.value / prob.ps)
+                points.append(prob.with_gaps(prob.evaluate(y)[1]))
+                tangents.append(t)
+                end = f"returned to period {period // 2} at {family.param} = {returns.value:.9g}"
+            break
+        points.append(new)
         tangents.append(new_t)
         if not bounds[0] <= new.p <= bounds[1]:
             end = "left the range"
             break
-        if collapse:
-            spread = _spread(new, period // 2, prob.xs)
-            far |= spread > 10 * COLLAPSE_RTOL
-            if far and spread < COLLAPSE_RTOL:
-                end = f"returned to period {period // 2} at {family.param} = {new.p:.6g}"
-                break
         ds = ds * 1.5 if iterations <= 2 else ds * 0.7 if iterations >= 5 else ds
     found = []
-    for a, b, ta, tb in zip(points[:-1], points[1:], tangents[:-1], tangents[1:], strict=True):
-        found.extend(_events(prob, a, b, ta, tb))
-    return _branch(prob, points, tuple(found), end)
+    # a doubling is a pitchfork of P^2k: the parameter turns there, but it is not a fold
+    pitchforks = {0, len(points) - 2 if returns is not None else -1} if halving else set()
+    for i, (a, b, ta, tb) in enumerate(
+        zip(points[:-1], points[1:], tangents[:-1], tangents[1:], strict=True)
+    ):
+        found.extend(_events(prob, a, b, ta, tb, folds=i not in pitchforks))
+    return _branch(prob, points, tuple(found), end, returns)
 
 
-def _spread(point: _Point, k: int, xs: np.ndarray) -> float:
-    """|P^k(x) - x| of a point's orbit, in units of the state scale (0: it has period k)."""
-    return float(np.abs((point.gaps[3][0, k - 1] - point.x) / xs).max())
+def _doubling_between(family: Family, k: int, a: _Point, b: _Point, t: np.ndarray) -> Bifurcation | None:
+    """The period doubling of the period-k branch where the period-2k orbit's halves swap between
+    a and b: the period-k branch is followed from the mean of a's halves, over a window of the
+    chord's length beyond a.p in the direction of the tangent t, and its doubling located."""
+    prob = _Problem(family, 2 * k, a.p)
+    middle = 0.5 * (a.x + a.gaps[3][0, k - 1])
+    chord = float(np.linalg.norm(b.y - a.y))
+    width = 2 * chord * prob.ps
+    bounds = (a.p - width, a.p + width)
+    try:
+        branch = follow(
+            family,
+            middle,
+            a.p,
+            period=k,
+            bounds=bounds,
+            direction=np.sign(t[-1]) or 1.0,
+            step=chord / 4,
+            max_step=chord,
+        )
+    except VibroError:
+        return None
+    doublings = [bif for bif in branch.bifurcations if bif.kind == "period-doubling"]
+    return min(doublings, key=lambda bif: abs(bif.value - a.p)) if doublings else None
+
+
+def _cross_grazing(prob: _Problem, point: _Point, max_step: float) -> tuple[_Point, int] | None:
+    """The branch's next point across a grazing, where the arclength corrector fails (the map's
+    Jacobian grows like 1 / sqrt(penetration), and the branch may turn back there: a non-smooth
+    fold). Newton at fixed parameters PARAMETER_JUMPS either side of the point; the first orbit
+    within max_step whose number of impacts differs is the branch on the other side."""
+    for jump, side in itertools.product(PARAMETER_JUMPS, (1, -1)):
+        result = prob.correct(point.y + side * jump * prob.fixed, prob.fixed)
+        if result is None:
+            continue
+        new = prob.with_gaps(result[0])
+        if new.gaps[2][0] != point.gaps[2][0] and np.linalg.norm(new.y - point.y) < max_step:
+            return result
+    return None
+
+
+def _half_step(point: _Point, prob: _Problem) -> np.ndarray:
+    """(d,) P^(k/2)(x) - x of a period-k point, in units of the state scale: 0 where the orbit
+    has period k / 2, and its sign flips as the branch passes through such an orbit."""
+    return (prob.with_gaps(point).gaps[3][0, prob.k // 2 - 1] - point.x) / prob.xs
 
 
 def _grazing_limit(points: list[_Point], prob: _Problem, max_step: float) -> float:
@@ -334,9 +400,14 @@ def _grazing_limit(points: list[_Point], prob: _Problem, max_step: float) -> flo
     return max_step if rate == 0 else GRAZING_FRACTION * d[1] / rate
 
 
-def _events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray) -> list[Bifurcation]:
+def _events(
+    prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray, *, folds: bool = True
+) -> list[Bifurcation]:
+    """The bifurcations between two consecutive points; folds: test for folds and branch points."""
     out = []
     for kind, test in TESTS.items():
+        if kind == "fold" and not folds:
+            continue
         if test(a.mu) * test(b.mu) < 0:
             at = _locate(prob, a, b, lambda p, test=test: test(p.mu))
             if kind == "fold" and ta[-1] * tb[-1] > 0:
@@ -389,7 +460,13 @@ def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float
     return prob.with_gaps(best)
 
 
-def _branch(prob: _Problem, points: list[_Point], found: tuple[Bifurcation, ...], end: str) -> Branch:
+def _branch(
+    prob: _Problem,
+    points: list[_Point],
+    found: tuple[Bifurcation, ...],
+    end: str,
+    returns: Bifurcation | None,
+) -> Branch:
     mu = np.array([p.mu for p in points])
     return Branch(
         param=prob.family.param,
@@ -404,6 +481,7 @@ def _branch(prob: _Problem, points: list[_Point], found: tuple[Bifurcation, ...]
         impacts=np.array([p.gaps[2][0] for p in points]),
         bifurcations=found,
         end=end,
+        returns=returns,
     )
 
 
@@ -420,7 +498,9 @@ def continue_orbits(
     log: Callable[[str], object] | None = None,
 ) -> Continuation:
     """The branch through (state (d,), value) both ways to the bounds, and the period-2k branches
-    (2k <= max_period) switched onto at its period doublings, recursively.
+    (2k <= max_period) switched onto at its period doublings, recursively. A period-2k branch that
+    returns to period k at another doubling is not switched onto again from there; one that
+    returns to a doubling whose branch stopped early (at a non-smooth point) replaces it.
 
     log: called with a line per finished branch.
     """
@@ -432,8 +512,12 @@ def continue_orbits(
     back = follow(family, state, value, period=period, direction=-1.0, **options)
     ahead = follow(family, state, value, period=period, direction=1.0, **options)
     branches = [_join(back, ahead)]
-    done: list[float] = []
+    tried: list[float] = []  # the doublings switched at, or returned to
     queue = [branches[0]]
+
+    def same(a: float, b: float) -> bool:
+        return abs(a - b) < MATCH_RTOL * family.scale
+
     while queue:
         branch = queue.pop(0)
         if log is not None:
@@ -441,45 +525,54 @@ def continue_orbits(
         if 2 * branch.period > max_period:
             continue
         for bif in branch.bifurcations:
-            if bif.kind != "period-doubling" or any(abs(bif.value - v) < 1e-6 * family.scale for v in done):
+            if bif.kind != "period-doubling" or any(same(bif.value, v) for v in tried):
                 continue
-            done.append(bif.value)
+            tried.append(bif.value)
             new = _switch(family, bif, **options)
             if new is None:
+                if log is not None:
+                    log(f"no period-{2 * branch.period} branch found at {family.param} = {bif.value:.9g}")
                 continue
-            if "returned" in new.end:  # the period doublings it joins are covered
-                for end_value in (new.values[0], new.values[-1]):
-                    done.extend(b.value for b in branch.bifurcations if abs(b.value - end_value) < 1e-3)
+            if new.returns is not None:
+                tried.append(new.returns.value)
+                # the same branch from its other end, stopped early (not yet switched from)
+                early = [b for b in queue if same(b.origin.value, new.returns.value) and b.returns is None]
+                queue = [b for b in queue if all(b is not e for e in early)]
+                branches = [b for b in branches if all(b is not e for e in early)]
             branches.append(new)
             queue.append(new)
-    return Continuation(family.param, tuple(branches), time.perf_counter() - start)
+    system = family.engine(value).system
+    return Continuation(
+        family.param, tuple(branches), time.perf_counter() - start, system.state_labels, system.plotted
+    )
 
 
 def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
-    """The period-2k branch born at a period doubling: shooting at P^2k, at parameters just either
-    side of it, from the point displaced along the -1 eigenvector; then followed both ways."""
+    """The period-2k branch born at a period doubling, or None if none is found.
+
+    At the doubling, two branches of fixed points of P^2k cross: the period-k one and the
+    period-2k one, which leaves along the -1 eigenvector v. The new branch is followed from the
+    point along v, made orthogonal to the period-k branch's tangent, in one direction (the other
+    gives the same orbits, one period later), until it returns to period k or leaves the range.
+    """
     k = bif.period
-    prob = _Problem(family, 2 * k, bif.value)
-    _, m, _, _ = monodromy(family.engine(bif.value), bif.state[None], k)
-    mu, vectors = np.linalg.eig(m[0])
-    v = vectors[:, np.argmin(np.abs(mu + 1))].real / prob.xs
-    y_star = np.append(bif.state / prob.xs, bif.value / prob.ps)
-    fixed = prob.fixed
-    for shift, amplitude, side in itertools.product(SWITCH_SHIFTS, SWITCH_AMPLITUDES, (-1, 1)):
-        guess = y_star + np.append(amplitude * v / np.linalg.norm(v), side * shift)
-        result = prob.correct(guess, fixed, max_iter=SWITCH_ITER)
-        if result is None:
+    single = _Problem(family, k, bif.value)
+    y_star = np.append(bif.state / single.xs, bif.value / single.ps)
+    _, at = single.evaluate(y_star)
+    along = single.tangent(at, single.fixed)
+    mu, vectors = np.linalg.eig(at.m)
+    v = vectors[:, np.argmin(np.abs(mu + 1))].real / single.xs  # in scaled coordinates
+    e = np.append(v, 0.0)
+    e -= (e @ along) * along
+    for first in SWITCH_STEPS:
+        try:
+            branch = follow(
+                family, bif.state, bif.value, period=2 * k, direction=e, step=first, halving=True, **options
+            )
+        except VibroError:
             continue
-        point = prob.with_gaps(result[0])
-        if _spread(point, k, prob.xs) > 10 * COLLAPSE_RTOL:
-            try:
-                halves = [
-                    follow(family, point.x, point.p, period=2 * k, direction=d, collapse=True, **options)
-                    for d in (-1.0, 1.0)
-                ]
-            except VibroError:
-                return None
-            return _join(*halves)
+        if np.abs((branch.points[1, k - 1] - branch.state[1]) / single.xs).max() > DISTINCT_RTOL:
+            return dataclasses.replace(branch, origin=bif)
     return None
 
 
@@ -498,39 +591,51 @@ def _join(back: Branch, ahead: Branch) -> Branch:
 
 # -- files ----------------------------------------------------------------------------------
 def save_continuation(result: Continuation, directory: Path | str) -> list[Path]:
-    """Write ``branches.npz``, ``branches.csv`` (one row per point) and ``bifurcations.csv``."""
+    """Write ``branches.npz`` and ``branches.csv`` (one row per point; the npz also has one entry
+    per branch: period, origin, return, end) and ``bifurcations.csv``."""
     directory = Path(directory)
-    rows = [(i, j) for i, br in enumerate(result.branches) for j in range(len(br.values))]
+    branches = result.branches
+    rows = [(i, j) for i, br in enumerate(branches) for j in range(len(br.values))]
     cat = {
-        f: np.concatenate([getattr(br, f) for br in result.branches])
+        f: np.concatenate([getattr(br, f) for br in branches])
         for f in ("values", "state", "multipliers", "stable", "min_gap", "peak_gap", "impacts")
     }
+    d = len(result.labels)
     branch = np.array([i for i, _ in rows], dtype=np.int64)
-    periods = np.array([result.branches[i].period for i, _ in rows], dtype=np.int64)
+    periods = np.array([branches[i].period for i, _ in rows], dtype=np.int64)
     bifs = result.bifurcations
+    shown = result.labels[result.plotted]
+
+    def at(bif: Bifurcation | None) -> float:
+        return np.nan if bif is None else bif.value
+
     paths = [directory / "branches.npz", directory / "branches.csv", directory / "bifurcations.csv"]
     try:
         np.savez(
             paths[0],
             param=np.array(result.param),
+            labels=np.array(result.labels),
+            plotted=np.array(result.plotted),
             branch=branch,
             period=periods,
             **cat,
+            branch_period=np.array([br.period for br in branches], dtype=np.int64),
+            branch_origin=np.array([at(br.origin) for br in branches]),
+            branch_returns=np.array([at(br.returns) for br in branches]),
+            branch_end=np.array([br.end for br in branches]),
             bif_kind=np.array([b.kind for _, b in bifs], dtype="<U16"),
             bif_value=np.array([b.value for _, b in bifs]),
             bif_branch=np.array([i for i, _ in bifs], dtype=np.int64),
             bif_period=np.array([b.period for _, b in bifs], dtype=np.int64),
-            bif_state=np.array([b.state for _, b in bifs]).reshape(len(bifs), cat["state"].shape[-1]),
-            bif_multipliers=np.array([b.multipliers for _, b in bifs]).reshape(
-                len(bifs), cat["state"].shape[-1]
-            ),
+            bif_state=np.array([b.state for _, b in bifs]).reshape(len(bifs), d),
+            bif_multipliers=np.array([b.multipliers for _, b in bifs]).reshape(len(bifs), d),
             wall_time=np.array(result.wall_time),
         )
         with paths[1].open("w", newline="") as f:
             w = csv.writer(f)
             w.writerow(
-                ["branch", "period", result.param, "x1", "x1'", "x2", "x2'"]
-                + [f"abs_mu{i}" for i in range(1, 5)]
+                ["branch", "period", result.param, *result.labels]
+                + [f"abs_mu{i}" for i in range(1, d + 1)]
                 + ["stable", "min_gap", "peak_gap", "impacts"]
             )
             for n in range(len(branch)):
@@ -543,10 +648,10 @@ def save_continuation(result: Continuation, directory: Path | str) -> list[Path]
                 )
         with paths[2].open("w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["kind", result.param, "period", "branch", "x2", "abs_mu1"])
+            w.writerow(["kind", result.param, "period", "branch", shown, "abs_mu1"])
             for i, b in bifs:
                 w.writerow(
-                    [b.kind, f"{b.value:.9g}", b.period, i, f"{b.state[2]:.9g}"]
+                    [b.kind, f"{b.value:.9g}", b.period, i, f"{b.state[result.plotted]:.9g}"]
                     + [f"{abs(b.multipliers[0]):.6g}"]
                 )
     except OSError as exc:

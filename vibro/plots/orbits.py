@@ -47,16 +47,17 @@ def _legend_markers(ax, result: Continuation) -> None:
 
 
 def plot_branches(path: Path, result: Continuation, *, sweep: SweepResult | None = None) -> Path:
-    """x2 at the section against the parameter: the sweep's points in grey, each branch's k points
-    (stable solid, unstable dashed, colour by period) and its bifurcation points by kind."""
+    """The plotted coordinate at the section against the parameter: the sweep's points in grey,
+    each branch's k points (stable solid, unstable dashed, colour by period) and its bifurcation
+    points by kind."""
     fig = Figure(figsize=(11, 5.2), layout="constrained")
     ax = fig.subplots()
     if sweep is not None:
-        x2 = sweep.poincare[..., 2]
-        w = np.repeat(sweep.omega[:, None], x2.shape[1], axis=1)
-        shown = sweep.ok[:, None] & np.isfinite(x2)
+        section = sweep.poincare[..., result.plotted]
+        w = np.repeat(sweep.omega[:, None], section.shape[1], axis=1)
+        shown = sweep.ok[:, None] & np.isfinite(section)
         label = f"sweep: {sweep_label(sweep)}"
-        ax.scatter(w[shown], x2[shown], s=0.8, color="0.65", linewidths=0, label=label)
+        ax.scatter(w[shown], section[shown], s=0.8, color="0.65", linewidths=0, label=label)
         for position in sweep.config.run.make_system().plotted_stops:
             ax.axhline(position, color="0.6", lw=0.6, ls=":")
     seen = set()
@@ -65,14 +66,14 @@ def plot_branches(path: Path, result: Continuation, *, sweep: SweepResult | None
         for j in range(branch.period):
             label = None if branch.period in seen else f"period-{branch.period} orbits"
             seen.add(branch.period)
-            _draw(ax, branch.values, branch.points[:, j, 2], branch.stable, color, label)
+            _draw(ax, branch.values, branch.points[:, j, result.plotted], branch.stable, color, label)
     for _, b in result.bifurcations:
         marker, color = MARKERS[b.kind]
-        ax.plot(b.value, b.state[2], marker, color=color, mfc="none", ms=7, mew=1.3)
+        ax.plot(b.value, b.state[result.plotted], marker, color=color, mfc="none", ms=7, mew=1.3)
     _legend_markers(ax, result)
     ax.plot([], [], "k--", lw=1.1, label="unstable (dashed)")
     ax.set_xlabel(f"{result.param} (rad/s)" if result.param == "omega" else result.param)
-    ax.set_ylabel("x2 at the section (m)")
+    ax.set_ylabel(f"{result.labels[result.plotted]} at the section (m)")
     ax.legend(loc="lower left", fontsize=8, ncols=2)
     ax.set_title(
         f"Periodic orbits by shooting and pseudo-arclength continuation: {len(result.branches)} branches, "
