@@ -25,8 +25,9 @@ def add_parsers(sub) -> None:
     co.add_argument(
         "--state",
         type=state,
-        metavar="X1,V1,X2,V2",
-        help="with --omega: the section point to start from (default: after 150 s from rest)",
+        metavar="Q1,V1,...,QN,VN",
+        help="with --omega: the section point to start from (default: the state after the "
+        "system's default transient from rest, 150 s for the seed)",
     )
     co.add_argument("--period", type=integer, default=1, help="period k of the orbit (default: 1)")
     co.add_argument(

@@ -302,14 +302,17 @@ def follow(
         ds = min(ds, _grazing_limit(points, prob, max_step), max_step)
         ds = max(ds, min_step)
         point, t = points[-1], tangents[-1]
+        behind = points[-2] if len(points) > 1 else None
         result = prob.correct(point.y + ds * t, t)
+        if result is not None and _retraces(result[0], point, behind):
+            result = None
         new_t = None if result is None else prob.tangent(result[0], t)
         # a sharp turn is a jump to another branch, unless the step is already the shortest (grazing)
         if result is None or (new_t @ t < np.cos(MAX_TURN) and ds > min_step):
             if ds > min_step:
                 ds *= 0.5
                 continue
-            result = _cross_grazing(prob, point, max_step)
+            result = _cross_grazing(prob, point, behind, max_step)
             if result is None:
                 end = f"step below {min_step:g} at {family.param} = {point.p:.6g}"
                 break
@@ -345,12 +348,13 @@ def follow(
 
 def _doubling_between(family: Family, k: int, a: _Point, b: _Point, t: np.ndarray) -> Bifurcation | None:
     """The period doubling of the period-k branch where the period-2k orbit's halves swap between
-    a and b: the period-k branch is followed from the mean of a's halves, over a window of the
-    chord's length beyond a.p in the direction of the tangent t, and its doubling located."""
+    a and b, or None: the period-k branch is followed from the mean of a's halves in the
+    direction of the tangent t, and its doubling located. The doubling lies on the branch
+    between a and b, so within the chord's length of a.p."""
     prob = _Problem(family, 2 * k, a.p)
     middle = 0.5 * (a.x + a.gaps[3][0, k - 1])
     chord = float(np.linalg.norm(b.y - a.y))
-    width = 2 * chord * prob.ps
+    width = 1.5 * chord * prob.ps  # the chord, and the arclength's excess over it
     bounds = (a.p - width, a.p + width)
     try:
         branch = follow(
@@ -365,21 +369,43 @@ def _doubling_between(family: Family, k: int, a: _Point, b: _Point, t: np.ndarra
         )
     except VibroError:
         return None
-    doublings = [bif for bif in branch.bifurcations if bif.kind == "period-doubling"]
+    doublings = [
+        bif for bif in branch.bifurcations if bif.kind == "period-doubling" and abs(bif.value - a.p) <= width
+    ]
     return min(doublings, key=lambda bif: abs(bif.value - a.p)) if doublings else None
 
 
-def _cross_grazing(prob: _Problem, point: _Point, max_step: float) -> tuple[_Point, int] | None:
+def _retraces(new: _Point, point: _Point, behind: _Point | None) -> bool:
+    """Whether the step point -> new lands back where the branch came from (nearer to the point
+    behind than half the last step): past a grazing, the tangent of the impacting side can point
+    back along the branch."""
+    if behind is None:
+        return False
+    return bool(np.linalg.norm(new.y - behind.y) < 0.5 * np.linalg.norm(point.y - behind.y))
+
+
+def _cross_grazing(
+    prob: _Problem, point: _Point, behind: _Point | None, max_step: float
+) -> tuple[_Point, int] | None:
     """The branch's next point across a grazing, where the arclength corrector fails (the map's
     Jacobian grows like 1 / sqrt(penetration), and the branch may turn back there: a non-smooth
     fold). Newton at fixed parameters PARAMETER_JUMPS either side of the point; the first orbit
-    within max_step whose number of impacts differs is the branch on the other side."""
+    whose number of impacts differs is the branch on the other side, if it is within max_step
+    and nearer to the point than half the distance to the orbit's other section points (it is
+    not the same orbit in another phase), and does not go back along the branch (nor back
+    across the grazing just crossed)."""
+    others = (point.gaps[3][0, :-1] - point.x) / prob.xs
+    reach = min(max_step, 0.5 * np.linalg.norm(others, axis=1).min(initial=np.inf))
     for jump, side in itertools.product(PARAMETER_JUMPS, (1, -1)):
         result = prob.correct(point.y + side * jump * prob.fixed, prob.fixed)
         if result is None:
             continue
         new = prob.with_gaps(result[0])
-        if new.gaps[2][0] != point.gaps[2][0] and np.linalg.norm(new.y - point.y) < max_step:
+        before, impacts = point.gaps[2][0], new.gaps[2][0]
+        # back across the grazing just crossed (behind -> point), to the impacts behind had
+        back = behind is not None and behind.gaps[2][0] == impacts != before
+        near = np.linalg.norm(new.y - point.y) < reach and not _retraces(new, point, behind)
+        if impacts != before and not back and near:
             return result
     return None
 
