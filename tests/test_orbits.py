@@ -99,24 +99,32 @@ def test_shooting_fails_in_one_line():
 
 @pytest.fixture(scope="module")
 def transition():
-    """The period-1 branch through 1.37 rad/s followed over 1.36-1.46 rad/s."""
+    """The period-1 branch through 1.37 rad/s followed over 1.36-1.46 rad/s, and the period-2
+    branch switched onto."""
     engine = ReferenceEngine(SYSTEM, [1.37])
     # from rest Newton diverges here (its first step lands near grazing); 40 periods settle
     settled = engine.advance(np.zeros((1, 4)), np.zeros(1, dtype=np.int64), 1 + 4 * 40).last
     start = shoot(engine, settled).state[0]
-    return continue_orbits(Family(), start, 1.37, bounds=(1.36, 1.46), max_period=1)
+    return continue_orbits(Family(), start, 1.37, bounds=(1.36, 1.46), max_period=2)
 
 
 def test_the_period_2_window_is_a_grazing_induced_period_doubling(transition):
     """The sweep's period-2 at 1.40-1.42: the period-1 orbit grazes the obstacle at 1.38404 rad/s,
     and a multiplier passes -1 within 1e-6 rad/s after it (the map's Jacobian changes like the
     square root of the penetration); the period-1 orbit is stable again after a second period
-    doubling at 1.4311. In between the sweep's attractor is a stable period-2 orbit."""
-    events = [(b.kind, round(b.value, 4)) for _, b in transition.bifurcations]
+    doubling at 1.4311. In between the sweep's attractor is a stable period-2 orbit: the branch
+    switched onto at the first doubling, which returns to period 1 exactly at the second."""
+    main, doubled_branch = transition.branches
+    events = [(b.kind, round(b.value, 4)) for b in main.bifurcations]
     assert events == [("grazing", 1.384), ("period-doubling", 1.384), ("period-doubling", 1.4311)]
-    graze, flip, _ = (b for _, b in transition.bifurcations)
+    graze, flip, second = main.bifurcations
     assert 0 < flip.value - graze.value < 1e-6
-    main = transition.branches[0]
+    assert doubled_branch.origin is flip and abs(doubled_branch.returns.value - second.value) < 1e-8
+    assert doubled_branch.stable[1:-1].all()
+    # one impact every other period in between (the second half's peak clears the obstacle);
+    # both halves impact at the second doubling (grazings next to a doubling are not located)
+    assert doubled_branch.bifurcations == ()
+    assert (doubled_branch.impacts[1:-1] == 1).all() and doubled_branch.impacts[-1] == 2
     inside = (main.values > flip.value) & (main.values < 1.4310)
     assert inside.sum() > 5 and not main.stable[inside].any()
     assert main.stable[main.values < graze.value].all() and main.stable[main.values > 1.4312].all()

@@ -5,14 +5,18 @@ y = (x / state scale, p / parameter scale): a predictor along the branch's tange
 on [P^k(x) - x; t . (y - y_pred)] = 0, so the branch passes folds. dP^k/dp is a central
 difference. The step grows when the corrector converges fast and halves when it fails; near
 grazing it is at most ``GRAZING_FRACTION`` of the predicted arclength to it (the map's
-Jacobian grows like 1 / sqrt(distance) there).
+Jacobian grows like 1 / sqrt(distance) there). Where the corrector fails at the shortest step,
+the branch crosses the grazing by Newton at fixed parameters just either side: the branch on
+the other side has another number of impacts, and may turn back (a non-smooth fold).
 
 Bifurcations are detected between consecutive points by sign changes of test functions of the
 multipliers, and located by safeguarded regula falsi (Illinois) on the chord between them:
 
 - fold: prod(mu - 1) (a multiplier through +1 where the parameter turns back; else a branch point);
-- period doubling: prod(mu + 1) (through -1); the period-2k branch is then followed from the
-  point, started along the -1 eigenvector, until it returns to period k at another doubling;
+- period doubling: prod(mu + 1) (through -1). There the period-2k branch crosses the period-k
+  one as fixed points of P^2k (a pitchfork): it is followed from the point along the -1
+  eigenvector until its two halves swap, where it returns to period k at another doubling,
+  located on the period-k branch;
 - Neimark-Sacker: prod_{i<j} (mu_i mu_j - 1), where the pair is complex (a real pair with
   mu_i mu_j = 1 is a neutral saddle, not a bifurcation);
 - grazing: the number of impacts changes; located on the signed gap of the peak nearest to the
@@ -46,10 +50,9 @@ MAX_TURN = 0.2  # rad, largest angle between consecutive tangents
 LOCATE_TOL = 1e-9  # bifurcation points to this fraction of the parameter scale
 LOCATE_ITER = 60
 MATCH_RTOL = 1e-6  # two bifurcation points this close (parameter scale) are the same point
-# branch switching at a period doubling: first steps along the -1 eigenvector (state scale),
-# and the least distance between the two halves of a period-2k orbit that is not period k
-SWITCH_STEPS = (1e-3, 1e-2)
-DISTINCT_RTOL = 1e-5
+# branch switching at a period doubling: first steps along the -1 eigenvector (state scale)
+SWITCH_STEPS = (1e-4, 1e-3, 1e-2)
+MERGED_RTOL = 1e-8  # a period-2k orbit whose halves are this close (state scale) has period k
 KINDS = ("fold", "branch-point", "period-doubling", "neimark-sacker", "grazing")
 
 
@@ -319,8 +322,10 @@ def follow(
             new_t = prob.tangent(result[0], result[0].y - point.y)
         new, iterations = result
         prob.with_gaps(new)
-        if halving and _half_step(new, prob) @ _half_step(point, prob) < 0:
-            # the halves swapped: the orbit passed through period k / 2 between the two points
+        half = _half_step(new, prob) if halving else None
+        if halving and (half @ _half_step(point, prob) < 0 or np.abs(half).max() < MERGED_RTOL):
+            # the halves swapped, or met: the orbit passed through period k / 2, or turned onto
+            # that branch (a fixed point of P^k too), between the two points
             returns = _doubling_between(family, period // 2, point, new, t)
             if returns is None:
                 end = f"passed through period {period // 2} near {family.param} = {new.p:.6g}"
@@ -337,12 +342,14 @@ def follow(
             break
         ds = ds * 1.5 if iterations <= 2 else ds * 0.7 if iterations >= 5 else ds
     found = []
-    # a doubling is a pitchfork of P^2k: the parameter turns there, but it is not a fold
+    # a doubling is a pitchfork of P^2k: the parameter turns there, but it is not a fold, and the
+    # chord to it crosses the period-k branch, so no event is located on the segments ending there
     pitchforks = {0, len(points) - 2 if returns is not None else -1} if halving else set()
     for i, (a, b, ta, tb) in enumerate(
         zip(points[:-1], points[1:], tangents[:-1], tangents[1:], strict=True)
     ):
-        found.extend(_events(prob, a, b, ta, tb, folds=i not in pitchforks))
+        if i not in pitchforks:
+            found.extend(_events(prob, a, b, ta, tb))
     return _branch(prob, points, tuple(found), end, returns)
 
 
@@ -426,14 +433,10 @@ def _grazing_limit(points: list[_Point], prob: _Problem, max_step: float) -> flo
     return max_step if rate == 0 else GRAZING_FRACTION * d[1] / rate
 
 
-def _events(
-    prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray, *, folds: bool = True
-) -> list[Bifurcation]:
-    """The bifurcations between two consecutive points; folds: test for folds and branch points."""
+def _events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray) -> list[Bifurcation]:
+    """The bifurcations between two consecutive points."""
     out = []
     for kind, test in TESTS.items():
-        if kind == "fold" and not folds:
-            continue
         if test(a.mu) * test(b.mu) < 0:
             at = _locate(prob, a, b, lambda p, test=test: test(p.mu))
             if kind == "fold" and ta[-1] * tb[-1] > 0:
@@ -469,10 +472,10 @@ def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float
         theta = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
         if not lo < theta < hi:
             theta = 0.5 * (lo + hi)
-        result = prob.correct(a.y + theta * chord, normal)
-        if result is None:  # fall back on the chord itself, then bisection
+        result = _on_chord(prob, a.y + theta * chord, normal, chord)
+        if result is None:  # fall back on bisection
             theta = 0.5 * (lo + hi)
-            result = prob.correct(a.y + theta * chord, normal)
+            result = _on_chord(prob, a.y + theta * chord, normal, chord)
             if result is None:
                 break
         best = result[0]
@@ -484,6 +487,20 @@ def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float
             hi, f_hi = theta, f
             f_lo *= 0.5
     return prob.with_gaps(best)
+
+
+def _on_chord(prob: _Problem, guess: np.ndarray, normal: np.ndarray, chord: np.ndarray) -> tuple | None:
+    """The corrected point on the hyperplane through guess, if it lies within the chord's length
+    of it, and its parameter within the chord's span in the parameter (or a tenth of its length,
+    at a fold); else Newton found another branch on that hyperplane."""
+    result = prob.correct(guess, normal)
+    if result is None:
+        return None
+    shift = result[0].y - guess
+    length = np.linalg.norm(chord)
+    if np.linalg.norm(shift) > length or abs(shift[-1]) > max(abs(chord[-1]), 0.1 * length):
+        return None
+    return result
 
 
 def _branch(
@@ -590,6 +607,7 @@ def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
     v = vectors[:, np.argmin(np.abs(mu + 1))].real / single.xs  # in scaled coordinates
     e = np.append(v, 0.0)
     e -= (e @ along) * along
+    best = None
     for first in SWITCH_STEPS:
         try:
             branch = follow(
@@ -597,9 +615,13 @@ def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
             )
         except VibroError:
             continue
-        if np.abs((branch.points[1, k - 1] - branch.state[1]) / single.xs).max() > DISTINCT_RTOL:
+        if np.abs((branch.points[1, k - 1] - branch.state[1]) / single.xs).max() < 0.1 * first:
+            continue  # back on the period-k branch
+        if branch.returns is not None or branch.end == "left the range":
             return dataclasses.replace(branch, origin=bif)
-    return None
+        if best is None or len(branch.values) > len(best.values):
+            best = branch  # stopped early (a non-smooth point): a longer first step may pass it
+    return None if best is None else dataclasses.replace(best, origin=bif)
 
 
 def _join(back: Branch, ahead: Branch) -> Branch:
