@@ -140,7 +140,13 @@ def test_branch_files(transition, tmp_path):
     with np.load(paths[0]) as f:
         assert f["values"].shape == (sum(len(b.values) for b in transition.branches),)
         assert set(f["bif_kind"]) == {"grazing", "period-doubling"}
-    assert paths[2].read_text().splitlines()[0].startswith("kind,omega,period")
+        assert f["labels"].tolist() == ["x1", "x1'", "x2", "x2'"] and int(f["plotted"]) == 2
+        assert f["branch_period"].tolist() == [1, 2]
+        assert np.isnan(f["branch_origin"][0]) and f["branch_returns"][1] == pytest.approx(
+            1.4310857, abs=1e-7
+        )
+    assert paths[1].read_text().splitlines()[0].startswith("branch,period,omega,x1,x1',x2,x2',abs_mu1")
+    assert paths[2].read_text().splitlines()[0] == "kind,omega,period,branch,x2,abs_mu1"
 
 
 def _settled(omega: float, periods: int = 100) -> np.ndarray:

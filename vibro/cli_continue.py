@@ -26,8 +26,8 @@ def add_parsers(sub) -> None:
         "--state",
         type=state,
         metavar="Q1,V1,...,QN,VN",
-        help="with --omega: the section point to start from (default: the state after the "
-        "system's default transient from rest, 150 s for the seed)",
+        help="with --omega: the section point to start from (default: the state reached from rest "
+        "after the system's default transient)",
     )
     co.add_argument("--period", type=integer, default=1, help="period k of the orbit (default: 1)")
     co.add_argument(
@@ -102,7 +102,7 @@ def run_continue(args: argparse.Namespace) -> int:
         _, description, params = system_params(args)
         dim = 2 * len(description.masses)
         if args.state is not None and len(args.state) != dim:
-            raise VibroError(f"state: expected {dim} numbers q1,q1',...,qN,qN', got {len(args.state)} values")
+            raise VibroError(f"state: expected {dim} numbers Q1,V1,...,QN,VN, got {len(args.state)} values")
         state = args.state
     family = Family(description=description, params=params, obstacle_force=force)
     if state is None:

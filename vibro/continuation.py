@@ -15,8 +15,9 @@ multipliers, and located by safeguarded regula falsi (Illinois) on the chord bet
 - fold: prod(mu - 1) (a multiplier through +1 where the parameter turns back; else a branch point);
 - period doubling: prod(mu + 1) (through -1). There the period-2k branch crosses the period-k
   one as fixed points of P^2k (a pitchfork): it is followed from the point along the -1
-  eigenvector until its two halves swap, where it returns to period k at another doubling,
-  located on the period-k branch;
+  eigenvector until its two halves swap or meet, where it returns to period k at another
+  doubling, located on the period-k branch (doublings at a grazing, where the multipliers jump
+  and have no -1 eigenvector, are not switched at);
 - Neimark-Sacker: prod_{i<j} (mu_i mu_j - 1), where the pair is complex (a real pair with
   mu_i mu_j = 1 is a neutral saddle, not a bifurcation);
 - grazing: the number of impacts changes; located on the signed gap of the peak nearest to the
@@ -52,6 +53,7 @@ LOCATE_ITER = 60
 MATCH_RTOL = 1e-6  # two bifurcation points this close (parameter scale) are the same point
 # branch switching at a period doubling: first steps along the -1 eigenvector (state scale)
 SWITCH_STEPS = (1e-4, 1e-3, 1e-2)
+FLIP_ATOL = 0.1  # the multiplier of a doubling switched at is real and this close to -1
 MERGED_RTOL = 1e-8  # a period-2k orbit whose halves are this close (state scale) has period k
 KINDS = ("fold", "branch-point", "period-doubling", "neimark-sacker", "grazing")
 
@@ -323,7 +325,7 @@ def follow(
         new, iterations = result
         prob.with_gaps(new)
         half = _half_step(new, prob) if halving else None
-        if halving and (half @ _half_step(point, prob) < 0 or np.abs(half).max() < MERGED_RTOL):
+        if halving and _halves_meet(half, _half_step(point, prob), np.linalg.norm(new.y - point.y)):
             # the halves swapped, or met: the orbit passed through period k / 2, or turned onto
             # that branch (a fixed point of P^k too), between the two points
             returns = _doubling_between(family, period // 2, point, new, t)
@@ -357,7 +359,8 @@ def _doubling_between(family: Family, k: int, a: _Point, b: _Point, t: np.ndarra
     """The period doubling of the period-k branch where the period-2k orbit's halves swap between
     a and b, or None: the period-k branch is followed from the mean of a's halves in the
     direction of the tangent t, and its doubling located. The doubling lies on the branch
-    between a and b, so within the chord's length of a.p."""
+    between a and b, so about within the chord's length of a.p (1.5 chords are searched; the
+    point returned to may lie that far outside the continuation's bounds)."""
     prob = _Problem(family, 2 * k, a.p)
     middle = 0.5 * (a.x + a.gaps[3][0, k - 1])
     chord = float(np.linalg.norm(b.y - a.y))
@@ -380,6 +383,14 @@ def _doubling_between(family: Family, k: int, a: _Point, b: _Point, t: np.ndarra
         bif for bif in branch.bifurcations if bif.kind == "period-doubling" and abs(bif.value - a.p) <= width
     ]
     return min(doublings, key=lambda bif: abs(bif.value - a.p)) if doublings else None
+
+
+def _halves_meet(half: np.ndarray, previous: np.ndarray, step: float) -> bool:
+    """Whether a period-2k branch passed through period k between two points whose halves differ
+    by half and previous (state scale), a step apart: the difference flipped while small (of the
+    step's size: near a doubling it shrinks like the distance to it), or vanished."""
+    small = min(np.linalg.norm(half), np.linalg.norm(previous)) <= step
+    return bool((half @ previous < 0 and small) or np.abs(half).max() < MERGED_RTOL)
 
 
 def _retraces(new: _Point, point: _Point, behind: _Point | None) -> bool:
@@ -490,9 +501,9 @@ def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float
 
 
 def _on_chord(prob: _Problem, guess: np.ndarray, normal: np.ndarray, chord: np.ndarray) -> tuple | None:
-    """The corrected point on the hyperplane through guess, if it lies within the chord's length
-    of it, and its parameter within the chord's span in the parameter (or a tenth of its length,
-    at a fold); else Newton found another branch on that hyperplane."""
+    """The corrected point on the hyperplane through guess, if it moved from guess by less than
+    the chord's length, and in the parameter by less than the chord's span in it (or a tenth of
+    its length, at a fold); else Newton found another branch on that hyperplane."""
     result = prob.correct(guess, normal)
     if result is None:
         return None
@@ -555,7 +566,7 @@ def continue_orbits(
     back = follow(family, state, value, period=period, direction=-1.0, **options)
     ahead = follow(family, state, value, period=period, direction=1.0, **options)
     branches = [_join(back, ahead)]
-    tried: list[float] = []  # the doublings switched at, or returned to
+    tried: list[tuple[int, float]] = []  # (period, value) of the doublings switched at, or returned to
     queue = [branches[0]]
 
     def same(a: float, b: float) -> bool:
@@ -568,18 +579,25 @@ def continue_orbits(
         if 2 * branch.period > max_period:
             continue
         for bif in branch.bifurcations:
-            if bif.kind != "period-doubling" or any(same(bif.value, v) for v in tried):
+            if bif.kind != "period-doubling" or any(k == bif.period and same(bif.value, v) for k, v in tried):
                 continue
-            tried.append(bif.value)
+            tried.append((bif.period, bif.value))
             new = _switch(family, bif, **options)
             if new is None:
                 if log is not None:
                     log(f"no period-{2 * branch.period} branch found at {family.param} = {bif.value:.9g}")
                 continue
             if new.returns is not None:
-                tried.append(new.returns.value)
+                tried.append((new.returns.period, new.returns.value))
                 # the same branch from its other end, stopped early (not yet switched from)
-                early = [b for b in queue if same(b.origin.value, new.returns.value) and b.returns is None]
+                early = [
+                    b
+                    for b in queue
+                    if b.origin is not None
+                    and same(b.origin.value, new.returns.value)
+                    and b.returns is None
+                    and b.end.startswith("step below")
+                ]
                 queue = [b for b in queue if all(b is not e for e in early)]
                 branches = [b for b in branches if all(b is not e for e in early)]
             branches.append(new)
@@ -599,12 +617,17 @@ def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
     gives the same orbits, one period later), until it returns to period k or leaves the range.
     """
     k = bif.period
+    match = MATCH_RTOL * family.scale
     single = _Problem(family, k, bif.value)
     y_star = np.append(bif.state / single.xs, bif.value / single.ps)
     _, at = single.evaluate(y_star)
     along = single.tangent(at, single.fixed)
     mu, vectors = np.linalg.eig(at.m)
-    v = vectors[:, np.argmin(np.abs(mu + 1))].real / single.xs  # in scaled coordinates
+    flip = np.argmin(np.abs(mu + 1))
+    if abs(mu[flip].imag) > 0 or abs(mu[flip] + 1) > FLIP_ATOL:
+        return None  # a doubling at a grazing, where the multipliers jump: no -1 eigenvector
+    v = vectors[:, flip].real / single.xs  # in scaled coordinates
+    v *= np.sign(v[np.argmax(np.abs(v))])  # eig's sign is arbitrary: the phase stored is not
     e = np.append(v, 0.0)
     e -= (e @ along) * along
     best = None
@@ -615,7 +638,11 @@ def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
             )
         except VibroError:
             continue
-        if np.abs((branch.points[1, k - 1] - branch.state[1]) / single.xs).max() < 0.1 * first:
+        returned_home = branch.returns is not None and abs(branch.returns.value - bif.value) < match
+        if (
+            returned_home
+            or np.abs((branch.points[1, k - 1] - branch.state[1]) / single.xs).max() < 0.1 * first
+        ):
             continue  # back on the period-k branch
         if branch.returns is not None or branch.end == "left the range":
             return dataclasses.replace(branch, origin=bif)
