@@ -644,10 +644,10 @@ def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
             or np.abs((branch.points[1, k - 1] - branch.state[1]) / single.xs).max() < 0.1 * first
         ):
             continue  # back on the period-k branch
-        if branch.returns is not None or branch.end == "left the range":
+        if not branch.end.startswith("step below"):
             return dataclasses.replace(branch, origin=bif)
-        if best is None or len(branch.values) > len(best.values):
-            best = branch  # stopped early (a non-smooth point): a longer first step may pass it
+        if best is None or abs(branch.values - bif.value).max() > abs(best.values - bif.value).max():
+            best = branch  # stopped at a non-smooth point: another first step may pass it
     return None if best is None else dataclasses.replace(best, origin=bif)
 
 
