@@ -217,3 +217,39 @@ def test_continue_bad_input_is_one_line(capsys, tmp_path, argv, field):
     code = main(["continue", *argv, "--out", str(tmp_path / "out")])
     _, err = capsys.readouterr()
     assert code == 2 and err.count("\n") == 1 and err.startswith("vibro: error:") and field in err
+
+
+@pytest.mark.slow
+def test_every_period_2_branch_of_the_paper_range():
+    """0.5-7 rad/s in one continuation from 0.5 (about 8 min): the period-1 branch crosses every
+    fold and grazing; each smooth doubling's period-2 branch returns to period 1 at the next
+    doubling; a window bounded by a doubling at a grazing (where the multipliers jump) has a
+    period-2 branch from its other end. How far that one gets depends on where the period-1
+    branch's points fall near the grazing (docs/orbits.md, Limits)."""
+    result = continue_orbits(Family(), _settled(0.5, periods=40), 0.5, bounds=(0.5, 7.0), max_period=2)
+    main, *doubled = result.branches
+    assert main.values.min() < 0.5 and main.values.max() > 7.0
+    folds = [round(b.value, 4) for b in main.bifurcations if b.kind == "fold"]
+    assert folds == [2.4347, 2.4352, 3.4734, 3.5198, 6.0557, 6.9696]
+    flips = np.array([b.value for b in main.bifurcations if b.kind == "period-doubling"])
+    assert np.round(flips, 4).tolist() == [
+        1.384,
+        1.4311,
+        2.2698,
+        2.4181,
+        2.7841,
+        2.8303,
+        2.9966,
+        3.3781,
+        4.0986,
+        4.2727,
+        4.4759,
+        5.5881,
+    ]
+    ends = {(round(b.origin.value, 4), b.returns and round(b.returns.value, 4)) for b in doubled}
+    assert {(1.384, 1.4311), (2.7841, 2.8303), (4.0986, 4.2727)} <= ends
+    born = {origin for origin, _ in ends}
+    assert {2.2698, 2.4181} & born and {2.9966, 3.3781} & born and {4.4759, 5.5881} & born
+    # where a branch returns, the doubling is located afresh: it is the main branch's to 1e-8 rad/s
+    assert all(np.abs(flips - b.returns.value).min() < 1e-8 for b in doubled if b.returns is not None)
+    assert all(b.stable[1:-1].all() for b in doubled if round(b.origin.value, 4) in (1.384, 2.7841))
