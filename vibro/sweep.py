@@ -564,8 +564,11 @@ def in_processes(
 
 def _terminate(pool) -> None:
     """Kill a ProcessPoolExecutor's workers (``terminate_workers`` from Python 3.14) without
-    waiting for their chunks."""
+    waiting for their chunks, then join its manager thread."""
+    from concurrent.futures import process as futures_process
+
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
@@ -573,6 +576,12 @@ def _terminate(pool) -> None:
         process.join(timeout=2.0)
         if process.is_alive():
             process.kill()
+    if manager is not None:
+        manager.join(timeout=5.0)
+        if not manager.is_alive():
+            # Python < 3.14 wakes every pool's manager at exit through a pipe that a pool whose
+            # workers were killed may have closed ("Exception ignored ... Bad file descriptor")
+            futures_process._threads_wakeups.pop(manager, None)
 
 
 def _ignore_interrupts() -> None:
