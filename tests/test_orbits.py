@@ -146,7 +146,7 @@ def test_branch_files(transition, tmp_path):
             1.4310857, abs=1e-7
         )
     assert paths[1].read_text().splitlines()[0].startswith("branch,period,omega,x1,x1',x2,x2',abs_mu1")
-    assert paths[2].read_text().splitlines()[0] == "kind,omega,period,branch,x2,abs_mu1"
+    assert paths[2].read_text().splitlines()[0] == "kind,omega,period,branch,x2,abs_mu1,bracket"
 
 
 def _settled(omega: float, periods: int = 100) -> np.ndarray:
@@ -172,6 +172,7 @@ def test_a_period_doubling_switches_onto_the_period_2_branch(doubled):
     assert two.period == 2 and two.origin.value == flips[0]
     assert two.returns is not None and abs(two.returns.value - flips[1]) < 1e-8
     assert two.bifurcations == ()  # the pitchforks at its ends are not folds
+    assert max(b.bracket for b in one.bifurcations + (two.returns,)) < 1e-8
     assert two.stable[1:-1].all() and (np.diff(two.values[1:-1]) > 0).all()
     # at both ends P^2's leading multiplier is +1 (P's is -1), and its halves coincide
     assert np.abs(two.multipliers[[0, -1], 0] - 1) == pytest.approx([0, 0], abs=1e-5)
@@ -198,6 +199,8 @@ def test_a_non_smooth_fold_at_a_grazing_is_crossed():
     events = [(b.kind, round(b.value, 5)) for b in branch.bifurcations]
     assert events == [("fold", 2.43525), ("fold", 2.43472), ("grazing", 2.43472)]
     assert abs(branch.bifurcations[1].value - branch.bifurcations[2].value) < 1e-6
+    # the smooth fold is located to 1e-9; at the grazing the corrector gives up sooner (9.6e-8)
+    assert branch.bifurcations[0].bracket < 1e-8 and max(b.bracket for b in branch.bifurcations) < 1e-6
     assert branch.impacts[0] == 2 and branch.impacts[-1] == 1 and branch.stable[-1]
 
 

@@ -127,7 +127,10 @@ def run_continue(args: argparse.Namespace) -> int:
     paths.append(plot_multipliers(args.out / "orbits_multipliers.png", result))
     for i, b in result.bifurcations:
         mu = abs(b.multipliers[0])
-        print(f"{b.kind:16s} omega={b.value:.7f} rad/s  period-{b.period}  branch {i}  |mu1|={mu:.4f}")
+        print(
+            f"{b.kind:16s} omega={b.value:.7f} rad/s (bracket {b.bracket:.0e})  period-{b.period}  "
+            f"branch {i}  |mu1|={mu:.4f}"
+        )
     count = len(result.bifurcations)
     print(f"{len(result.branches)} branches, {count} bifurcation points, {result.wall_time:.1f} s")
     for path in paths:

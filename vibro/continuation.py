@@ -99,13 +99,16 @@ class Family:
 @dataclass(frozen=True)
 class Bifurcation:
     """A located bifurcation point: kind (one of KINDS), parameter value, period k of the branch,
-    its section point (d,) and multipliers (d,) there."""
+    its section point (d,) and multipliers (d,) there. bracket: the width of the parameter
+    interval it is known to lie in (below ``LOCATE_TOL`` of the parameter scale once located; the
+    whole step where the corrector failed on the way)."""
 
     kind: str
     value: float
     period: int
     state: np.ndarray
     multipliers: np.ndarray
+    bracket: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -449,7 +452,7 @@ def _events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray
     out = []
     for kind, test in TESTS.items():
         if test(a.mu) * test(b.mu) < 0:
-            at = _locate(prob, a, b, lambda p, test=test: test(p.mu))
+            at, bracket = _locate(prob, a, b, lambda p, test=test: test(p.mu))
             if kind == "fold" and ta[-1] * tb[-1] > 0:
                 kind = "branch-point"
             if kind == "neimark-sacker":
@@ -457,7 +460,7 @@ def _events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray
                 pair = np.argmin(np.abs(at.mu[i] * at.mu[j] - 1))
                 if abs(at.mu[i[pair]].imag) < 1e-6:
                     continue  # a neutral saddle
-            out.append(Bifurcation(kind, at.p, prob.k, at.x, at.mu))
+            out.append(Bifurcation(kind, at.p, prob.k, at.x, at.mu, bracket))
     if a.gaps[2][0] != b.gaps[2][0]:
         side = a.gaps[2][0]
 
@@ -466,13 +469,14 @@ def _events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray
             gap = abs(p.gaps[1][0])
             return gap if p.gaps[2][0] == side else -gap
 
-        at = _locate(prob, a, b, signed_gap)
-        out.append(Bifurcation("grazing", at.p, prob.k, at.x, at.mu))
+        at, bracket = _locate(prob, a, b, signed_gap)
+        out.append(Bifurcation("grazing", at.p, prob.k, at.x, at.mu, bracket))
     return out
 
 
-def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float]) -> _Point:
-    """The point between a and b where test changes sign: Illinois on the chord's hyperplanes."""
+def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float]) -> tuple[_Point, float]:
+    """The point between a and b where test changes sign, by Illinois on the chord's hyperplanes,
+    and the width of the parameter bracket left (parameter units)."""
     chord = b.y - a.y
     normal = chord / np.linalg.norm(chord)
     lo, hi, f_lo, f_hi = 0.0, 1.0, test(a), test(b)
@@ -497,7 +501,7 @@ def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float
         else:
             hi, f_hi = theta, f
             f_lo *= 0.5
-    return prob.with_gaps(best)
+    return prob.with_gaps(best), float(abs(hi - lo) * abs(chord[-1]) * prob.ps)
 
 
 def _on_chord(prob: _Problem, guess: np.ndarray, normal: np.ndarray, chord: np.ndarray) -> tuple | None:
@@ -704,6 +708,7 @@ def save_continuation(result: Continuation, directory: Path | str) -> list[Path]
             bif_period=np.array([b.period for _, b in bifs], dtype=np.int64),
             bif_state=np.array([b.state for _, b in bifs]).reshape(len(bifs), d),
             bif_multipliers=np.array([b.multipliers for _, b in bifs]).reshape(len(bifs), d),
+            bif_bracket=np.array([b.bracket for _, b in bifs]),
             wall_time=np.array(result.wall_time),
         )
         with paths[1].open("w", newline="") as f:
@@ -723,11 +728,11 @@ def save_continuation(result: Continuation, directory: Path | str) -> list[Path]
                 )
         with paths[2].open("w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["kind", result.param, "period", "branch", shown, "abs_mu1"])
+            w.writerow(["kind", result.param, "period", "branch", shown, "abs_mu1", "bracket"])
             for i, b in bifs:
                 w.writerow(
                     [b.kind, f"{b.value:.9g}", b.period, i, f"{b.state[result.plotted]:.9g}"]
-                    + [f"{abs(b.multipliers[0]):.6g}"]
+                    + [f"{abs(b.multipliers[0]):.6g}", f"{b.bracket:.2g}"]
                 )
     except OSError as exc:
         raise VibroError(f"out: cannot write in {str(directory)!r}: {exc.strerror}") from None
