@@ -327,8 +327,8 @@ def follow(
             new_t = prob.tangent(result[0], result[0].y - point.y)
         new, iterations = result
         prob.with_gaps(new)
-        half = _half_step(new, prob) if halving else None
-        if halving and _halves_meet(half, _half_step(point, prob), np.linalg.norm(new.y - point.y)):
+        step_length = np.linalg.norm(new.y - point.y)
+        if halving and _halves_meet(_half_step(new, prob), _half_step(point, prob), step_length):
             # the halves swapped, or met: the orbit passed through period k / 2, or turned onto
             # that branch (a fixed point of P^k too), between the two points
             returns = _doubling_between(family, period // 2, point, new, t)
@@ -364,10 +364,9 @@ def _doubling_between(family: Family, k: int, a: _Point, b: _Point, t: np.ndarra
     direction of the tangent t, and its doubling located. The doubling lies on the branch
     between a and b, so about within the chord's length of a.p (1.5 chords are searched; the
     point returned to may lie that far outside the continuation's bounds)."""
-    prob = _Problem(family, 2 * k, a.p)
     middle = 0.5 * (a.x + a.gaps[3][0, k - 1])
     chord = float(np.linalg.norm(b.y - a.y))
-    width = 1.5 * chord * prob.ps  # the chord, and the arclength's excess over it
+    width = 1.5 * chord * family.scale  # the chord, and the arclength's excess over it
     bounds = (a.p - width, a.p + width)
     try:
         branch = follow(
