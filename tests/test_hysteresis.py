@@ -1,5 +1,6 @@
-"""Hysteresis sweeps: each omega starts from the one before, the up and down sweeps differ at
-omega = 4.46, and an interrupted pair resumes to the same files."""
+"""Hysteresis sweeps: each omega starts from the one before, the up sweep follows the period-1
+orbit through omega = 4.46 while the down sweep hands on a state on its chaotic saddle, and an
+interrupted pair resumes to the same files."""
 
 import dataclasses
 
@@ -43,15 +44,36 @@ def test_each_omega_starts_from_the_previous_final_state(pair):
     np.testing.assert_array_equal(results["down"].poincare[-1], plain.poincare[0])
 
 
-def test_up_and_down_end_differently_at_4_46(pair):
-    # from below, the period-1 orbit is followed through 4.46; from above, the run is still on
-    # the chaotic saddle when the budget ends (its lifetime is ~350 s, docs/basins.md): within
-    # the sweep's budget the two differ, as a run from rest does with a 1e-7 m change of x2(0)
+def test_at_4_46_up_follows_period_1_and_down_hands_on_a_chaotic_saddle(pair):
+    # from below, the period-1 orbit is followed through 4.46: a stable orbit, which a last-bit
+    # change cannot flip. From above, the state handed on is on a chaotic saddle (lifetime ~350 s,
+    # docs/basins.md), where whether one run is still chaotic when the budget ends flips with the
+    # last bit (it did with NumPy 2.4.6). So the down side asserts a share over 64 states 1e-7 m
+    # apart in x2 around the handed one: 38 of 64 still chaotic (NumPy 2.4.6), binomial sd 0.06.
     _, results = pair
-    labels = {d: classify(r) for d, r in results.items()}
-    assert labels["up"][3] == "period-1" and labels["down"][3] == "chaotic"
-    assert results["down"].lle[3] > 0.05 > -0.05 > results["up"].lle[3]
-    assert hysteresis.multistable_windows(results["up"], results["down"]) == [(4.46, 4.46, 1)]
+    up, down = results["up"], results["down"]
+    assert classify(up)[3] == "period-1" and up.lle[3] < -0.05
+    i = OMEGA.index(4.48)
+    handed = down.poincare[i, down.count[i] - 1]
+    n = 64
+    states = np.tile(handed, (n, 1))
+    states[:, 2] += 1e-7 * np.arange(n)
+    engine = ReferenceEngine(vibro_impact(), [4.46] * n)
+    runs = orbit_points(engine, states, transient=150.0, periods=100, lyapunov=True, q0=1)
+    chaotic = (runs.period == 0) & (runs.lle > 0.02)
+    assert 0.25 < chaotic.mean() < 0.9, chaotic.mean()
+    assert ((runs.period == 1) | chaotic).all()  # the rest have left the saddle for period 1
+
+
+def test_multistable_windows_are_where_the_two_ends_differ(pair):
+    # the up sweep against itself, and against a copy whose 4.46 ends on another period-1 point
+    _, results = pair
+    up = results["up"]
+    assert hysteresis.multistable_windows(up, up) == []
+    poincare = up.poincare.copy()
+    poincare[3] += 0.01  # m, m/s: far beyond the label tolerance
+    moved = dataclasses.replace(up, poincare=poincare)
+    assert hysteresis.multistable_windows(up, moved) == [(4.46, 4.46, 1)]
 
 
 def test_an_interrupted_pair_resumes_to_the_same_files(pair, tmp_path, monkeypatch):

@@ -19,14 +19,16 @@ def settle(system, omega, transient):
     return seg.last, q
 
 
-def deviations(system, omega, state, q0, periods):
+def deviations(system, omega, state, q0, periods, *, fast=None, plain=PLAIN):
     """Max |fast - plain| of the states and of the (renormalised) tangents, period by period.
 
     periods: (n,) forcing periods to run each simulation for, from its own q0.
+    fast, plain: the two engines' options (None: the fast path's defaults).
     """
     omega = np.asarray(omega, dtype=float)
     n = len(omega)
-    fast, plain = ReferenceEngine(system, omega), ReferenceEngine(system, omega, **PLAIN)
+    fast = ReferenceEngine(system, omega, **(fast or {}))
+    plain = ReferenceEngine(system, omega, **plain)
     runs = [[np.array(state, dtype=float), np.tile(np.ones(4) / 2, (n, 1))] for _ in range(2)]
     q = np.array(q0)
     state_dev = tangent_dev = 0.0
@@ -44,16 +46,30 @@ def deviations(system, omega, state, q0, periods):
     return state_dev, tangent_dev, runs[0][0]
 
 
-def test_impacting_orbits_periodic_chaotic_and_grazing():
+def test_impacting_periodic_and_grazing_orbits():
     # 1.3 comes within 8e-5 m of the wall without touching; 3.64 and 6.0 impact every period;
-    # 4.0 is period 1 with a 5e-5 m deep impact; 4.64 is chaotic and amplifies rounding
-    # (the plain search at resolution 0.1 and 0.02 differ by 3e-10 there after 8 periods)
-    omega = [1.3, 3.64, 6.0, 4.0, 4.64]
+    # 4.0 is period 1 with a 5e-5 m deep impact (measured with NumPy 2.4.6: 1.8e-11 and 8.8e-10)
+    omega = [1.3, 3.64, 6.0, 4.0]
     state, q = settle(vibro_impact(), omega, 100.0)
-    state_dev, tangent_dev, _ = deviations(vibro_impact(), omega, state, q, [1, 3, 6, 3, 6])
+    state_dev, tangent_dev, _ = deviations(vibro_impact(), omega, state, q, [1, 3, 6, 3])
     assert state_dev < 1e-10  # m, m/s
     # unit tangents: the plain search itself at resolution 0.1 and 0.02 differs by 1.3e-9 here
     assert tangent_dev < 1e-8
+
+
+def test_a_chaotic_orbit_within_the_plain_search_own_spread():
+    # 4.64 is chaotic and amplifies rounding: any two correct event searches part by the rounding
+    # times e^(LLE t). So the fast path is held to the plain search's own spread between two
+    # resolutions, measured here (with NumPy 2.4.6: fast 2.5e-10 and 3.1e-8, plain 0.1 vs 0.02
+    # 4.1e-10 and 5.0e-8 after 6 periods), not to a fixed number that a last-bit change moves.
+    omega = [4.64]
+    state, q = settle(vibro_impact(), omega, 100.0)
+    state_dev, tangent_dev, _ = deviations(vibro_impact(), omega, state, q, [6])
+    coarse = dict(PLAIN, resolution=0.1)
+    spread, tangent_spread, _ = deviations(vibro_impact(), omega, state, q, [6], fast=coarse)
+    assert 0 < spread < 1e-8 and 0 < tangent_spread < 1e-6  # it is rounding, amplified
+    assert state_dev < 10 * spread
+    assert tangent_dev < 10 * tangent_spread
 
 
 def test_from_rest_through_the_transient():

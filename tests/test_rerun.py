@@ -181,11 +181,11 @@ def _vulkan_driver() -> bool:
 @pytest.mark.skipif(not _vulkan_driver(), reason="no Vulkan driver: apt-get install mesa-vulkan-drivers")
 def test_headless_viewer_screenshot(replay, tmp_path):
     from PIL import Image
-    from rerun.experimental import ViewerClient
+    from rerun import Viewer
 
     rrd, runs, _ = replay
     shot = tmp_path / "replay.png"
-    with ViewerClient.spawn(
+    with Viewer.spawn(
         headless=True,
         port=_free_port(),
         hide_welcome_screen=True,

@@ -258,7 +258,7 @@ def test_a_stopped_sweep_exits_at_once_keeps_what_finished_and_resumes(tmp_path,
     # a real `vibro sweep` on 2 worker processes, stopped by Ctrl-C or a kill after its first
     # checkpoint: it terminates the chunks in flight, saves, and --resume finishes the grid
     out = tmp_path / "s.npz"
-    argv = [sys.executable, "-m", "vibro", "sweep", "--engine", "reference", "--omega", "0.5:7:0.1"]
+    argv = [sys.executable, "-m", "vibro", "sweep", "--engine", "reference", "--omega", "0.5:7:0.025"]
     argv += ["--lyapunov", "--transient", "60", "--periods", "40", "--chunk", "2", "--threads", "2"]
     argv += ["--out", str(out), "--quiet"]
     proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)

@@ -226,10 +226,8 @@ def send_blueprint(
         )
         shares.append(3)
     panels = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]
-    if runs:  # replay from the start, looping
-        panels.append(
-            rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="playing", loop_mode="all")
-        )
+    if runs:  # on the replay's timeline, looping when played
+        panels.append(rrb.TimePanel(state="collapsed", timeline=TIMELINE, loop_mode="all"))
     layout = rrb.Blueprint(rrb.Vertical(*rows, row_shares=shares), *panels)
     rec.send_blueprint(layout, make_active=True, make_default=True)
 
