@@ -163,7 +163,7 @@ def test_vibro_compare_writes_the_csv(tmp_path, capsys):
         (["--omega", "abc"], "omega: expected"),
         (["--omega", "0"], "omega: every value must be > 0"),
         (["--omega", "1.3", "--variants", "nope"], "variants: unknown 'nope'"),
-        (["--omega", "1.3", "--out", "/nonexistent/dir/x"], "out: cannot write into"),
+        (["--omega", "1.3", "--out", "/nonexistent/dir/x"], "out: cannot write"),
         (["--omega", "1.3", "--periods", "x"], "expected an integer"),
     ],
 )

@@ -37,6 +37,7 @@ def synthetic(period, lle, status=None, *, values=()) -> SweepResult:
     config = SweepConfig(
         run=RunConfig(engine="reference"),
         omega=tuple(1.0 + np.arange(g[-1])),
+        lyapunov=True,
         param="B" if values else None,
         values=tuple(values),
     )
@@ -194,8 +195,8 @@ def test_map_command_writes_the_figure_and_the_rrd(sweep, tmp_path, capsys):
     [
         ("1-D", "map: {path} is a 1-D sweep; run vibro sweep with --param NAME=START:STOP:STEP"),
         ("missing", "map: no sweep file '{path}'"),
-        ("corrupt", "sweep file '{path}': corrupt or not a vibro sweep"),
-        ("format", "out: '{out}' is not an image file name"),
+        ("corrupt", "sweep file '{path}': corrupt or not a vibro file"),
+        ("format", "out: '{out}' must end in .png, .pdf, .svg"),
     ],
     ids=["1-D", "missing", "corrupt", "format"],
 )

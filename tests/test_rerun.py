@@ -67,31 +67,32 @@ def test_entity_paths_and_blueprint(replay):
 @pytest.mark.parametrize("engine", ["mujoco", "reference"])
 def test_series_are_the_simulation_decimated_to_the_replay_rate(replay, engine):
     _, runs, chunks = replay
-    _, a = runs[engine]
-    idx = replay_indices(a["t"], a["force"])
+    a = runs[engine]
+    idx = replay_indices(a.t, a.force)
     t, x2 = scalars(chunks, f"/{engine}/series/x2")
     # every 10 ms, plus every sample within one sample of a contact
-    duration = a["t"][-1] - a["t"][0]
-    contact = int((a["force"] > 0).sum())
+    duration = a.t[-1] - a.t[0]
+    contact = int((a.force > 0).sum())
     assert contact > 0
     assert duration * REPLAY_RATE < len(t) <= duration * REPLAY_RATE + 3 * contact + 2
     assert len(t) == len(idx)
-    np.testing.assert_allclose(t, a["t"][idx], atol=1e-9)
-    np.testing.assert_array_equal(x2, a["trajectory"][idx, 2])
+    np.testing.assert_allclose(t, a.t[idx], atol=1e-9)
+    np.testing.assert_array_equal(x2, a.trajectory[idx, 2])
     for j, name in enumerate(("x1", "x1_dot", "x2", "x2_dot")):
-        np.testing.assert_array_equal(scalars(chunks, f"/{engine}/series/{name}")[1], a["trajectory"][idx, j])
+        np.testing.assert_array_equal(scalars(chunks, f"/{engine}/series/{name}")[1], a.trajectory[idx, j])
     _, force = scalars(chunks, f"/{engine}/series/force")
     # all contact samples are kept, so the replayed force has the full-resolution peak
-    assert force.max() == a["force"].max() > 1e3
+    assert force.max() == a.force.max() > 1e3
     assert (force > 0).sum() == contact
 
 
 @pytest.mark.parametrize("engine", ["mujoco", "reference"])
 def test_poses_follow_the_displacements(replay, engine):
     _, runs, chunks = replay
-    config, a = runs[engine]
-    idx = replay_indices(a["t"], a["force"])
-    x1, x2 = a["trajectory"][idx, 0], a["trajectory"][idx, 2]
+    a = runs[engine]
+    config = a.config
+    idx = replay_indices(a.t, a.force)
+    x1, x2 = a.trajectory[idx, 0], a.trajectory[idx, 2]
     # the drawing axis is x; each mass at its body's position in the model, plus its coordinate
     scene = scene_geometry(config.make_system())
     assert scene.coordinates == ("x1", "x2") and scene.axis.tolist() == [1.0, 0.0, 0.0]
@@ -115,26 +116,27 @@ def test_poses_follow_the_displacements(replay, engine):
 @pytest.mark.parametrize("engine", ["mujoco", "reference"])
 def test_impacts_and_section_points(replay, engine):
     _, runs, chunks = replay
-    config, a = runs[engine]
-    contact = a["force"] > 0
+    a = runs[engine]
+    config = a.config
+    contact = a.force > 0
     starts = np.flatnonzero(contact & ~np.r_[False, contact[:-1]])
     ends = np.flatnonzero(contact & ~np.r_[contact[1:], False])
-    peaks = [a["force"][s : e + 1].max() for s, e in zip(starts, ends, strict=True)]
+    peaks = [a.force[s : e + 1].max() for s, e in zip(starts, ends, strict=True)]
     assert len(peaks) >= PERIODS  # about one impact per period or more at omega = 4.64
     t, peak = scalars(chunks, f"/{engine}/impacts")
     np.testing.assert_array_equal(peak, peaks)
-    assert np.all((t >= a["t"][starts] - 1e-9) & (t <= a["t"][ends] + 1e-9))
+    assert np.all((t >= a.t[starts] - 1e-9) & (t <= a.t[ends] + 1e-9))
     # the 3D contact marker: on at each impact start, off again
     t_flash, flash = temporal(chunks, f"/{engine}/scene/contact", "Points3D:positions")
-    np.testing.assert_allclose(t_flash[::2], a["t"][starts], atol=1e-9)
+    np.testing.assert_allclose(t_flash[::2], a.t[starts], atol=1e-9)
     assert [len(row) for row in flash] == [1, 0] * len(starts)
     # section points: one per period at the section times, drawn with x2' upwards (the 2D view's y is down)
     t_sec, points = temporal(chunks, f"/{engine}/poincare/points", "Points2D:positions")
     assert len(t_sec) == PERIODS == config.periods
-    np.testing.assert_allclose(t_sec, a["section_t"], atol=1e-9)
+    np.testing.assert_allclose(t_sec, a.section_t, atol=1e-9)
     uv = np.array(points)[:, 0]
-    slope_u = np.polyfit(a["poincare"][:, 2], uv[:, 0], 1)[0]
-    slope_v = np.polyfit(a["poincare"][:, 3], uv[:, 1], 1)[0]
+    slope_u = np.polyfit(a.poincare[:, 2], uv[:, 0], 1)[0]
+    slope_v = np.polyfit(a.poincare[:, 3], uv[:, 1], 1)[0]
     assert slope_u > 0 and slope_v < 0
 
 
@@ -143,7 +145,7 @@ def test_both_runs_line_up_on_sim_time(replay):
     t_mj, _ = scalars(chunks, "/mujoco/series/x2")
     t_ref, _ = scalars(chunks, "/reference/series/x2")
     assert t_mj[0] == t_ref[0] and t_mj[-1] == t_ref[-1]
-    np.testing.assert_allclose(runs["mujoco"][1]["section_t"], runs["reference"][1]["section_t"], atol=1e-9)
+    np.testing.assert_allclose(runs["mujoco"].section_t, runs["reference"].section_t, atol=1e-9)
     # the 100 Hz grid is common to both
     grid = np.intersect1d(np.round(t_mj, 6), np.round(t_ref, 6))
     assert len(grid) >= (t_mj[-1] - t_mj[0]) * REPLAY_RATE
@@ -196,7 +198,7 @@ def test_headless_viewer_screenshot(replay, tmp_path):
         while (state := viewer.get_state()).loading and time.monotonic() < deadline:
             time.sleep(0.2)
         # at the last section point: all section points drawn, the cursor on the plots
-        t_end = float(runs["mujoco"][1]["section_t"][-1])
+        t_end = float(runs["mujoco"].section_t[-1])
         viewer.set_time("sim_time", duration=t_end, play_state="paused")
         # the plots animate to their new bounds: wait for two equal frames
         frames = [viewer.take_screenshot()]
@@ -239,20 +241,20 @@ def run_cli(capsys, *argv):
 SHORT = ["--omega", "4.64", "--transient", "1", "--periods", "1"]
 
 
-def test_unwritable_rrd_keeps_the_npz(capsys, tmp_path):
+def test_an_unwritable_rrd_is_refused_before_the_run(capsys, tmp_path):
+    # since 0.2.0 every output is checked before any work (a failure while writing, such as
+    # rerun missing, still names the saved npz: test_rerun_not_installed)
     out = tmp_path / "run.npz"
-    code, _, err = run_cli(
+    code, stdout, err = run_cli(
         capsys, "simulate", *SHORT, "--out", str(out), "--rrd", str(tmp_path / "missing" / "x.rrd")
     )
     assert code == 2 and err.count("\n") == 1 and err.startswith("vibro: error: rrd:")
-    assert "missing" in err and str(out) in err
-    config, arrays = load_run(out)
-    assert config.omega == 4.64 and len(arrays["poincare"]) == 1
+    assert "missing" in err and stdout == "" and not out.exists()
 
 
 def test_rrd_that_is_a_directory(capsys, tmp_path):
     code, _, err = run_cli(capsys, "replay", *SHORT, "--rrd", str(tmp_path))
-    assert code == 2 and err.count("\n") == 1 and "rrd" in err and "directory" in err.lower()
+    assert code == 2 and err.count("\n") == 1 and "rrd" in err and "folder" in err
 
 
 @pytest.mark.parametrize("engines", ["mujoco,bullet", "mujoco,mujoco", ""])
@@ -266,7 +268,7 @@ def test_rerun_not_installed(capsys, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "rerun", None)  # import rerun raises ImportError
     code, _, err = run_cli(capsys, "replay", *SHORT, "--rrd", str(tmp_path / "x.rrd"), "--out", str(tmp_path))
     assert code == 2 and err.count("\n") == 1 and "rerun-sdk" in err
-    assert load_run(tmp_path / "reference.npz")[0].engine == "reference"
+    assert load_run(tmp_path / "reference.npz").config.engine == "reference"
     assert not (tmp_path / "x.rrd").exists()
 
 

@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro import __version__
+from vibro._files import read_npz
+from vibro._version import __version__
 from vibro.attractors import Identification, continue_attractors, identify
 from vibro.engines.base import period
 from vibro.errors import VibroError
@@ -366,15 +367,14 @@ def save_basins(result: BasinResult, path: Path | str) -> None:
 def load_basins(path: Path | str) -> BasinResult:
     """Read a basins file: the runs with the configuration that made them."""
     names = ("poincare", "count", "lle", "status", "message", "period", "dt", "sim_time")
+    a = read_npz(path, "basins file", names)
     try:
-        with np.load(path, allow_pickle=False) as f:
-            a = {k: f[k] for k in names + ("meta",)}
-        meta = json.loads(str(a.pop("meta")))
+        meta = a.pop("meta")
         config = BasinConfig.from_dict(meta["config"])
         a["status"], a["message"] = a["status"].astype("<U8"), a["message"].astype(object)
         result = BasinResult(config=config, wall_time=float(meta["wall_time"]), **a)
         if result.status.shape != config.shape:
             raise ValueError("array shapes do not match the configuration")
         return result
-    except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as exc:
+    except (ValueError, KeyError, TypeError, OverflowError) as exc:
         raise VibroError(f"basins file {str(path)!r}: corrupt or not a vibro basins file ({exc})") from None

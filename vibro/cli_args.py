@@ -63,7 +63,8 @@ def system_params(
     args: argparse.Namespace, default: str = "vibro-impact"
 ) -> tuple[str, SystemDescription, Parameters]:
     """(--system, its description, its parameters with --param applied)."""
-    name = getattr(args, "system", None) or default
+    name = getattr(args, "system", None)
+    name = default if name is None else name  # "" is refused by load_system, not the default
     description = load_system(name)
     params = make_params(parse_overrides(args.param, description.parameters), description.parameters)
     return name, description, params

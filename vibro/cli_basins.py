@@ -105,6 +105,8 @@ def _components(text: str, field: str) -> list[tuple[str, str]]:
         if name in (n for n, _ in out):
             raise VibroError(f"{field}: {name} twice")
         out.append((name, value))
+    if not out and field != "state":
+        raise VibroError(f"{field}: empty; expected NAME=...,NAME=..., NAME one of {', '.join(STATE_NAMES)}")
     return out
 
 
@@ -155,6 +157,7 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
     sweep = SweepConfig(
         run=run,
         omega=tuple(omega.tolist()),
+        lyapunov=True,  # the chaotic sets are told apart by their LLE
         tol=EARLY_STOP_RTOL,
         extend=args.extend,
         chunk=args.chunk,

@@ -63,13 +63,6 @@ def run_compare(args: argparse.Namespace) -> int:
         raise VibroError(f"dt: must be a finite number > 0 s, got {args.dt}")
     available = compare.variants(dt=args.dt)
     chosen = compare.select(args.variants or [n for n in available if n != compare.REFERENCE], available)
-    out = args.out
-    if out is not None and (
-        out.exists() and not out.is_dir() or not out.expanduser().resolve().parent.is_dir()
-    ):
-        raise VibroError(f"out: cannot write into {str(args.out)!r}: not a directory, nor one to create")
-    if args.rrd is not None and not args.rrd.expanduser().resolve().parent.is_dir():
-        raise VibroError(f"rrd: cannot write {str(args.rrd)!r}: its directory does not exist")
     system, _, params = system_params(args, compare.SYSTEM)
     rows, runs = compare.compare(
         omegas,

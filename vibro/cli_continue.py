@@ -84,8 +84,6 @@ def run_continue(args: argparse.Namespace) -> int:
         raise VibroError(f"max-period: must be >= --period ({args.period}), got {args.max_period}")
     if not (math.isfinite(args.max_step) and args.max_step > 0):
         raise VibroError(f"max-step: must be > 0, got {args.max_step}")
-    if args.out.exists() and not args.out.is_dir() or not args.out.expanduser().resolve().parent.is_dir():
-        raise VibroError(f"out: cannot write in {str(args.out)!r}: not a directory, nor one to create")
     sweep = None
     if args.from_sweep is not None:
         if args.state is not None or args.param:

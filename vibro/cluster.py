@@ -7,7 +7,8 @@ that before any work is sent. A ``RunConfig.model_path`` must be readable on the
 (a point whose model a worker cannot read fails with that message, and is not lost: fix and
 ``--resume``).
 
-Each chunk is one task (``vibro.sweep.compute_chunk``, on one thread). A worker that dies
+Each chunk is one task (``vibro.sweep.compute_chunk``, on one thread); ``computed_on`` runs any
+task function, and imports nothing of the sweeps. A worker that dies
 takes its tasks with it; the scheduler runs them again elsewhere, and since a point's result
 depends on nothing but its configuration, the file comes out the same. If every worker is
 gone for ``WORKER_GRACE`` s the sweep stops with a one-line error, keeping what finished.
@@ -17,21 +18,25 @@ from __future__ import annotations
 
 import itertools
 import logging
+import re
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from typing import TypeVar
 
 import mujoco
 import numpy as np
 
-from vibro import __version__
+from vibro._version import __version__
 from vibro.errors import VibroError
-from vibro.sweep import Chunk, ChunkResult, SweepConfig, compute_chunk
 
 CONNECT_TIMEOUT = 10.0  # s to reach a scheduler and see its first worker
 WORKER_GRACE = 30.0  # s a sweep waits on a cluster with no workers before it stops
 POLL = 1.0  # s between checks of the cluster while waiting on chunks
 IN_FLIGHT_PER_WORKER = 4  # tasks queued per worker
+ADDRESS = re.compile(r"((tcp|tls)://)?(?P<host>\[[0-9a-fA-F:.]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]{1,5})")
+T = TypeVar("T")  # a task
+R = TypeVar("R")  # its result
 
 
 def versions() -> dict[str, str]:
@@ -47,6 +52,8 @@ def connect(
     of ``workers`` single-threaded worker processes; closed (and the cluster shut) on exit.
     timeout: s to reach the scheduler and see a worker (None: CONNECT_TIMEOUT)."""
     timeout = CONNECT_TIMEOUT if timeout is None else timeout
+    if scheduler is not None:
+        check_address(scheduler)
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -65,10 +72,11 @@ def connect(
         scheduler = cluster.scheduler_address
     try:
         client = Client(scheduler, timeout=f"{timeout}s")
-    except (OSError, TimeoutError) as exc:
+    except Exception as exc:  # distributed raises OSError, TimeoutError, ValueError, ... for an address
         if cluster is not None:
             cluster.close()
-        raise VibroError(f"scheduler: cannot reach {scheduler} within {timeout:g} s ({exc})") from None
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise VibroError(f"scheduler: cannot reach {scheduler} within {timeout:g} s ({reason})") from None
     try:
         check_workers(client, timeout=timeout)
         yield client
@@ -76,6 +84,13 @@ def connect(
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def check_address(address: str) -> None:
+    """Refuse, in one line, a scheduler address that is not [tcp:// or tls://]HOST:PORT."""
+    match = ADDRESS.fullmatch(address.strip())
+    if match is None or not 0 < int(match["port"]) < 65536:
+        raise VibroError(f"scheduler: expected tcp://HOST:PORT (or tls://, or HOST:PORT), got {address!r}")
 
 
 def check_workers(client, *, timeout: float = CONNECT_TIMEOUT) -> None:
@@ -92,20 +107,28 @@ def check_workers(client, *, timeout: float = CONNECT_TIMEOUT) -> None:
             raise VibroError(f"scheduler: worker {address} runs {diff}; install the same versions there")
 
 
-def computed_on(client, config: SweepConfig, chunks: list[Chunk], *, grace: float | None = None):
-    """Yield the chunks' results as the cluster finishes them, in any order; grace: s without
-    workers before it gives up (None: WORKER_GRACE)."""
+def computed_on(
+    client,
+    compute: Callable[[T], R],
+    tasks: Iterable[T],
+    *,
+    key: Callable[[T], str],
+    grace: float | None = None,
+) -> Iterator[R]:
+    """Yield ``compute(task)`` of every task as the cluster finishes them, in any order.
+
+    compute: a picklable function of one task, run on one thread of a worker; key: each task's
+    unique name on the scheduler; grace: s without workers before it gives up (None: WORKER_GRACE).
+    """
     from distributed import wait
 
     grace = WORKER_GRACE if grace is None else grace
-    fingerprint = config.fingerprint()
-    queue = iter(chunks)
+    queue = iter(tasks)
     pending: set = set()
 
     def submit(count: int) -> None:
-        for chunk in itertools.islice(queue, count):
-            key = f"vibro-{fingerprint}-{chunk.row}-{chunk.cols[0]}-{chunk.cols.size}"
-            pending.add(client.submit(compute_chunk, config, chunk, nthread=1, key=key, pure=False))
+        for task in itertools.islice(queue, count):
+            pending.add(client.submit(compute, task, key=key(task), pure=False))
 
     alone_since = None
     try:
@@ -139,7 +162,7 @@ def _in_flight(client) -> int:
     return IN_FLIGHT_PER_WORKER * max(len(workers), 1)
 
 
-def _result(future) -> ChunkResult:
+def _result(future):
     from distributed import KilledWorker
 
     try:

@@ -54,9 +54,11 @@ def load_config(path: Path | str) -> dict[str, Any]:
     """Read and type-check a sweep TOML file; returns its keys (``params`` a dict)."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise VibroError(f"config: cannot read {str(path)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise VibroError(f"config {path.name}: not UTF-8 text (byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise VibroError(f"config {path.name}: malformed TOML: {exc}") from None
     for key, value in data.items():

@@ -76,13 +76,28 @@ class ReferenceEngine:
         self.dim = d = system.dim  # state dimension 2N; z has d + 3 components
         self.generator = np.stack([system.generators(w) for w in self.omega])  # (n, R, d + 3, d + 3)
         self.eigval, self.eigvec = np.linalg.eig(self.generator)
-        cond = np.linalg.cond(self.eigvec)
+        with np.errstate(all="ignore"):
+            cond = np.linalg.cond(self.eigvec)
         if not np.all(cond < 1e10):
-            i = int(np.unravel_index(np.argmax(cond), cond.shape)[0])
-            raise VibroError(
-                f"omega={self.omega[i]:g}: the forcing is resonant with an undamped mode; "
-                "the exact solution is not diagonalisable (add damping or change omega)"
+            i, r = (
+                int(v)
+                for v in np.unravel_index(np.nanargmax(np.where(np.isfinite(cond), cond, np.inf)), cond.shape)
             )
+            modes = np.linalg.eigvals(self.generator[i, r, :d, :d])
+            rates = np.abs(modes)
+            # resonance: a free mode at the forcing's own eigenvalue i omega
+            resonant = (
+                np.isfinite(modes).all()
+                and np.abs(np.abs(modes.imag) - self.omega[i]).min() < (1e-6 * self.omega[i])
+                and np.abs(modes.real).min() < 1e-6 * self.omega[i]
+            )
+            why = (
+                "the forcing is resonant with an undamped mode (add damping or change omega)"
+                if resonant
+                else "the system's values span too many orders of magnitude (rates "
+                f"{np.nanmin(rates):.2g} to {np.nanmax(rates):.2g} 1/s, forcing and all); rescale its units"
+            )
+            raise VibroError(f"omega={self.omega[i]:g}: the exact solution is ill-conditioned: {why}")
         self.eigvec_inv = np.linalg.inv(self.eigvec)
         self.step = resolution / np.abs(self.eigval).max(axis=-1)  # (n, R) s
         self.normals = np.array([sf.normal for sf in system.surfaces], dtype=float).reshape(-1, d)  # (J, d)

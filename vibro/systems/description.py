@@ -305,7 +305,7 @@ def load_system_file(path: Path | str) -> SystemDescription:
 @lru_cache(maxsize=32)
 def _load(path: str, mtime_ns: int, size: int) -> SystemDescription:
     try:
-        data = tomllib.loads(Path(path).read_text())
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except OSError as exc:
         raise VibroError(f"system: cannot read {path!r}: {exc.strerror}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -393,9 +393,17 @@ def _between(element: Element, nodes, coordinates, base, where: str) -> None:
 
 
 def _finite(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise VibroError(f"{name}: expected a finite number, got {value!r}")
-    return float(value)
+    try:
+        number = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
+    except OverflowError:  # an integer past the float range
+        number = math.inf
+    if not math.isfinite(number):
+        shown = f"{value!r}" if len(repr(value)) <= 40 else f"a number of {len(repr(value))} digits"
+        raise VibroError(f"{name}: expected a finite number, got {shown}")
+    return number
+
+
+MAX_EXPRESSION = 1000  # characters of an expression of the parameters
 
 
 _OPERATORS = {
@@ -411,14 +419,16 @@ def _evaluate(raw: Value, names: Mapping[str, float], where: str) -> float:
     """A number, or an arithmetic expression (+ - * / **, parentheses) of parameter names."""
     if not isinstance(raw, str):
         return _finite(where, raw)
+    if len(raw) > MAX_EXPRESSION:
+        raise VibroError(f"{where}: an expression of at most {MAX_EXPRESSION} characters, got {len(raw)}")
     try:
         tree = ast.parse(raw, mode="eval").body
-    except SyntaxError:
-        raise VibroError(f"{where}: not an expression of the parameters: {raw!r}") from None
+    except (SyntaxError, RecursionError, MemoryError, ValueError):
+        raise VibroError(f"{where}: not an expression of the parameters: {raw[:40]!r}") from None
 
     def value(node: ast.AST) -> float:
-        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
-            return float(node.value)
+        if isinstance(node, ast.Constant) and type(node.value) in (int, float):  # not True / False
+            return _finite(where, node.value)
         if isinstance(node, ast.Name):
             if node.id not in names:
                 accepted = ", ".join(names) or "none"
@@ -433,7 +443,10 @@ def _evaluate(raw: Value, names: Mapping[str, float], where: str) -> float:
                 raise VibroError(f"{where}: {raw!r} has no finite value") from None
         raise VibroError(f"{where}: not an expression of the parameters: {raw!r}")
 
-    out = value(tree)
+    try:
+        out = value(tree)
+    except RecursionError:
+        raise VibroError(f"{where}: {raw[:40]!r}... is nested too deeply to evaluate") from None
     if not (isinstance(out, float) and math.isfinite(out)):
         raise VibroError(f"{where}: {raw!r} has no finite value")
     return out

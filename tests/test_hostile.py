@@ -1,0 +1,228 @@
+"""Hostile input: every bad input is one line naming its field, before any work; no traceback, no
+hang, no lost result, no orphan process, no file in the user's folder."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vibro.cli import main
+from vibro.errors import VibroError
+from vibro.systems.description import _evaluate
+
+SHORT = ["--engine", "reference", "--transient", "1", "--periods", "2"]
+
+
+def one_line_error(capsys, argv, field):
+    """Run the CLI; it must exit 2 with one line on stderr naming ``field``, and print nothing else."""
+    code = main(argv)
+    out, err = capsys.readouterr()
+    assert code == 2, (argv, code, err)
+    assert err.count("\n") == 1 and err.startswith("vibro: error:"), err
+    assert field in err, (field, err)
+    return err
+
+
+# -- 1. expressions and numbers past their limits --------------------------------------------
+@pytest.mark.parametrize(
+    "raw, words",
+    [
+        ("+".join(["m1"] * 1000), "at most 1000 characters"),  # was a RecursionError
+        ("(" * 300 + "m1" + ")" * 300, "not an expression"),  # nested past the parser
+        ("1" + "0" * 400, "401 digits"),  # was an OverflowError
+        (10**400, "401 digits"),  # as TOML or JSON reads it
+        ("True", "not an expression"),  # was accepted as 1.0
+        ("m1 ** m1 ** m1 ** m1 ** m1", "no finite value"),
+    ],
+)
+def test_expressions_past_their_limits(raw, words):
+    with pytest.raises(VibroError, match=words) as info:
+        _evaluate(raw, {"m1": 3.0}, "mass")
+    assert "\n" not in str(info.value)
+
+
+def test_a_huge_integer_in_a_system_file(tmp_path, capsys):
+    text = Path("vibro/systems/vibro_impact.toml").read_text().replace("m1 = 100.0", "m1 = 1" + "0" * 400)
+    path = tmp_path / "big.toml"
+    path.write_text(text)
+    one_line_error(capsys, ["simulate", "--omega", "1.3", "--system", str(path), *SHORT], "digits")
+
+
+# -- 2. files that are not what they claim --------------------------------------------------
+@pytest.fixture(scope="module")
+def bad_files(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("bad")
+    good = tmp / "good.npz"
+    assert main(["sweep", "--omega", "3.6:3.7:0.05", *SHORT, "--out", str(good), "--quiet"]) == 0
+    data = good.read_bytes()
+    files = {
+        "truncated": data[: len(data) // 2],
+        "bad-crc": data[:200] + bytes([data[200] ^ 0xFF]) + data[201:],
+        "text": b"omega, x2\n1.0, 0.02\n",
+        "empty": b"",
+    }
+    paths = {}
+    for name, content in files.items():
+        paths[name] = tmp / f"{name}.npz"
+        paths[name].write_bytes(content)
+    np.savez(tmp / "other.npz", a=np.zeros(3))
+    paths["not-vibro"] = tmp / "other.npz"
+    return paths
+
+
+@pytest.mark.parametrize("kind", ["truncated", "bad-crc", "text", "empty", "not-vibro"])
+@pytest.mark.parametrize("command", ["resume", "map", "from-sweep", "basins-resume", "load"])
+def test_a_bad_file_is_one_line(bad_files, kind, command, capsys, tmp_path):
+    path = bad_files[kind]
+    if command == "load":
+        import vibro
+
+        with pytest.raises(VibroError) as info:
+            vibro.load(path)
+        assert "\n" not in str(info.value)
+        return
+    copy = tmp_path / "x.npz"
+    copy.write_bytes(path.read_bytes())
+    argv = {
+        "resume": ["sweep", "--omega", "3.6:3.7:0.05", *SHORT, "--out", str(copy), "--resume"],
+        "map": ["map", str(copy), "--out", str(tmp_path / "m.png")],
+        "from-sweep": ["continue", "--omega-range", "3.6:3.7", "--from-sweep", str(copy),
+                       "--out", str(tmp_path)],
+        "basins-resume": ["basins", "--omega", "6", "--grid", "x2=-0.05:0.03:0.04,v2=-0.5:0.5:0.5",
+                          "--engine", "reference", "--out", str(copy), "--resume"],
+    }[command]  # fmt: skip
+    one_line_error(capsys, argv, "")
+
+
+def test_a_config_that_is_not_utf8(tmp_path, capsys):
+    path = tmp_path / "c.toml"
+    path.write_bytes(b"omega = '1:2:0.5'\n# \xff\xfe\n")
+    one_line_error(capsys, ["sweep", "--config", str(path)], "config")
+
+
+# -- 3. outputs checked before the work -------------------------------------------------------
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["sweep", "--omega", "1:2:0.5", *SHORT, "--figure", "f.txt"], "figure"),
+        (["sweep", "--omega", "1:2:0.5", *SHORT, "--classify", "/proc/x.csv"], "classify"),
+        (["sweep", "--omega", "1:2:0.5", *SHORT, "--out", ""], "out"),
+        (["simulate", "--omega", "1.3", *SHORT, "--out", "/proc/run.npz"], "out"),
+        (["continue", "--omega-range", "1:2", "--omega", "1.3", "--out", "/proc/x"], "out"),
+        (["model", "--out", "/proc/x"], "out"),
+        (["replay", "--omega", "1.3", "--rrd", "x.txt"], "rrd"),
+        (
+            ["basins", "--omega", "6", "--grid", "x2=-0.05:0.03:0.04,v2=-0.5:0.5:0.5", "--figure", "b.csv"],
+            "figure",
+        ),
+    ],
+)
+def test_an_output_that_cannot_be_written_is_refused_before_any_work(
+    argv, field, capsys, tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    start = time.perf_counter()
+    one_line_error(capsys, argv, field)
+    assert time.perf_counter() - start < 2.0  # refused, not computed
+    assert not any(tmp_path.iterdir())  # and nothing written
+
+
+def test_a_sweep_out_that_is_a_folder_strands_nothing(tmp_path, capsys):
+    folder = tmp_path / "existing"
+    folder.mkdir()
+    one_line_error(capsys, ["sweep", "--omega", "1:2:0.5", *SHORT, "--out", str(folder)], "folder")
+    assert list(tmp_path.iterdir()) == [folder] and not any(folder.iterdir())
+
+
+# -- 4. sizes without bounds ---------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["sweep", "--omega", "1:2:1e-15", *SHORT], "omega"),
+        (["simulate", "--omega", "1.3", "--engine", "reference", "--periods", "99999999999"], "periods"),
+        (["sweep", "--omega", "1:2:0.001", "--engine", "reference", "--periods", "9999999"], "periods"),
+        (["basins", "--omega", "6", "--grid", "x2=-0.05:0.03:1e-15,v2=-0.5:0.5:0.5"], "grid x2"),
+        (["simulate", "--omega", "1.3", "--param", "stiffness_factor=1e30"], "dt"),
+    ],
+)
+def test_sizes_past_their_bounds(argv, field, capsys):
+    start = time.perf_counter()
+    one_line_error(capsys, argv, field)
+    assert time.perf_counter() - start < 5.0
+
+
+# -- 5. cluster addresses ------------------------------------------------------------------------
+@pytest.mark.parametrize("address", ["http://x", "tcp://", "tcp://host:notaport", "", "tcp://h:99999"])
+def test_a_bad_scheduler_address(address, capsys, tmp_path):
+    argv = ["sweep", "--omega", "1:2:0.5", *SHORT, "--scheduler", address, "--out", str(tmp_path / "s.npz")]
+    one_line_error(capsys, argv, "scheduler")
+
+
+# -- 6. messages swallowed or wrong ---------------------------------------------------------
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["sweep", "--omega", "1:0:0.1", *SHORT], "inverted"),
+        (["sweep", "--omega", "1:2:0", *SHORT], "step must be > 0"),
+        (["basins", "--omega", "6", "--samples", "4", "--box", ""], "box: empty"),
+        (["simulate", "--omega", "1.3", *SHORT, "--param", "a2=1e300"], "orders of magnitude"),
+    ],
+)
+def test_the_specific_message_stands(argv, words, capsys):
+    one_line_error(capsys, argv, words)
+
+
+# -- 7. silently accepted ---------------------------------------------------------------------
+def test_an_empty_system_is_not_the_default(capsys):
+    one_line_error(capsys, ["simulate", "--omega", "1.3", "--system", "", *SHORT], "system")
+
+
+def test_follow_refuses_a_cluster(capsys, tmp_path):
+    argv = ["sweep", "--omega", "1:2:0.5", *SHORT, "--follow", "up", "--workers", "1"]
+    one_line_error(capsys, [*argv, "--out", str(tmp_path / "s.npz")], "follow")
+
+
+def test_a_step_far_above_the_system_is_refused_or_warned(capsys):
+    one_line_error(capsys, ["simulate", "--omega", "1.3", "--dt", "0.002"], "dt")
+    code = main(
+        ["simulate", "--omega", "1.3", "--transient", "1", "--periods", "1", "--dt", "5e-4", "--json"]
+    )
+    err = capsys.readouterr().err
+    assert code == 0 and err.count("\n") == 1 and err.startswith("vibro: warning: dt = 0.0005 s is 20x")
+
+
+def test_mujoco_writes_no_log_into_the_working_folder(tmp_path):
+    # a run that diverges makes MuJoCo warn; its log goes to vibro's own file
+    log = tmp_path / "cache" / "mujoco.log"
+    env = {**os.environ, "VIBRO_MUJOCO_LOG": str(log)}
+    work = tmp_path / "work"
+    work.mkdir()
+    argv = [sys.executable, "-m", "vibro", "simulate", "--omega", "1.3", "--transient", "1", "--periods", "1"]
+    argv += ["--initial-state", "0,0,0,1e6", "--coarse-dt", "none"]
+    run = subprocess.run(argv, cwd=work, env=env, capture_output=True, text=True)
+    assert "diverged" in run.stdout, run.stdout + run.stderr
+    assert not any(work.iterdir()) and "unstable" in log.read_text()
+    assert "WARNING" not in run.stderr
+
+
+# -- 8. no orphans -------------------------------------------------------------------------------
+def test_workers_die_with_a_killed_coordinator(tmp_path):
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "s.npz"
+    argv = [sys.executable, "-m", "vibro", "sweep", "--engine", "reference", "--omega", "0.5:7:0.01"]
+    argv += ["--lyapunov", "--chunk", "2", "--threads", "2", "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(argv, stderr=subprocess.DEVNULL)
+    coordinator = psutil.Process(proc.pid)
+    deadline = time.monotonic() + 60
+    while len(workers := coordinator.children(recursive=True)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert len(workers) >= 2, "the sweep never started its workers"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    gone, alive = psutil.wait_procs(workers, timeout=5)
+    assert not alive, [p.pid for p in alive]
