@@ -89,7 +89,9 @@ def main() -> None:
         periods=args.periods,
     )
     config = BasinConfig(
-        sweep=SweepConfig(run=run, omega=(args.omega,), tol=EARLY_STOP_RTOL, chunk=500, nthread=args.threads),
+        sweep=SweepConfig(
+            run=run, omega=(args.omega,), lyapunov=True, tol=EARLY_STOP_RTOL, chunk=500, nthread=args.threads
+        ),
         axes=(("x2", tuple(axis[0].tolist())), ("v2", tuple(axis[1].tolist()))),
     )
     start = time.perf_counter()

@@ -209,11 +209,14 @@ def sweep_configs() -> dict[str, SweepConfig]:
             engine=engine,
             params=seed_params(factor),
             model=ModelOptions(timestep=dt),
+            coarse_dt=None,
             obstacle_force=force,
             transient=SWEEP_TRANSIENT,
             periods=SWEEP_PERIODS,
         )
-        return SweepConfig(run=run, omega=SWEEP_OMEGA, min_points=SWEEP_MIN_POINTS, min_time=0.0)
+        return SweepConfig(
+            run=run, omega=SWEEP_OMEGA, lyapunov=True, min_points=SWEEP_MIN_POINTS, min_time=0.0
+        )
 
     out = {
         "reference": config(),

@@ -20,7 +20,7 @@ def orbit_sweep(engine: str, splits: list[float], period: int) -> SweepResult:
         points[i, :, 2] = 0.01 * (j % half) + split * ((j // half) % 2)
     run = RunConfig(engine=engine, model=ModelOptions(timestep=2.5e-5), periods=count)
     return SweepResult(
-        config=SweepConfig(run=run, omega=tuple(1.0 + np.arange(n))),
+        config=SweepConfig(run=run, omega=tuple(1.0 + np.arange(n)), lyapunov=True),
         poincare=points,
         count=np.full(n, count),
         lle=np.full(n, -0.1),

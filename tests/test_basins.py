@@ -156,7 +156,7 @@ PERIOD1_446 = (0.01594, -0.01722)  # x2, x2' of the period-1 orbit at omega = 4.
 
 def _config(omega=(4.46,), *, axes=(), box=(), samples=0, transient=60.0, periods=30):
     run = RunConfig(engine="reference", transient=transient, periods=periods)
-    sweep = SweepConfig(run=run, omega=omega, chunk=16, nthread=1)
+    sweep = SweepConfig(run=run, omega=omega, lyapunov=True, chunk=16, nthread=1)
     return BasinConfig(sweep=sweep, axes=axes, box=box, samples=samples)
 
 

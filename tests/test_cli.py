@@ -92,12 +92,13 @@ def test_json_and_npz_contract(capsys, tmp_path):
     assert len(summary["poincare"]) == 5 and len(summary["poincare"][0]) == 4
     assert isinstance(summary["lle"], float) and summary["lle"] < 0
     assert summary["status"] == "ok"
-    config, arrays = load_run(out)
-    np.testing.assert_array_equal(arrays["poincare"], np.array(summary["poincare"]))
-    assert arrays["trajectory"].shape[1] == 4
+    result = load_run(out)
+    config = result.config
+    np.testing.assert_array_equal(result.poincare, np.array(summary["poincare"]))
+    assert result.trajectory.shape[1] == 4
     # the file reproduces the run
     again = simulate(config)
-    np.testing.assert_array_equal(again.poincare, arrays["poincare"])
+    np.testing.assert_array_equal(again.poincare, result.poincare)
     assert again.lle == summary["lle"]
 
 
@@ -107,14 +108,14 @@ def test_diverged_run_is_reported(capsys):
         "simulate",
         "--omega",
         "6",
-        "--dt",
-        "0.05",
+        "--coarse-dt",
+        "none",
         "--transient",
         "10",
         "--periods",
         "2",
         "--initial-state",
-        "0,0,0,5",
+        "0,0,0,1e6",
         "--json",
     )
     summary = json.loads(stdout)

@@ -9,6 +9,7 @@ from vibro.models import ModelOptions
 from vibro.poincare import detect_period, stroboscopic
 
 NO_IMPACT = dict(B=1.0)  # the wall is far beyond the ~0.03 m amplitude
+DT_1E4 = ModelOptions(timestep=1e-4)  # the step these accuracy bounds were measured at
 
 
 @pytest.mark.parametrize("omega", [0.7, 3.0, 6.0])
@@ -25,7 +26,9 @@ def test_mujoco_matches_analytic_steady_state():
     # semi-implicit Euler is first order: the error is O(w_n dt) ~ 1e-3 of each
     # component's amplitude at dt = 1e-4 (measured 1.5e-4 for x2')
     p = vibro_impact_params(**NO_IMPACT)
-    sec = stroboscopic(MujocoEngine(vibro_impact(p), [3.0]), np.zeros(4), transient=150, periods=2)
+    sec = stroboscopic(
+        MujocoEngine(vibro_impact(p), [3.0], options=DT_1E4), np.zeros(4), transient=150, periods=2
+    )
     expected = steady_state(p, 3.0, sec.t[0])
     amplitude = np.abs(steady_state(p, 3.0, np.linspace(0, 2 * np.pi / 3.0, 400))).max(axis=0)
     assert np.all(np.abs(sec.points[0] - expected) < 1e-3 * amplitude)
@@ -96,7 +99,7 @@ def period_one():
     sections = {}
     for name, engine in [
         ("reference", ReferenceEngine(vibro_impact(p), [1.3])),
-        ("mujoco", MujocoEngine(vibro_impact(p), [1.3])),
+        ("mujoco", MujocoEngine(vibro_impact(p), [1.3], options=DT_1E4)),
     ]:
         sections[name] = stroboscopic(engine, np.zeros(4), transient=150, periods=10)
     return sections

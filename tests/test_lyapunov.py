@@ -6,6 +6,7 @@ from conftest import free_generator, vibro_impact, vibro_impact_params
 
 from vibro import lyapunov
 from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.models import ModelOptions
 from vibro.poincare import stroboscopic
 from vibro.systems import Parameters
 
@@ -68,7 +69,7 @@ def test_saltation_matters_for_the_literal_force():
 
 def test_mujoco_lle_positive_at_a_chaotic_frequency():
     p = vibro_impact_params()
-    engine = MujocoEngine(vibro_impact(p), [4.64])
+    engine = MujocoEngine(vibro_impact(p), [4.64], options=ModelOptions(timestep=1e-4))
     sec = stroboscopic(engine, np.zeros(4), transient=150, periods=1)
     result = lyapunov.benettin(engine, sec.points[:, -1], sec.q0 + 4, 100)
     assert result.lle[0] > 0.05

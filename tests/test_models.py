@@ -73,7 +73,7 @@ def test_shipped_stops_engage_in_the_one_second_run():
 @pytest.mark.parametrize("obstacle", OBSTACLES)
 @pytest.mark.parametrize("integrator", ["Euler", "implicitfast", "RK4"])
 def test_variants_step_without_warnings(obstacle, integrator):
-    model = vibro_impact().build_model(ModelOptions(obstacle=obstacle, integrator=integrator))
+    model = vibro_impact().build_model(ModelOptions(obstacle=obstacle, timestep=1e-4, integrator=integrator))
     data = step_one_second(model)
     assert not data.warning.number.any()
 
@@ -102,7 +102,7 @@ def test_overrides_reach_the_compiled_model(paper):
 def test_limit_and_spring_match_contact_force(paper):
     forces = {}
     for obstacle in ("contact", "limit", "spring"):
-        m = vibro_impact(paper).build_model(ModelOptions(obstacle=obstacle))
+        m = vibro_impact(paper).build_model(ModelOptions(obstacle=obstacle, timestep=1e-4))
         d = mujoco.MjData(m)
         d.qpos[1], d.qvel[1] = paper["B"] + 1e-3, 0.3
         mujoco.mj_forward(m, d)

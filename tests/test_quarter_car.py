@@ -276,10 +276,11 @@ def test_json_and_npz_contract(capsys, tmp_path):
     assert summary["speed"] == pytest.approx(20.0) and summary["omega"] == pytest.approx(8 * np.pi)
     assert len(summary["poincare"]) == 3 and len(summary["poincare"][0]) == 4
     assert summary["lle"] < 0
-    config, arrays = load_run(out)
+    result = load_run(out)
+    config = result.config
     assert config.params == quarter_car_params(a=0.02)
     again = simulate(config)
-    np.testing.assert_array_equal(again.poincare, arrays["poincare"])
+    np.testing.assert_array_equal(again.poincare, result.poincare)
 
 
 # -- figures -------------------------------------------------------------------------------

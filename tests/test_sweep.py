@@ -2,6 +2,7 @@
 checkpoints and resume, determinism, and the CLI's bad input."""
 
 import dataclasses
+import importlib
 import json
 import signal
 import subprocess
@@ -11,12 +12,13 @@ import time
 import numpy as np
 import pytest
 
-from vibro import sweep as sweep_module
 from vibro.analysis import category, classify
 from vibro.cli import main
 from vibro.errors import VibroError
 from vibro.simulate import RunConfig
 from vibro.sweep import SweepConfig, load_sweep, parse_range, run_sweep
+
+sweep_module = importlib.import_module("vibro.sweep")  # the module: ``vibro.sweep`` is the function
 
 # periodic (1.3, 2.0, 3.64, 6.0) and chaotic (4.64) frequencies of the accurate solution
 OMEGA = (1.3, 2.0, 3.64, 4.64, 6.0)
@@ -29,7 +31,7 @@ def config(engine="reference", omega=OMEGA, **kw):
         transient=kw.pop("transient", 100.0),
         periods=kw.pop("periods", 24),
     )
-    return SweepConfig(run=run, omega=tuple(omega), **kw)
+    return SweepConfig(run=run, omega=tuple(omega), **{"lyapunov": True, **kw})
 
 
 def test_parse_range_includes_stop():
@@ -168,8 +170,9 @@ def test_mujoco_sweep_is_bit_identical_at_any_thread_count():
 
 
 def test_diverged_points_are_marked():
-    run = RunConfig(engine="mujoco", transient=5.0, periods=4, initial_state=(0, 0, 0, 5.0))
-    run = run.__class__(**{**run.__dict__, "model": run.model.__class__(timestep=0.02)})
+    # a step of 1e-4 s is legal; 1e6 m/s into the wall is not survivable
+    run = RunConfig(engine="mujoco", coarse_dt=None, transient=5.0, periods=4, initial_state=(0, 0, 0, 1e6))
+    run = run.__class__(**{**run.__dict__, "model": run.model.__class__(timestep=1e-4)})
     result = run_sweep(SweepConfig(run=run, omega=(6.0,), lyapunov=True), progress=False)
     assert result.status[0] == "diverged" and result.message[0]
     assert np.isnan(result.poincare[0]).all() and np.isnan(result.lle[0])
@@ -186,7 +189,8 @@ def run_cli(capsys, *argv):
         (["--omega", "2:1:0.1"], "omega"),
         (["--omega", "1:2:0"], "omega"),
         (["--omega", "1:2:-1"], "omega"),
-        (["--omega", "1e-6:1e3:1e-4", "--engine", "reference"], "--yes"),
+        (["--omega", "1e-6:300:1e-4", "--periods", "10", "--engine", "reference"], "--yes"),
+        (["--omega", "1e-6:1e3:1e-4", "--engine", "reference"], "GiB of section points"),
         (["--omega", "1:2:0.5", "--param", "mass=3"], "mass"),
         (["--omega", "1:2:0.5", "--param", "B=0.04:0.02:0.01"], "param B"),
         (["--omega", "1:2:0.5", "--param", "m1=-1"], "m1"),

@@ -201,7 +201,9 @@ def test_the_same_system_in_other_units_gives_the_same_labels_and_scaled_points(
             transient=60.0 * factor,
             periods=40,
         )
-        results[name] = run_sweep(SweepConfig(run=run, omega=tuple(omega / factor), chunk=5, nthread=1))
+        results[name] = run_sweep(
+            SweepConfig(run=run, omega=tuple(omega / factor), lyapunov=True, chunk=5, nthread=1)
+        )
     si_result, scaled_result = results["si"], results["scaled"]
     scale_si = state_scale(ImpactOscillator(si))
     scale_scaled = state_scale(ImpactOscillator(scaled))
@@ -300,7 +302,8 @@ def test_mujoco_resolves_the_force_of_two_opposite_stops(obstacle):
                 system=str(path),
                 engine=engine,
                 omega=25.0,
-                model=ModelOptions(obstacle=obstacle),
+                model=ModelOptions(obstacle=obstacle, timestep=1e-4),
+                coarse_dt=None,
                 transient=20.0,
                 periods=3,
                 sample_dt=2e-4,

@@ -1,8 +1,46 @@
-"""vibro: a MuJoCo toolkit for impact (non-smooth) dynamics."""
+"""vibro: a MuJoCo toolkit for impact (non-smooth) dynamics.
 
-from importlib.metadata import PackageNotFoundError, version
+The public API is this module: a system, a function, keyword options, with the CLI's defaults.
 
-try:
-    __version__ = version("vibro")  # pyproject.toml's, the one place it is written
-except PackageNotFoundError:  # run from a source tree that was never installed
-    __version__ = "0+unknown"
+    import vibro
+    run = vibro.simulate(omega=6.0)                      # = vibro simulate --omega 6
+    diagram = vibro.sweep(omega="0.5:7:0.02", engine="reference", lyapunov=True)
+    diagram.plot()                                       # a matplotlib Figure
+    again = vibro.load("sweep.npz")                      # any result file, typed
+
+``import vibro`` imports neither matplotlib, nor rerun, nor distributed.
+"""
+
+from vibro._api import load, simulate, sweep
+from vibro._version import __version__
+from vibro.basins import BasinConfig, BasinResult, run_basins
+from vibro.continuation import Continuation, Family, continue_orbits
+from vibro.errors import VibroError
+from vibro.models import ModelOptions
+from vibro.simulate import RunConfig, RunResult
+from vibro.sweep import SweepConfig, SweepResult
+from vibro.systems import Parameters, SystemDescription, load_system
+
+basins = run_basins
+
+__all__ = [
+    "BasinConfig",
+    "BasinResult",
+    "Continuation",
+    "Family",
+    "ModelOptions",
+    "Parameters",
+    "RunConfig",
+    "RunResult",
+    "SweepConfig",
+    "SweepResult",
+    "SystemDescription",
+    "VibroError",
+    "__version__",
+    "basins",
+    "continue_orbits",
+    "load",
+    "load_system",
+    "simulate",
+    "sweep",
+]

@@ -14,17 +14,17 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 from vibro import cli_basins, cli_compare, cli_continue, cli_map, cli_sweep
+from vibro._files import check_output
 from vibro.cli_args import add_system_args, integer, number, state, system_params
 from vibro.engines import ENGINE_KINDS, ENGINES
-from vibro.errors import VibroError
+from vibro.errors import VibroError, VibroWarning
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
-from vibro.simulate import LYAPUNOV_METHODS, RunConfig, save_run, simulate
+from vibro.simulate import DEFAULT_LYAPUNOV_TIME, LYAPUNOV_METHODS, RunConfig, save_run, simulate
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
-
-DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE with --lyapunov
 
 
 class _Parser(argparse.ArgumentParser):
@@ -132,8 +132,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    if args.out is not None:
-        _check_writable(args.out, "out")
     system, description, params = system_params(args)
     probe = RunConfig(system=system, engine="reference", description=description, params=params)
     omega = args.omega
@@ -142,7 +140,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         if wavelength is None:
             raise VibroError(f"speed: {system} has no base wavelength; give --omega")
         omega = speed_to_omega(args.speed, wavelength)
-    dt, coarse_dt = cli_sweep.stepping(probe.make_system(), args.dt, args.coarse_dt)
+    dt, coarse_dt = cli_sweep.stepping(args.dt, args.coarse_dt)
     config = RunConfig(
         system=system,
         description=description,
@@ -198,14 +196,6 @@ def _print_summary(result, summary: dict) -> None:
     print(f"wall time: {result.wall_time:.2f} s")
 
 
-def _check_writable(path: Path, field: str) -> None:
-    parent = path.expanduser().resolve().parent
-    if not parent.is_dir():
-        raise VibroError(f"{field}: cannot write {str(path)!r}: directory {str(parent)!r} does not exist")
-    if path.is_dir():
-        raise VibroError(f"{field}: cannot write {str(path)!r}: it is a directory")
-
-
 def _engines(text: str) -> tuple[str, ...]:
     names = tuple(name.strip() for name in text.split(","))
     for name in names:
@@ -236,7 +226,7 @@ def _add_replay_parser(sub) -> None:
         "60 decay times of its slowest free mode: 150 s for vibro-impact)",
     )
     rep.add_argument("--periods", type=integer, default=20, help="forcing periods replayed (default: 20)")
-    rep.add_argument("--dt", type=number, default=1e-4, help="MuJoCo target timestep, s (default: 1e-4)")
+    cli_sweep.add_stepping_args(rep)
     _add_state_args(rep)
     rep.add_argument("--rrd", type=Path, metavar="FILE", help="write the recording to this .rrd file")
     rep.add_argument(
@@ -256,9 +246,8 @@ def run_replay(args: argparse.Namespace) -> int:
     if args.rrd is None and not display:
         raise VibroError("rrd: no display to open the viewer on; give --rrd FILE")
     spawn = args.spawn or args.rrd is None
-    if args.out is not None and (args.out.exists() and not args.out.is_dir() or not args.out.parent.is_dir()):
-        raise VibroError(f"out: cannot save in {str(args.out)!r}: not a directory, nor one to create")
     system, description, params = system_params(args)
+    dt, coarse_dt = cli_sweep.stepping(args.dt, args.coarse_dt)
     configs = {
         engine: RunConfig(
             system=system,
@@ -266,7 +255,8 @@ def run_replay(args: argparse.Namespace) -> int:
             engine=engine,
             omega=args.omega,
             params=params,
-            model=ModelOptions(obstacle=args.obstacle, timestep=args.dt),
+            model=ModelOptions(obstacle=args.obstacle, timestep=dt),
+            coarse_dt=coarse_dt,
             obstacle_force="offset" if ENGINE_KINDS[engine].mujoco_model else args.obstacle_force,
             transient=args.transient,
             periods=args.periods,
@@ -321,8 +311,6 @@ def run_model(args: argparse.Namespace) -> int:
     system, description, params = system_params(args)
     config = RunConfig(system=system, engine="reference", description=description, params=params)
     oscillator = config.make_system()
-    if args.out.exists() and not args.out.is_dir() or not args.out.expanduser().resolve().parent.is_dir():
-        raise VibroError(f"out: cannot write in {str(args.out)!r}: not a directory, nor one to create")
     args.out.mkdir(exist_ok=True)
     dt, _ = oscillator.mujoco_stepping
     for path in write_model(oscillator, ModelOptions(obstacle=args.obstacle, timestep=dt), args.out):
@@ -343,15 +331,49 @@ COMMANDS = {
 }
 
 
+# every command's outputs, by option, and what each must be (``vibro._files.check_output``):
+# checked before any work, so that no computed result is lost to a path that cannot be written
+OUTPUTS: dict[str, dict[str, str]] = {
+    "simulate": {"out": "npz", "rrd": "rrd"},
+    "replay": {"out": "dir", "rrd": "rrd"},
+    "model": {"out": "dir"},
+    "sweep": {"out": "npz", "figure": "figure", "classify": "csv", "rrd": "rrd"},
+    "figures": {"out": "dir", "rrd": "rrd"},
+    "compare": {"out": "dir", "rrd": "rrd"},
+    "map": {"out": "figure", "rrd": "rrd"},
+    "continue": {"out": "dir"},
+    "basins": {"out": "npz", "figure": "figure", "rrd": "rrd"},
+}
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, in one line, any output of ``args.command`` that cannot be written."""
+    for option, kind in OUTPUTS[args.command].items():
+        check_output(getattr(args, option, None), option, kind)
+
+
 def _stop(signum, frame) -> None:
     raise KeyboardInterrupt  # a kill (SIGTERM) stops like Ctrl-C: what finished is saved first
+
+
+def _warn(message, category, filename, lineno, file=None, line=None) -> None:
+    """A VibroWarning as one line on stderr; others as Python prints them."""
+    if issubclass(category, VibroWarning):
+        print(f"vibro: warning: {message}", file=sys.stderr)
+    else:
+        _show(message, category, filename, lineno, file, line)
+
+
+_show = warnings.showwarning
 
 
 def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _stop)
+    warnings.showwarning = _warn
     try:
         args = build_parser().parse_args(argv)
+        check_outputs(args)
         return COMMANDS[args.command](args)
     except VibroError as exc:
         print(f"vibro: error: {exc}", file=sys.stderr)

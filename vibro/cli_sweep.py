@@ -7,12 +7,14 @@ overrides the defaults below.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from vibro._files import check_output
 from vibro.analysis import category, classify, write_windows_csv
 from vibro.cli_args import integer, number, state
 from vibro.config_file import load_config, range_text
@@ -20,30 +22,27 @@ from vibro.engines import ENGINES
 from vibro.errors import VibroError
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.simulate import RunConfig
-from vibro.sweep import EARLY_STOP_RTOL, EXTEND, SweepConfig, parse_range, run_sweep
-from vibro.systems import SYSTEM_FILES, System, load_system
+from vibro.sweep import SWEEP_PERIODS, SweepConfig, parse_range, run_sweep
+from vibro.systems import SYSTEM_FILES, load_system
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 
 # sweep defaults; coarse_dt "auto" = impact-refined stepping for MuJoCo vibro-impact sweeps
+_SWEEP = {f.name: f.default for f in dataclasses.fields(SweepConfig)}
+_RUN = {f.name: f.default for f in dataclasses.fields(RunConfig)}
 DEFAULTS: dict[str, Any] = {
-    "system": "vibro-impact",
-    "engine": "mujoco",
+    "system": _RUN["system"],
+    "engine": _RUN["engine"],
     "obstacle": "contact",
-    "obstacle_force": "offset",
+    "obstacle_force": _RUN["obstacle_force"],
     "transient": None,  # the system's
-    "periods": 100,
+    "periods": SWEEP_PERIODS,
     "dt": "auto",
     "coarse_dt": "auto",
     "integrator": "Euler",
-    "lyapunov": False,
-    "early_stop": True,
-    "tol": EARLY_STOP_RTOL,
-    "min_points": 8,
-    "min_time": None,  # the system's
-    "extend": EXTEND,
+    **{key: _SWEEP[key] for key in ("lyapunov", "early_stop", "tol", "min_points", "min_time", "extend")},
     "follow": None,
-    "chunk": 64,
-    "threads": 0,
+    "chunk": _SWEEP["chunk"],
+    "threads": _SWEEP["nthread"],
     "initial_state": None,  # at rest
     "out": "sweep.npz",
 }
@@ -91,7 +90,7 @@ def add_parsers(sub) -> None:
     sw.add_argument(
         "--tol",
         type=number,
-        help=f"early-stop tolerance, a fraction of the state scale (default: {EARLY_STOP_RTOL:g})",
+        help=f"early-stop tolerance, a fraction of the state scale (default: {DEFAULTS['tol']:g})",
     )
     sw.add_argument("--min-points", type=integer, help="points kept before an early stop (default: 8)")
     sw.add_argument(
@@ -103,7 +102,7 @@ def add_parsers(sub) -> None:
         "--extend",
         type=integer,
         help="undecided runs (no period, not chaotic) go on to this many times --periods "
-        f"(default: {EXTEND}; 1: no extension)",
+        f"(default: {DEFAULTS['extend']}; 1: no extension)",
     )
     sw.add_argument("--chunk", type=integer, help="frequencies per batch (default: 64)")
     sw.add_argument(
@@ -157,13 +156,12 @@ def add_stepping_args(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def stepping(system: System, dt: Any, coarse: Any) -> tuple[float, float | None]:
-    """(dt, coarse dt) from option values, "auto" or None taking the system's ``mujoco_stepping``
-    (no coarse step if dt is not finer than the system's)."""
-    default_dt, default_coarse = system.mujoco_stepping
-    dt = default_dt if dt in (None, "auto") else _float(str(dt), "dt")
-    if coarse in (None, "auto"):  # the system's, where it is a coarser step than dt
-        coarse = default_coarse if default_coarse is not None and default_coarse > dt else None
+def stepping(dt: Any, coarse: Any) -> tuple[float | None, float | str | None]:
+    """(dt, coarse dt) for ``RunConfig`` from option values: None or "auto" is the system's
+    (``vibro.simulate.default_stepping``), "none" no coarse step."""
+    dt = None if dt in (None, "auto") else _float(str(dt), "dt")
+    if coarse in (None, "auto"):
+        coarse = "auto"
     elif isinstance(coarse, str):
         coarse = None if coarse.lower() == "none" else _float(coarse, "coarse-dt")
     return dt, coarse
@@ -230,7 +228,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
 
     if merged["follow"] not in (None, "up", "down", "both"):
         raise VibroError(f"follow: {merged['follow']!r}; accepted: up, down, both")
-    dt, coarse = stepping(probe.make_system(), merged["dt"], merged["coarse_dt"])
+    dt, coarse = stepping(merged["dt"], merged["coarse_dt"])
     state = merged["initial_state"] or (0.0,) * probe.dim
     if not (isinstance(state, (list, tuple)) and all(isinstance(v, (int, float)) for v in state)):
         raise VibroError(f"initial-state: expected {probe.dim} numbers, got {state!r}")
@@ -240,7 +238,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         engine=merged["engine"],
         omega=1.0,  # unused: the sweep's frequencies are SweepConfig.omega
         params=base,
-        model=ModelOptions(obstacle=merged["obstacle"], timestep=float(dt), integrator=merged["integrator"]),
+        model=ModelOptions(obstacle=merged["obstacle"], timestep=dt, integrator=merged["integrator"]),
         coarse_dt=coarse,
         obstacle_force=merged["obstacle_force"],
         transient=None if merged["transient"] is None else float(merged["transient"]),
@@ -268,10 +266,19 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
 def run_sweep_command(args: argparse.Namespace) -> int:
     config, merged = sweep_config(args)
     out = Path(merged["out"])
+    check_output(out, "out", "npz")  # the config file may name it
     progress = not args.quiet
+    if merged["follow"] is not None and (args.scheduler is not None or args.workers is not None):
+        raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
     if merged["follow"] == "both":
         return _run_both_directions(config, out, args)
-    if args.scheduler is None and args.workers is None:
+    if config.follow is not None:
+        from vibro.hysteresis import follow_sweeps
+
+        result = follow_sweeps(config, {config.follow: out}, resume=args.resume, progress=progress)[
+            config.follow
+        ]
+    elif args.scheduler is None and args.workers is None:
         result = run_sweep(config, out=out, resume=args.resume, progress=progress, yes=args.yes)
     else:
         from vibro.cluster import connect
@@ -304,8 +311,6 @@ def _run_both_directions(config: SweepConfig, out: Path, args: argparse.Namespac
     from vibro.hysteresis import follow_sweeps, multistable_windows
     from vibro.plots.hysteresis import plot_hysteresis
 
-    if args.scheduler is not None or args.workers is not None:
-        raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
     paths = {d: out.with_name(f"{out.stem}_{d}.npz") for d in ("up", "down")}
     results = follow_sweeps(config, paths, resume=args.resume, progress=not args.quiet)
     found = multistable_windows(results["up"], results["down"])

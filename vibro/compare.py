@@ -73,7 +73,7 @@ class Variant:
 
     def config(self, omega: float, params: Parameters, *, system: str = SYSTEM, **run) -> RunConfig:
         """The ``RunConfig`` of this variant at omega (rad/s) for ``system`` (a shipped name or a
-        file); run: other RunConfig fields."""
+        file); run: other RunConfig fields (uniform steps unless coarse_dt is given)."""
         return RunConfig(
             system=system,
             engine=self.engine,
@@ -81,7 +81,7 @@ class Variant:
             params=params,
             model=self.model,
             obstacle_force=self.obstacle_force,
-            **run,
+            **{"coarse_dt": None, **run},
         )
 
 

@@ -18,14 +18,8 @@ from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine
 from vibro.errors import VibroError
 from vibro.models import ModelOptions
-from vibro.plots.paper import (
-    ATTRACTOR_FIGURES,
-    AttractorPanel,
-    engine_label,
-    plot_attractors,
-    plot_bifurcation,
-    plot_lle,
-)
+from vibro.plots.paper import ATTRACTOR_FIGURES, AttractorPanel, plot_attractors, plot_bifurcation, plot_lle
+from vibro.plots.results import engine_label
 from vibro.simulate import RunConfig, make_engine
 from vibro.sweep import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
 from vibro.systems import ImpactOscillator, load_system

@@ -8,6 +8,7 @@ everything a study changes is written into the spec, never into XML.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +17,26 @@ import mujoco
 
 from vibro.errors import VibroError
 
+
+def contain_mujoco_log() -> Path:
+    """Send MuJoCo's warnings to vibro's own log file, never to the working folder's
+    MUJOCO_LOG.TXT nor the console (vibro reports an unstable run itself, in one line).
+
+    The file: $VIBRO_MUJOCO_LOG, else $XDG_CACHE_HOME/vibro/mujoco.log (~/.cache). Returns it."""
+    default = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "vibro" / "mujoco.log"
+    path = Path(os.environ.get("VIBRO_MUJOCO_LOG") or default)
+    config = mujoco.MjLogConfig.get()
+    config.logto_console = False
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        config.logfile, config.logto_file = str(path), True
+    except OSError:  # no writable cache: drop the log rather than write into the user's folder
+        config.logto_file = False
+    config.set()
+    return path
+
+
+MUJOCO_LOG = contain_mujoco_log()
 OBSTACLES = ("contact", "limit", "spring", "mujoco-default")
 INTEGRATORS = {
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -34,6 +55,9 @@ DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 class ModelOptions:
     """How MuJoCo integrates the model: obstacle variant, timestep (s), integrator.
 
+    timestep: MuJoCo's target step, s; None for the system's (``System.mujoco_stepping``: 2.5e-5 s
+    for the paper's oscillator), resolved by ``RunConfig`` and ``MujocoEngine``.
+
     solref, solimp: MuJoCo solver parameters of the obstacle ("contact", "limit",
     "mujoco-default"), replacing the variant's own. solref is (timeconst s, dampratio),
     both > 0 (standard format), or (-stiffness 1/s^2, -damping 1/s), both <= 0 (direct
@@ -41,7 +65,7 @@ class ModelOptions:
     """
 
     obstacle: str = "contact"
-    timestep: float = 1e-4
+    timestep: float | None = None
     integrator: str = "Euler"
     contact_damping: float = 0.0  # direct-format solref damping, 1/s
     solref: tuple[float, float] | None = None
@@ -52,7 +76,9 @@ class ModelOptions:
             raise VibroError(f"obstacle: unknown {self.obstacle!r}; accepted: {', '.join(OBSTACLES)}")
         if self.integrator not in INTEGRATORS:
             raise VibroError(f"integrator: unknown {self.integrator!r}; accepted: {', '.join(INTEGRATORS)}")
-        if not (math.isfinite(self.timestep) and self.timestep > 0):
+        if self.timestep is not None and not (
+            isinstance(self.timestep, (int, float)) and math.isfinite(self.timestep) and self.timestep > 0
+        ):
             raise VibroError(f"dt: must be a finite number > 0 s, got {self.timestep}")
         if not (math.isfinite(self.contact_damping) and self.contact_damping >= 0):
             raise VibroError(f"contact_damping: must be >= 0, got {self.contact_damping}")
@@ -109,7 +135,8 @@ def load_spec(path: Path | str, required: Mapping[str, Sequence[str]] = {}) -> m
 
 def compile_spec(spec: mujoco.MjSpec, options: ModelOptions) -> mujoco.MjModel:
     """Write the integration options and compile, with a one-line error on failure."""
-    spec.option.timestep = options.timestep
+    if options.timestep is not None:
+        spec.option.timestep = options.timestep
     spec.option.integrator = INTEGRATORS[options.integrator]
     spec.option.gravity = [0.0, 0.0, 0.0]
     try:

@@ -10,24 +10,39 @@ import dataclasses
 import json
 import math
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vibro import __version__, lyapunov
+from vibro import lyapunov
+from vibro._files import read_npz
+from vibro._version import __version__
 from vibro.engines import ENGINE_KINDS, ENGINES, EngineKind
 from vibro.engines.base import Engine, period
-from vibro.errors import VibroError
+from vibro.errors import VibroError, VibroWarning
 from vibro.models import ModelOptions
 from vibro.poincare import detect_period, label_tolerance, stroboscopic
 from vibro.systems import ImpactOscillator, Parameters, SystemDescription, load_system
 from vibro.systems.description import parse_system
 from vibro.systems.oscillator import OBSTACLE_FORCES, omega_to_speed
-from vibro.systems.scales import default_transient
+from vibro.systems.scales import default_transient, fastest_rate
+
+if TYPE_CHECKING:
+    import xarray
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 LYAPUNOV_METHODS = ("benettin", "tangent")
+MAX_PERIODS = 10**7  # kept forcing periods of one run
+MAX_STEP_PHASE = 1.0  # rad: MuJoCo's step times the system's fastest rate, at most
+MAX_STEPS = 1e10  # MuJoCo steps of one run at dt, at most (hours of stepping)
+WARN_STEP_RATIO = 10.0  # a MuJoCo step this many times the system's own is warned about
+MAX_TRAJECTORY_BYTES = 2**31  # the kept trajectory of one run in memory
+DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE when one is asked for (``--lyapunov``)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -43,9 +58,13 @@ class RunConfig:
     description: the parsed system file; None reads ``system`` (a saved run carries its own).
     params: the system's parameters (``Parameters``); None for the file's defaults.
     initial_state: (d,) state at t = 0, m and m/s; None for rest.
+    model: MuJoCo's options; its timestep None is the system's (``System.mujoco_stepping``).
     coarse_dt: MuJoCo's free-flight step for impact-refined stepping (``MujocoEngine``), s, of
       the transient and the LLE (the sweeps' stepping); the sampled kept part is stepped at
-      model.timestep throughout, so that every impact is sampled densely. None: dt throughout.
+      model.timestep throughout, so that every impact is sampled densely. None: dt throughout;
+      "auto": the system's, where it is coarser than dt (3e-3 s for the paper's oscillator).
+
+    The defaults are the CLI's: ``RunConfig(omega=6)`` is ``vibro simulate --omega 6``.
     """
 
     system: str = "vibro-impact"
@@ -54,7 +73,7 @@ class RunConfig:
     description: SystemDescription | None = None
     params: Parameters | None = None
     model: ModelOptions = field(default_factory=ModelOptions)
-    coarse_dt: float | None = None
+    coarse_dt: float | str | None = "auto"
     obstacle_force: str = "offset"
     transient: float | None = None
     periods: int = 20
@@ -76,8 +95,13 @@ class RunConfig:
                 f"params: {self.system} needs its parameters {self.description.parameters.names}"
             )
         dim = 2 * len(self.description.masses)
+        system = self.make_system()
         if self.transient is None:
-            object.__setattr__(self, "transient", default_transient(self.make_system()))
+            object.__setattr__(self, "transient", default_transient(system))
+        if self.model.timestep is None or self.coarse_dt == "auto":
+            dt, coarse = default_stepping(system, self.model.timestep, self.coarse_dt)
+            object.__setattr__(self, "model", dataclasses.replace(self.model, timestep=dt))
+            object.__setattr__(self, "coarse_dt", coarse)
         if self.initial_state is None:
             object.__setattr__(self, "initial_state", (0.0,) * dim)
         _choice("engine", self.engine, ENGINES)
@@ -94,8 +118,12 @@ class RunConfig:
             and self.coarse_dt >= self.model.timestep
         ):
             raise VibroError(f"coarse-dt: must be >= dt = {self.model.timestep:g} s, got {self.coarse_dt}")
-        if isinstance(self.periods, bool) or not isinstance(self.periods, int) or self.periods < 1:
-            raise VibroError(f"periods: must be an integer >= 1, got {self.periods!r}")
+        if (
+            isinstance(self.periods, bool)
+            or not isinstance(self.periods, int)
+            or not 1 <= self.periods <= MAX_PERIODS
+        ):
+            raise VibroError(f"periods: must be an integer from 1 to {MAX_PERIODS:.0e}, got {self.periods!r}")
         object.__setattr__(self, "initial_state", tuple(self.initial_state))
         if len(self.initial_state) != dim or not all(map(math.isfinite, self.initial_state)):
             labels = ",".join(self.make_system().state_labels)
@@ -103,6 +131,8 @@ class RunConfig:
                 f"initial-state: expected {dim} finite numbers {labels}, got {self.initial_state}"
             )
         kind = ENGINE_KINDS[self.engine]
+        if kind.mujoco_model:
+            self._check_step(system)
         if kind.mujoco_model and self.obstacle_force != "offset":
             others = _engines(lambda k: not k.mujoco_model)
             raise VibroError(
@@ -114,6 +144,36 @@ class RunConfig:
             raise VibroError(
                 f"lyapunov-method: {self.lyapunov_method!r} needs --engine {others}; "
                 f"use {kind.lyapunov_method}"
+            )
+
+    def check_steps(self, omega: float) -> None:
+        """Refuse a MuJoCo run at omega (rad/s) that would take more than MAX_STEPS steps at dt."""
+        if not ENGINE_KINDS[self.engine].mujoco_model:
+            return
+        steps = (
+            self.transient + self.periods * 2 * math.pi / omega + self.lyapunov_time
+        ) / self.model.timestep
+        if steps > MAX_STEPS:
+            raise VibroError(
+                f"dt: {self.model.timestep:.3g} s makes {steps:.2g} steps; at most {MAX_STEPS:.0e}"
+            )
+
+    def _check_step(self, system: ImpactOscillator) -> None:
+        """MuJoCo's step against the system's fastest rate: refused where it cannot resolve it, or
+        warned about far above the system's."""
+        dt, rate = self.model.timestep, fastest_rate(system)
+        if dt * rate > MAX_STEP_PHASE:
+            raise VibroError(
+                f"dt: {dt:g} s cannot resolve the system's fastest rate {rate:.3g} 1/s (its stops); "
+                f"at most {MAX_STEP_PHASE / rate:.2g} s (the system's own: {system.mujoco_stepping[0]:.2g} s)"
+            )
+        own = system.mujoco_stepping[0]
+        if dt > WARN_STEP_RATIO * own:
+            warnings.warn(
+                f"dt = {dt:g} s is {dt / own:.0f}x the system's step {own:.2g} s: its labels may be the "
+                "step's discretisation error, not dynamics",
+                VibroWarning,
+                stacklevel=2,  # the config's __init__: one warning however often it is rebuilt
             )
 
     @property
@@ -185,6 +245,41 @@ class RunResult:
     reason: str
     wall_time: float
 
+    def save(self, path: Path | str) -> None:
+        """Write the run to ``path`` (.npz, ``save_run``); ``vibro.load`` reads it back."""
+        save_run(self, path)
+
+    def plot(self, *, ax: Axes | None = None) -> Figure:
+        """The trajectory on the plotted coordinate's plane with the section points, into ``ax``
+        (None: a new Figure). Returns the Figure."""
+        from vibro.plots.results import section_plot
+
+        return section_plot(self, ax=ax)
+
+    def to_xarray(self) -> xarray.Dataset:
+        """The run as an ``xarray.Dataset`` (the ``xarray`` extra): the trajectory over time (s),
+        the section points over section time, the state named by the system's labels."""
+        import xarray
+
+        labels = list(self.config.make_system().state_labels)
+        return xarray.Dataset(
+            {
+                "trajectory": (("time", "state"), self.trajectory),
+                "force": ("time", self.force, {"units": "N"}),
+                "poincare": (("section_time", "state"), self.poincare),
+            },
+            coords={
+                "time": ("time", self.t, {"units": "s"}),
+                "section_time": self.section_t,
+                "state": labels,
+            },
+            attrs={
+                "config": json.dumps(self.config.to_dict()),
+                "period": self.period,
+                "lle": self.lle or np.nan,
+            },
+        )
+
     def summary(self) -> dict:
         """JSON-ready summary: parameters, section points, LLE, status."""
         mujoco_model = ENGINE_KINDS[self.config.engine].mujoco_model
@@ -200,12 +295,25 @@ class RunResult:
             "status": "diverged" if self.failed else "ok",
             "reason": self.reason,
             "poincare": [] if self.failed else self.poincare.tolist(),
+            "period": self.period,
             "lle": self.lle,
             "lle_method": self.config.method if self.config.lyapunov_time > 0 else None,
             "wall_time": round(self.wall_time, 3),
             "config": self.config.to_dict(),
             "version": __version__,
         }
+
+
+def default_stepping(
+    system: ImpactOscillator, dt: float | None, coarse_dt: float | str | None
+) -> tuple[float, float | None]:
+    """(dt, coarse dt or None), s: dt None takes the system's ``mujoco_stepping``; coarse_dt
+    "auto" takes the system's where it is coarser than dt (else no coarse step)."""
+    default_dt, default_coarse = system.mujoco_stepping
+    dt = default_dt if dt is None else dt
+    if coarse_dt == "auto":
+        coarse_dt = default_coarse if default_coarse is not None and default_coarse > dt else None
+    return dt, coarse_dt
 
 
 def make_engine(
@@ -222,6 +330,13 @@ def make_engine(
 
 def simulate(config: RunConfig) -> RunResult:
     """Run ``config``: transient, kept periods sampled every ~sample_dt, optional LLE."""
+    samples = config.periods * 2 * math.pi / config.omega / config.sample_dt
+    if samples * (config.dim + 2) * 8 > MAX_TRAJECTORY_BYTES:
+        raise VibroError(
+            f"periods: {config.periods} periods every {config.sample_dt:g} s is {samples:.3g} samples; "
+            f"at most {MAX_TRAJECTORY_BYTES / 2**30:g} GiB of trajectory (fewer periods, larger sample-dt)"
+        )
+    config.check_steps(config.omega)
     start = time.perf_counter()
     omega = np.array([config.omega])
     T = float(period(omega)[0])
@@ -293,15 +408,36 @@ def save_run(result: RunResult, path: Path | str) -> None:
         raise VibroError(f"out: cannot write {str(path)!r}: {exc.strerror}") from None
 
 
-def load_run(path: Path | str) -> tuple[RunConfig, dict[str, np.ndarray]]:
-    """Read a saved run: its config (to rerun it with ``simulate``) and its arrays."""
+def load_run(path: Path | str) -> RunResult:
+    """Read a saved run, with the config that made it (``simulate(result.config)`` reruns it)."""
+    a = read_npz(path, "run file")
     try:
-        with np.load(path) as f:
-            arrays = {k: f[k] for k in f.files}
-        meta = json.loads(str(arrays.pop("meta")))
-        return RunConfig.from_dict(meta["config"]), arrays
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise VibroError(f"run file {str(path)!r}: not a vibro run ({exc})") from None
+        meta = a.pop("meta")
+        config = RunConfig.from_dict(meta["config"])
+        lle = float(a["lle"])
+        failed = meta["status"] != "ok"
+        if "period" in meta:
+            found = int(meta["period"])
+        else:  # a file of vibro 0.1, which did not record it
+            tol = label_tolerance(make_engine(config, np.array([config.omega])))[0]
+            found = 0 if failed else int(detect_period(a["poincare"], tol=tol))
+        return RunResult(
+            config=config,
+            t=a["t"],
+            trajectory=a["trajectory"],
+            force=a["force"],
+            section_t=a["section_t"],
+            poincare=a["poincare"],
+            lle=None if math.isnan(lle) else lle,
+            lle_running=a["lle_running"],
+            period=found,
+            dt=math.nan if meta["dt"] is None else float(meta["dt"]),
+            failed=failed,
+            reason=str(meta["reason"]),
+            wall_time=float(meta["wall_time"]),
+        )
+    except (ValueError, KeyError, TypeError, OverflowError) as exc:
+        raise VibroError(f"run file {str(path)!r}: corrupt or not a vibro run ({exc})") from None
 
 
 def _engines(accepts: Callable[[EngineKind], bool]) -> str:

@@ -45,11 +45,12 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vibro import __version__
+from vibro._files import check_output, read_npz
+from vibro._version import __version__
 from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
@@ -58,12 +59,20 @@ from vibro.poincare import detect_period, first_section, label_tolerance
 from vibro.simulate import RunConfig, make_engine
 from vibro.systems.scales import default_min_time, lle_tolerance, state_scale
 
+if TYPE_CHECKING:
+    import xarray
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
 MAX_POINTS_WITHOUT_YES = 10**6
+MAX_RANGE = 10**7  # values in one start:stop:step range
+MAX_RESULT_BYTES = 2**31  # the section points a sweep may hold in memory (points x periods x state)
 EARLY_STOP_PERIOD = 8  # longest period that stops a run early
 EARLY_STOP_REPEATS = 3  # ... once its last 4k points repeat with period k
 # ... to this fraction of the state scale (1e-9 m for the paper's oscillator)
 EARLY_STOP_RTOL = 3.4e-8
 EXTEND = 8  # undecided runs go on to this many times ``periods`` at most
+SWEEP_PERIODS = 100  # section points a sweep keeps per point at most (``vibro.sweep``, ``vibro sweep``)
 CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
 CHECKPOINT_SECONDS = 5.0  # the longest a kill can lose (a grid of 10^5 points is a big file)
 STATUS = ("pending", "ok", "diverged", "error")
@@ -81,9 +90,13 @@ def parse_range(text: str, *, name: str) -> np.ndarray:
             if stop < start:
                 raise VibroError(f"{name}: range {text!r} is inverted (stop < start)")
             count = math.floor((stop - start) / step + 1e-9) + 1
+            if count > MAX_RANGE:
+                raise VibroError(f"{name}: range {text!r} has {count:.3g} values; at most {MAX_RANGE:.0e}")
             return start + step * np.arange(count)
         values = np.array([float(v) for v in text.split(",")])
-    except ValueError:
+    except VibroError:  # a VibroError is a ValueError: its own message stands
+        raise
+    except (ValueError, OverflowError):
         raise VibroError(f"{name}: expected start:stop:step or a list of numbers, got {text!r}") from None
     if values.size == 0 or not np.isfinite(values).all():
         raise VibroError(f"{name}: expected finite numbers, got {text!r}")
@@ -112,7 +125,7 @@ class SweepConfig:
     omega: tuple[float, ...]
     param: str | None = None
     values: tuple[float, ...] = ()
-    lyapunov: bool = True
+    lyapunov: bool = False
     early_stop: bool = True
     tol: float = EARLY_STOP_RTOL
     min_points: int = 8
@@ -155,6 +168,14 @@ class SweepConfig:
             raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
         if self.nthread < 0:
             raise VibroError(f"threads: must be >= 0 (0: all cores), got {self.nthread}")
+
+        self.run.check_steps(float(omega.min()))
+        size = math.prod(self.shape) * self.run.periods * self.run.dim * 8
+        if size > MAX_RESULT_BYTES:
+            raise VibroError(
+                f"periods: {math.prod(self.shape)} points x {self.run.periods} periods is "
+                f"{size / 2**30:.3g} GiB of section points; at most {MAX_RESULT_BYTES / 2**30:g} GiB"
+            )
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -212,6 +233,42 @@ class SweepResult:
     @property
     def omega(self) -> np.ndarray:
         return np.asarray(self.config.omega)
+
+    def save(self, path: Path | str) -> None:
+        """Write the sweep to ``path`` (.npz, ``save_sweep``); ``vibro.load`` reads it back."""
+        save_sweep(self, path)
+
+    def to_xarray(self) -> xarray.Dataset:
+        """The results as an ``xarray.Dataset`` (the ``xarray`` extra): dims (param,) omega, point,
+        state, the state named by the system's labels; the config as JSON in ``attrs``."""
+        import xarray
+
+        labels = list(self.config.run.make_system().state_labels)
+        grid = (self.config.param, "omega") if self.config.param else ("omega",)
+        coords = {"omega": ("omega", self.omega, {"units": "rad/s"}), "state": labels}
+        if self.config.param:
+            unit = self.config.run.description.unit(self.config.param)
+            coords[self.config.param] = (self.config.param, self.values, {"units": unit})
+        return xarray.Dataset(
+            {
+                "poincare": ((*grid, "point", "state"), self.poincare),
+                "count": (grid, self.count),
+                "lle": (grid, self.lle, {"units": "1/s"}),
+                "period": (grid, self.period),
+                "status": (grid, self.status),
+            },
+            coords=coords,
+            attrs={"config": json.dumps(self.config.to_dict()), "vibro": __version__},
+        )
+
+    def plot(self, *, ax: Axes | None = None) -> Figure:
+        """A 1-D sweep's bifurcation diagram (``vibro.plots.paper.bifurcation_diagram``) into ``ax``
+        (None: a new Figure); a 2-D sweep is drawn by ``vibro.plots.maps.plot_map``. Returns the Figure."""
+        if self.config.param is not None:
+            raise VibroError("plot: a 2-D sweep is drawn as a map: vibro.plots.maps.plot_map or `vibro map`")
+        from vibro.plots.results import bifurcation_diagram
+
+        return bifurcation_diagram(self, ax=ax)
 
     @property
     def values(self) -> np.ndarray:
@@ -429,10 +486,10 @@ def run_sweep(
     and small rollouts leave a second thread idle (measured on 2 cores, 66 omegas of the paper's
     range in 11 chunks: 189 s threaded, 106 s in 2 processes).
     """
-    if config.follow is not None:
-        from vibro.hysteresis import follow_sweeps
-
-        return follow_sweeps(config, {config.follow: out}, resume=resume, progress=progress)[config.follow]
+    if config.follow is not None:  # each omega needs the one before: not chunks
+        raise VibroError(
+            f"follow: a hysteresis sweep ({config.follow}) runs with vibro.hysteresis.follow_sweeps"
+        )
     total = int(np.prod(config.shape))
     if total > MAX_POINTS_WITHOUT_YES and not yes:
         raise VibroError(f"sweep: {total} points is more than {MAX_POINTS_WITHOUT_YES}; pass --yes to run it")
@@ -495,7 +552,13 @@ def _computed(config: SweepConfig, chunks: list[Chunk], bar, client):
     if client is not None:
         from vibro.cluster import computed_on
 
-        for done in computed_on(client, config, chunks):
+        fingerprint = config.fingerprint()
+        compute = functools.partial(compute_chunk, config, nthread=1)
+
+        def key(c: Chunk) -> str:
+            return f"vibro-{fingerprint}-{c.row}-{c.cols[0]}-{c.cols.size}"
+
+        for done in computed_on(client, compute, chunks, key=key):
             bar.update(done.chunk.cols.size)
             yield done
         return
@@ -549,7 +612,7 @@ def in_processes(
 
     # fork (Linux) needs no ``if __name__ == "__main__"`` guard in the caller's script
     context = multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupts)
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(os.getpid(),))
     try:
         futures = {pool.submit(compute, task, nthread=1): task for task in tasks}
         for future in as_completed(futures):
@@ -584,13 +647,21 @@ def _terminate(pool) -> None:
             futures_process._threads_wakeups.pop(manager, None)
 
 
-def _ignore_interrupts() -> None:
-    """Worker processes leave Ctrl-C to the coordinator, which keeps what has finished, and
-    die at once when it terminates them."""
+def _worker_init(coordinator: int) -> None:
+    """Worker processes leave Ctrl-C to the coordinator, which keeps what has finished, die at
+    once when it terminates them (not its handlers: the default SIGTERM), and die with it, even
+    of a SIGKILL (Linux: the kernel's parent-death signal)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform == "linux":
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != coordinator:  # it died before the signal was armed
+        os._exit(1)
 
 
 def compute_chunk(
@@ -779,10 +850,9 @@ def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 def load_sweep(path: Path | str) -> SweepResult:
     """Read a sweep file: the results with the configuration that made them."""
+    a = read_npz(path, "sweep file")
     try:
-        with np.load(path, allow_pickle=False) as f:
-            a = {k: f[k] for k in f.files}
-        meta = json.loads(str(a["meta"]))
+        meta = a["meta"]
         config = SweepConfig.from_dict(meta["config"])
         result = SweepResult(
             config=config,
@@ -799,26 +869,19 @@ def load_sweep(path: Path | str) -> SweepResult:
         if result.status.shape != config.shape or result.poincare.shape[:-2] != config.shape:
             raise ValueError("array shapes do not match the configuration")
         return result
-    except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as exc:
+    except (ValueError, KeyError, TypeError, OverflowError) as exc:
         raise VibroError(f"sweep file {str(path)!r}: corrupt or not a vibro sweep ({exc})") from None
 
 
 def check_writable(path: Path) -> None:
-    parent = path.expanduser().resolve().parent
-    if not parent.is_dir():
-        raise VibroError(f"out: cannot write {str(path)!r}: directory {str(parent)!r} does not exist")
+    check_output(path, "out", "npz")
 
 
 def progress_bar(total: int, initial: int, *, enabled: bool, desc: str = "sweep"):
-    """A tqdm bar on stderr (off unless enabled and stderr is a terminal)."""
-    from tqdm import tqdm
+    """A ``tqdm.auto`` bar: a widget in a notebook, else on stderr when it is a terminal; off
+    unless enabled."""
+    import tqdm as std
+    from tqdm.auto import tqdm
 
-    return tqdm(
-        total=total,
-        initial=initial,
-        unit="pt",
-        desc=desc,
-        file=sys.stderr,
-        disable=not enabled or not sys.stderr.isatty(),
-        smoothing=0.1,
-    )
+    shown = enabled and (tqdm is not std.tqdm or sys.stderr.isatty())
+    return tqdm(total=total, initial=initial, unit="pt", desc=desc, file=sys.stderr, disable=not shown)

@@ -31,6 +31,7 @@ calls. Twins (``twins``) take the shorter of their two choices, so they step ali
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -123,6 +124,8 @@ class MujocoEngine:
         tally: StepTally | None = None,
     ) -> None:
         options = options or ModelOptions()
+        if options.timestep is None:  # the system's
+            options = dataclasses.replace(options, timestep=system.mujoco_stepping[0])
         self.system = system
         self.dim = system.dim
         self.options = options

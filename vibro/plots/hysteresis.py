@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vibro.hysteresis import multistable_windows
-from vibro.plots.paper import sweep_label
+from vibro.plots.results import sweep_label
 from vibro.sweep import SweepResult
 
 COLORS = {"up": "tab:blue", "down": "tab:orange"}

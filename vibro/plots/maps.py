@@ -23,7 +23,7 @@ from matplotlib.ticker import MaxNLocator
 
 from vibro.analysis import UNCERTAIN_RULE, chaos_threshold, classify, uncertain
 from vibro.errors import VibroError
-from vibro.plots.paper import sweep_label
+from vibro.plots.results import sweep_label
 from vibro.sweep import SweepResult
 
 # period 1, 2, 3, ... in order of the periods found; the last colour is "period >= k" when more occur

@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vibro.continuation import Continuation
-from vibro.plots.paper import sweep_label
+from vibro.plots.results import sweep_label
 from vibro.sweep import SweepResult
 
 # bifurcation kind -> (marker, colour)

@@ -14,34 +14,11 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vibro.analysis import chaos_threshold
-from vibro.engines import ENGINE_KINDS
-from vibro.simulate import RunConfig
+from vibro.plots.results import bifurcation_diagram, engine_color, lle_curve, sweep_label
 from vibro.sweep import SweepResult
 
-EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the reference), the others
 # the seed's attractor figures: figure number -> frequencies, rad/s
 ATTRACTOR_FIGURES = {4: (1.3,), 5: (3.64,), 6: (2.4, 3.14, 3.32), 7: (4.64, 5.36, 6.0)}
-
-
-def engine_label(run: RunConfig) -> str:
-    """'MuJoCo contact, Euler, dt = 1e-04 s' or 'reference (exact, offset force)'."""
-    kind = ENGINE_KINDS[run.engine]
-    if not kind.mujoco_model:
-        return f"{kind.title} (exact, {run.obstacle_force} force)"
-    return f"{kind.title} {run.model.obstacle}, {run.model.integrator}, dt = {run.model.timestep:g} s"
-
-
-def _color(engine: str) -> str:
-    return EXACT_COLOR if ENGINE_KINDS[engine].exact else STEPPED_COLOR
-
-
-def sweep_label(result: SweepResult) -> str:
-    """``engine_label`` with MuJoCo's impact-refined stepping: '... dt = 2.5e-05 s around impacts,
-    free flight RK4 at 0.003 s'."""
-    run = result.config.run
-    if ENGINE_KINDS[run.engine].mujoco_model and run.coarse_dt:
-        return f"{engine_label(run)} around impacts, free flight RK4 at {run.coarse_dt:g} s"
-    return engine_label(run)
 
 
 def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
@@ -55,7 +32,7 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
         system = result.config.run.make_system()
         x2 = result.poincare[..., system.plotted]
         shown = ok[:, None] & np.isfinite(x2)
-        color = _color(result.config.run.engine)
+        color = engine_color(result.config.run.engine)
         ax.plot(w[shown], x2[shown], ",", color=color, alpha=0.9)
         ax.scatter(w[shown], x2[shown], s=0.6, color=color, linewidths=0)
         failed = ~ok
@@ -84,41 +61,19 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
 
 
 def plot_sweep(path: Path, result: SweepResult) -> Path:
-    """A 1-D sweep of any system: (a) the plotted coordinate at the section against omega, the stops
-    on it dashed, failed points marked; (b) the LLE, its chaos threshold shaded (if computed)."""
-    system = result.config.run.make_system()
-    j, label = system.plotted, system.state_labels[system.plotted]
+    """A 1-D sweep of any system to a PNG: (a) ``bifurcation_diagram``; (b) ``lle_curve``, if the
+    LLE was computed."""
     rows = 2 if np.isfinite(result.lle).any() else 1
     fig = Figure(figsize=(10, 3.3 * rows + 0.6), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
-    ok = result.ok
-    points = result.poincare[..., j]
-    shown = ok[:, None] & np.isfinite(points)
-    w = np.broadcast_to(result.omega[:, None], points.shape)
-    color = _color(result.config.run.engine)
-    axes[0].scatter(w[shown], points[shown], s=0.8, color=color, linewidths=0)
-    for position in system.plotted_stops:
-        axes[0].axhline(position, color="0.6", lw=0.6, ls="--")
-    if (~ok).any():
-        axes[0].plot(
-            result.omega[~ok],
-            np.full((~ok).sum(), np.nanmin(points)),
-            "x",
-            color="red",
-            label=f"{(~ok).sum()} failed (not plotted)",
-        )
-        axes[0].legend(loc="upper left", fontsize=8)
-    axes[0].set_ylabel(f"(a) {label} at the section (m)")
+    bifurcation_diagram(result, ax=axes[0])
+    axes[0].set_ylabel(f"(a) {axes[0].get_ylabel()}")
     if rows == 2:
-        tol = chaos_threshold(result)
-        finite = ok & np.isfinite(result.lle)
-        axes[1].plot(result.omega[finite], result.lle[finite], ".-", ms=3, lw=0.7, color=color)
-        axes[1].axhline(0, color="k", lw=0.6)
-        axes[1].axhspan(-tol, tol, color="0.85", label=f"|LLE| <= {tol:g} 1/s: the chaos threshold")
+        lle_curve(result, ax=axes[1])
         axes[1].set_ylabel("(b) LLE (1/s)")
-        axes[1].legend(loc="upper left", fontsize=8)
-    axes[-1].set_xlabel("omega (rad/s)")
-    fig.suptitle(f"{system.description.title}: {sweep_label(result)}", fontsize=10)
+        axes[0].set_xlabel("")
+    title = result.config.run.make_system().description.title
+    fig.suptitle(f"{title}: {sweep_label(result)}", fontsize=10)
     fig.savefig(path, dpi=150)
     return path
 
@@ -135,7 +90,7 @@ def plot_lle(path: Path, results: list[SweepResult]) -> Path:
             ".-",
             ms=3,
             lw=0.7,
-            color=_color(result.config.run.engine),
+            color=engine_color(result.config.run.engine),
             label=f"{sweep_label(result)} ({ok.sum()} points)",
         )
     ax.axhline(0, color="k", lw=0.6)
@@ -174,7 +129,7 @@ def plot_attractors(path: Path, number: int, panels: list[AttractorPanel]) -> Pa
     for row, omega in enumerate(omegas):
         for col, engine in enumerate(engines):
             panel = next(p for p in panels if p.omega == omega and p.engine == engine)
-            color = _color(engine)
+            color = engine_color(engine)
             ax_a, ax_b = axes[row, 2 * col], axes[row, 2 * col + 1]
             traj = panel.trajectory
             ax_a.plot(traj[:, 2], traj[:, 3], lw=0.4, color=color)

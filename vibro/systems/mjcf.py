@@ -269,7 +269,8 @@ def write_model(system, options: ModelOptions, directory) -> tuple:
 
     directory = Path(directory)
     spec = build_spec(system, options)
-    spec.option.timestep, spec.option.gravity = options.timestep, [0.0, 0.0, 0.0]
+    spec.option.timestep = options.timestep if options.timestep is not None else system.mujoco_stepping[0]
+    spec.option.gravity = [0.0, 0.0, 0.0]
     model_file = directory / f"{system.name}.xml"
     model_file.write_text(spec.to_xml())
     u = length_unit(system)

@@ -1,0 +1,100 @@
+"""The Python API (``vibro.__init__``): the CLI's defaults, typed results, and a light import."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import vibro
+from vibro.cli import main
+
+
+def test_import_vibro_leaves_matplotlib_rerun_and_distributed_unimported():
+    code = "import sys, vibro; print([m for m in ('matplotlib', 'rerun', 'distributed') if m in sys.modules])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_simulate_at_omega_6_with_the_defaults_is_the_cli_bit_for_bit(capsys):
+    # the defaults a user gets: MuJoCo, the system's stepping (2.5e-5 s at impacts, RK4 at 3e-3 s
+    # in free flight), the 150 s transient, 20 periods; before 0.2.0 Python stepped at 1e-4 s
+    result = vibro.simulate(omega=6.0)
+    assert main(["simulate", "--omega", "6", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    np.testing.assert_array_equal(result.poincare, np.array(summary["poincare"]))
+    assert result.config.to_dict() == summary["config"]
+    assert result.config.model.timestep == 2.5e-5 and result.config.coarse_dt == 3e-3
+    assert result.period == summary["period"] == 1
+
+
+def test_sweep_defaults_are_the_cli_defaults(tmp_path):
+    out = tmp_path / "cli.npz"
+    argv = ["sweep", "--engine", "reference", "--omega", "3.6:3.7:0.05", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    cli = vibro.load(out)
+    api = vibro.sweep(omega="3.6:3.7:0.05", engine="reference", progress=False)
+    assert api.config.fingerprint() == cli.config.fingerprint()
+    assert not api.config.lyapunov and api.config.run.periods == 100
+    np.testing.assert_array_equal(api.poincare, cli.poincare)
+
+
+def test_results_save_load_and_plot_into_a_given_ax(tmp_path):
+    from matplotlib.figure import Figure
+
+    run = vibro.simulate(omega=3.64, engine="reference", transient=20.0, periods=4)
+    run.save(tmp_path / "run.npz")
+    again = vibro.load(tmp_path / "run.npz")
+    assert isinstance(again, vibro.RunResult) and again.config == run.config
+    np.testing.assert_array_equal(again.poincare, run.poincare)
+    assert again.period == run.period
+    fig = Figure()
+    ax = fig.subplots()
+    assert run.plot(ax=ax) is fig
+    swept = vibro.sweep(omega=[3.6, 3.64], engine="reference", transient=20.0, periods=8, progress=False)
+    swept.save(tmp_path / "sweep.npz")
+    assert isinstance(vibro.load(tmp_path / "sweep.npz"), vibro.SweepResult)
+    assert isinstance(swept.plot(), Figure)
+
+
+@pytest.mark.parametrize(
+    "call, field",
+    [
+        (lambda: vibro.simulate(omega=1.3, engine="reference", peroids=3), "peroids"),
+        (lambda: vibro.simulate(omega=-1.0, engine="reference"), "omega"),
+        (lambda: vibro.sweep(omega="1:0:0.1", engine="reference"), "omega"),
+        (lambda: vibro.simulate(omega=1.3, params={"m9": 1.0}), "m9"),
+    ],
+)
+def test_bad_options_are_one_line_naming_the_field(call, field):
+    with pytest.raises(vibro.VibroError) as info:
+        call()
+    assert field in str(info.value) and "\n" not in str(info.value)
+
+
+def test_load_refuses_what_is_not_a_result(tmp_path):
+    text = tmp_path / "notes.npz"
+    text.write_text("not a zip")
+    with pytest.raises(vibro.VibroError, match="not a vibro"):
+        vibro.load(text)
+
+
+def test_to_xarray_labels_the_dimensions_by_the_system():
+    xarray = pytest.importorskip("xarray")
+    swept = vibro.sweep(
+        omega=[3.6, 3.64],
+        engine="reference",
+        param="B",
+        values=[0.02, 0.03],
+        transient=20.0,
+        periods=8,
+        progress=False,
+    )
+    ds = swept.to_xarray()
+    assert isinstance(ds, xarray.Dataset)
+    assert ds["poincare"].dims == ("B", "omega", "point", "state")
+    assert list(ds["state"].values) == ["x1", "x1'", "x2", "x2'"] and ds["B"].attrs["units"] == "m"
+    np.testing.assert_array_equal(ds["poincare"].sel(B=0.03, omega=3.64).values, swept.poincare[1, 1])
+    run = vibro.simulate(omega=3.64, engine="reference", transient=20.0, periods=4)
+    assert run.to_xarray()["trajectory"].dims == ("time", "state")

@@ -1,0 +1,150 @@
+"""vibro's Python entry points: a system, a function, keyword options (``vibro.__init__``).
+
+Each function builds the same config types the CLI builds, from the same defaults, so that
+``vibro.simulate(omega=6)`` is ``vibro simulate --omega 6`` bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vibro._files import read_npz
+from vibro.errors import VibroError
+from vibro.models import ModelOptions
+from vibro.simulate import DEFAULT_LYAPUNOV_TIME, RunConfig, RunResult, load_run
+from vibro.simulate import simulate as _simulate
+from vibro.sweep import SWEEP_PERIODS, SweepConfig, SweepResult, load_sweep, parse_range, run_sweep
+from vibro.systems import Parameters, load_system
+
+_MODEL_OPTIONS = ("obstacle", "dt", "integrator", "solref", "solimp")
+
+
+def simulate(
+    system: str | Path = "vibro-impact",
+    *,
+    omega: float,
+    engine: str = "mujoco",
+    params: Mapping[str, float] | None = None,
+    lyapunov: bool = False,
+    lyapunov_time: float = DEFAULT_LYAPUNOV_TIME,
+    **options: Any,
+) -> RunResult:
+    """One run at ``omega`` (rad/s): the kept trajectory, its section points and, with
+    ``lyapunov``, the LLE averaged over ``lyapunov_time`` s (``vibro simulate``).
+
+    system: a shipped system's name or a system file's path; params: overrides of its
+    parameters (SI). options: MuJoCo's ``obstacle``, ``dt`` (s), ``integrator``, ``solref``,
+    ``solimp``, and any other ``RunConfig`` field (transient s, periods, coarse_dt s, sample_dt s,
+    obstacle_force, initial_state, lyapunov_method). Omitted, each is the CLI's default.
+    """
+    lle_time = lyapunov_time if lyapunov else 0.0
+    run = _run_config(system, engine, params, options, omega=omega, lyapunov_time=lle_time)
+    return _simulate(run)
+
+
+def sweep(
+    system: str | Path = "vibro-impact",
+    *,
+    omega: str | Sequence[float] | np.ndarray,
+    engine: str = "mujoco",
+    params: Mapping[str, float] | None = None,
+    param: str | None = None,
+    values: str | Sequence[float] | np.ndarray = (),
+    periods: int = SWEEP_PERIODS,
+    out: Path | str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    client: Any = None,
+    **options: Any,
+) -> SweepResult:
+    """Section points, period labels and (with ``lyapunov=True``) LLEs over ``omega`` (rad/s:
+    "start:stop:step" or values), and over ``values`` of the parameter ``param`` for a 2-D sweep
+    (``vibro sweep``).
+
+    periods: the most section points kept per point; out: checkpointed there as chunks finish,
+    and resumed with ``resume``; client: a ``distributed.Client`` to run the chunks on.
+    options: the ``SweepConfig`` fields (lyapunov, early_stop, tol, min_points, min_time s,
+    extend, follow, chunk, nthread) and the per-run options of ``simulate``.
+    """
+    sweep_fields = set(SweepConfig.__dataclass_fields__) - {"run", "omega", "param", "values"}
+    swept = {k: options.pop(k) for k in list(options) if k in sweep_fields}
+    run = _run_config(system, engine, params, {"periods": periods, **options}, omega=1.0)
+    config = SweepConfig(
+        run=run,
+        omega=tuple(_values(omega, "omega")),
+        param=param,
+        values=tuple(_values(values, f"param {param}")) if param is not None else (),
+        **swept,
+    )
+    if config.follow is not None:
+        from vibro.hysteresis import follow_sweeps
+
+        if client is not None:
+            raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
+        return follow_sweeps(config, {config.follow: out}, resume=resume, progress=progress)[config.follow]
+    return run_sweep(config, out=out, resume=resume, progress=progress, yes=True, client=client)
+
+
+def load(path: Path | str) -> RunResult | SweepResult | Any:
+    """Any vibro result file as its typed result: a run (``simulate``), a sweep (``sweep``), or
+    basins (``vibro basins``)."""
+    from vibro.basins import load_basins
+
+    kind = _kind(Path(path))
+    if kind == "run":
+        return load_run(path)
+    if kind == "basins":
+        return load_basins(path)
+    return load_sweep(path)
+
+
+def _kind(path: Path) -> str:
+    """'run', 'sweep' or 'basins', from the file's meta; one line if it is not a vibro result."""
+    meta = read_npz(path, "result file", ())["meta"]
+    config = meta.get("config") if isinstance(meta, dict) else None
+    if not isinstance(config, dict):
+        raise VibroError(f"result file {str(path)!r}: not a vibro result file (no config)")
+    if "sweep" in config:
+        return "basins"
+    return "sweep" if "run" in config else "run"
+
+
+def _run_config(
+    system: str | Path,
+    engine: str,
+    params: Mapping[str, float] | None,
+    options: dict[str, Any],
+    **fields: Any,
+) -> RunConfig:
+    """The RunConfig of ``system`` with parameter overrides and options (MuJoCo's folded into
+    ``model``); unknown option names are refused in one line."""
+    options = dict(options)
+    model = {k: options.pop(k) for k in _MODEL_OPTIONS if k in options}
+    if "dt" in model:
+        model["timestep"] = model.pop("dt")
+    unknown = set(options) - set(RunConfig.__dataclass_fields__) - {"description", "model"}
+    if unknown:
+        raise VibroError(f"{sorted(unknown)[0]}: unknown option")
+    name = str(system)
+    description = load_system(name)
+    parameters: Parameters = description.parameters.replace(**dict(params or {}))
+    return RunConfig(
+        system=name,
+        description=description,
+        engine=engine,
+        params=parameters,
+        model=ModelOptions(**model),
+        **fields,
+        **options,
+    )
+
+
+def _values(values: str | Sequence[float] | np.ndarray, name: str) -> np.ndarray:
+    """(n,) floats from "start:stop:step", "a,b,c", one number or a sequence."""
+    if isinstance(values, str):
+        return parse_range(values, name=name)
+    return np.atleast_1d(np.asarray(values, dtype=float))
