@@ -122,3 +122,35 @@ def label_tolerance(engine: Engine) -> np.ndarray:
     """(n, d) tolerance of period labels, m and m/s: ``PERIOD_RTOL`` of the state scale, or the
     engine's own section error where that is larger, so that no stepping error is called a period."""
     return np.maximum(PERIOD_RTOL * state_scale(engine.system), engine.section_tolerance)
+
+
+def distance_to_limit(
+    points: np.ndarray, k: np.ndarray, rate: np.ndarray, T: np.ndarray, error: np.ndarray
+) -> np.ndarray:
+    """(m, d) estimated distance of each run's latest k section points to the period-k orbit they
+    converge to, m and m/s; inf where there is no bound.
+
+    points: (m, H, d) each run's latest section points, the latest last; k: (m,) its period;
+    rate: (m,) the contraction rate, 1/s (>= 0 or NaN: no bound); T: (m,) the forcing period, s;
+    error: (m, d) the engine's own error of a section point (a change within twice that is no
+    evidence of an approach: distance 0, whatever the rate). Under a linear contraction by
+    |mu| <= exp(rate j T) per j periods, a point that moved by c over j periods is within
+    |mu| c / |1 - mu| <= c / (1 - |mu|) of its limit, whether it approaches monotonically,
+    alternating (mu < 0) or spiralling (mu complex). The bound is the smallest over the multiples
+    j of k with 2j <= H (a period-k limit has period j too) of the largest change over j periods
+    of the latest j points, less twice the error, divided by 1 - exp(rate j T). The multiples
+    matter: a period-1 orbit with a multiplier of -0.9 is approached alternating, and its change
+    over 2 periods bounds its distance 17 times more tightly than its change over 1.
+    """
+    m, size, d = points.shape
+    out = np.full((m, d), np.inf)
+    for kk in np.unique(k[(k > 0) & (2 * k <= size)]):
+        sel = k == kk
+        for j in range(kk, size // 2 + 1, kk):
+            change = np.abs(points[sel, size - j :] - points[sel, size - 2 * j : size - j]).max(axis=1)
+            excess = change - 2 * error[sel]
+            contraction = np.where(rate[sel] < 0, -np.expm1(rate[sel] * j * T[sel]), 0.0)[:, None]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bound = np.where(excess > 0, excess / contraction, 0.0)
+            out[sel] = np.fmin(out[sel], np.where(np.isnan(change), np.inf, bound))
+    return out

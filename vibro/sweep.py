@@ -13,10 +13,20 @@ forcing period per engine call, so the driver can stop it early:
 - extension: a run still undecided after ``periods`` points (no period over them to
   the label tolerance, and an LLE so far <= the chaos threshold (``lle_tolerance``), so not
   chaotic) goes on, keeping its latest ``periods`` points, until they repeat to the
-  label tolerance, its LLE passes the threshold, or it has run ``extend`` x ``periods``
-  periods. Near a bifurcation an orbit converges at a rate -> 0: without this, a
-  slowly converging period-2 orbit is labelled quasi-periodic (measured: the exact
-  engine at omega = 2.82, 4.10 rad/s). Needs the LLE and the early stop.
+  label tolerance, its LLE passes the threshold after ``min_time`` s kept, or it has run
+  ``extend`` x ``periods`` periods. Near a bifurcation an orbit converges at a rate -> 0:
+  without this, a slowly converging period-2 orbit is labelled quasi-periodic (measured: the
+  exact engine at omega = 2.82, 4.10 rad/s). Needs the LLE and the early stop. An LLE over
+  less than ``min_time`` s does not make a run chaotic: at omega = 6 rad/s (20 s transient),
+  21 of 441 basin runs had an LLE of +0.024 - +0.028 1/s over 10 kept periods; kept on, all
+  21 settle on the period-1 orbit by 96 s, their LLE -0.13 - -0.15 1/s;
+- settle (the basins): a periodic run stops, early or in the extension, only once its
+  estimated distance to its limit (``vibro.poincare.distance_to_limit``, contracting at its LLE
+  so far plus the chaos threshold) is within the label tolerance, which ``vibro.attractors``
+  asks of an attractor's runs. Points that repeat to a tolerance per return bound their
+  distance only through the contraction: at omega = 2.76 rad/s (multiplier -0.896), 301 of 441
+  basin runs stopped as period-2 at 1e-6 m, alternating about the period-1 point, with no
+  bound on how far off; settling kept them 3 % longer (168 -> 173 s simulated per run).
 
 The period label is the smallest k whose points repeat to the label tolerance
 (``vibro.poincare.label_tolerance``: never below the engine's own error), over the
@@ -54,7 +64,7 @@ from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.lyapunov import DEFAULT_D0, average, perturbations
-from vibro.poincare import detect_period, first_section, label_tolerance
+from vibro.poincare import detect_period, distance_to_limit, first_section, label_tolerance
 from vibro.simulate import RunConfig, make_engine
 from vibro.systems.scales import default_min_time, lle_tolerance, state_scale
 
@@ -100,7 +110,8 @@ class SweepConfig:
     early_stop, tol (a fraction of the state scale), min_points, min_time (s; None: the system's,
       ``vibro.systems.scales.default_min_time``, 30 s for the seed's oscillator): the periodic early
       stop; extend: the longest extension of undecided runs, in multiples of ``run.periods``
-      (1: none) (module docstring).
+      (1: none); settle: periodic runs stop only once within the label tolerance of their
+      limit (module docstring).
     follow: None, or "up" / "down": a hysteresis sweep (``vibro.hysteresis``), each omega in
       that order starting from the previous one's final state.
     chunk: frequencies per batch; nthread: cores (0: all): worker processes, or the batch's
@@ -118,6 +129,7 @@ class SweepConfig:
     min_points: int = 8
     min_time: float | None = None
     extend: int = EXTEND
+    settle: bool = False
     follow: str | None = None
     chunk: int = 64
     nthread: int = 0
@@ -253,6 +265,7 @@ def orbit_points(
     min_points: int = 8,
     min_time: float | None = None,
     extend: int = EXTEND,
+    settle: bool = False,
     d0: float = DEFAULT_D0,
     method: str | None = None,
     on_finish: Callable[[int], object] | None = None,
@@ -266,7 +279,8 @@ def orbit_points(
     Args:
       engine: any engine with n frequencies.
       state0: (d,) or (n, d) states at t = 0.
-      transient, periods, early_stop, tol, min_points, min_time, extend: see the module docstring.
+      transient, periods, early_stop, tol, min_points, min_time, extend, settle: see the module
+        docstring.
       lyapunov, method, d0: the LLE over the kept part (``vibro.lyapunov``; method None: the
         engine's default).
       on_finish: called with the number of runs that finished after each call.
@@ -330,15 +344,22 @@ def orbit_points(
 
         done_now = live & (bad | (count >= limit))
         extended = rows[ok & ~done_now & (count >= periods)]
-        if extended.size:  # decided: periodic to the label tolerance, or chaotic
+        if extended.size:  # decided: periodic to the label tolerance (and settled), or chaotic
             window = _in_order(points[extended], count[extended])
-            decided = detect_period(window, tol=label_tol[extended]) > 0
-            decided |= average(logs[extended], count[extended], omega[extended]) > lle_tol
+            lle_now = average(logs[extended], count[extended], omega[extended])
+            k = detect_period(window, tol=label_tol[extended])
+            if settle:
+                k[~_settled(engine, window, k, lle_now + lle_tol, label_tol[extended], extended)] = 0
+            decided = (k > 0) | ((lle_now > lle_tol) & (count[extended] * T[extended] >= min_time))
             done_now[extended[decided]] = True
         if early_stop:
-            candidates = ok & ~done_now & (count >= min_points) & (count * T >= min_time)
-            stop_period[candidates] = _stop_period(history[candidates], stop_tol)
-            done_now |= candidates & (stop_period > 0)
+            candidates = rows[ok & ~done_now & (count >= min_points) & (count * T >= min_time)]
+            k = _stop_period(history[candidates], stop_tol)
+            if settle:
+                rate = average(logs[candidates], count[candidates], omega[candidates]) + lle_tol
+                k[~_settled(engine, history[candidates], k, rate, label_tol[candidates], candidates)] = 0
+            stop_period[candidates] = k
+            done_now[candidates] |= k > 0
         finished |= done_now
         if on_finish is not None and done_now.any():
             on_finish(int(done_now.sum()))
@@ -373,6 +394,15 @@ def _in_order(ring: np.ndarray, kept: np.ndarray) -> np.ndarray:
     size = ring.shape[1]
     start = np.where(kept > size, kept % size, 0)
     return np.take_along_axis(ring, ((start[:, None] + np.arange(size)) % size)[:, :, None], axis=1)
+
+
+def _settled(
+    engine: Engine, points: np.ndarray, k: np.ndarray, rate: np.ndarray, tol: np.ndarray, runs: np.ndarray
+) -> np.ndarray:
+    """(m,) whether the period-k points (m, H, d) of runs ``runs`` (m,), contracting at rate (m,)
+    1/s, are within tol (m, d) of their limit (``vibro.poincare.distance_to_limit``)."""
+    T, error = period(engine.omega[runs]), engine.section_tolerance[runs]
+    return (distance_to_limit(points, k, rate, T, error) <= tol).all(axis=-1)
 
 
 def _stop_period(history: np.ndarray, tol: np.ndarray) -> np.ndarray:
@@ -668,6 +698,7 @@ def sweep_orbits(
         min_points=config.min_points,
         min_time=config.min_time,
         extend=config.extend,
+        settle=config.settle,
         d0=config.d0,
         on_finish=on_finish,
         q0=q0,
