@@ -5,19 +5,32 @@ tol the system's chaos threshold, ``vibro.systems.scales.lle_tolerance``):
 
 - **diverged** (label ``DIVERGED``): the engine failed or the run ran away. Never an attractor.
 - **periodic orbit**: the run's period label k > 0 (``vibro.sweep.orbit_points``: its points
-  repeat with period k to the label tolerance, ``vibro.poincare.label_tolerance``). Its orbit is
-  its latest k section points. Two runs are on the same orbit when they have the same k and
-  their k points are equal up to a cyclic shift (the phase at which each run entered the orbit),
-  every component within the label tolerance plus each run's estimated distance to its limit:
-  its latest change over k periods divided by 1 - exp((LLE + tol) k T), T the forcing
-  period (a linear contraction at the LLE, less its statistical spread), capped at CELL_RTOL of
-  the state scale (also when LLE + tol >= 0). Near a bifurcation a run converges slowly
-  and stops within the label tolerance per return but farther from the orbit (measured:
-  omega = 4.1, LLE -0.009 1/s, runs of one period-2 orbit 5e-4 m apart). A period-k label
-  whose latest k points repeat with a divisor d of k to that tolerance is an orbit of period d
-  (measured: MuJoCo runs at omega = 4.46 still spiralling onto the period-1 orbit, labelled
-  period 3 and 4 with their latest points within 1e-9 m of it).
-- **aperiodic set**: the runs with no period and LLE >= -tol whose section points overlap
+  repeat with period k to the label tolerance, ``vibro.poincare.label_tolerance``) and it has
+  settled: its estimated distance to its limit D (``vibro.poincare.distance_to_limit``: its
+  change over j periods beyond the engine's own error, divided by 1 - exp((LLE + tol) j T), the
+  smallest over the multiples j of k; T the forcing period; a linear contraction at the LLE,
+  less its statistical spread) is within the label tolerance in every component. Otherwise it
+  is unsettled, whatever its budget; so is a periodic run with LLE + tol >= 0 whose points
+  still move by more than the engine's error (no bound on its convergence; measured at omega =
+  4.1, LLE -0.002 1/s, multiplier of the period-2 orbit 0.98: 32 runs labelled period-2 after a
+  400 s transient, 33 - 55 label tolerances from the orbit). With MuJoCo, whose error is its
+  label tolerance, every labelled run has settled by this rule.
+  Its period is the shortest divisor d of k with which its latest k points repeat to the label
+  tolerance plus 2 D (two points, each within D of a limit of period d); its orbit is its
+  latest d points. A period-1 orbit with a multiplier near -1 is approached alternating, and its
+  points repeat with period 2 to the tolerance before they do with period 1 (measured: omega =
+  2.76, multiplier -0.896, 301 of 441 runs of a grid labelled period-2, alternating within
+  5.1e-7 m of the period-1 point); one spiralling in repeats with the period of its rotation
+  (omega = 6, multipliers -0.11 +- 0.845i, 20 s transient: 53 runs labelled period 4 and 2,
+  within 4.1e-7 m of the period-1 point; MuJoCo at 4.46: period 3 and 4 within 1e-9 m). Two runs
+  of periods k and j, one a multiple of the other, are on the same orbit, of the shorter period,
+  when their points, the shorter orbit repeated to the longer period, are equal up to a cyclic
+  shift (the phase at which each run entered the orbit), every component within the label
+  tolerance plus each run's D.
+- **aperiodic set**: the runs with no period, LLE >= -tol and at least ``min_time`` s kept (the
+  periodic early stop's averaging time: an LLE over less cannot tell chaos from a transient;
+  measured at omega = 6 with 10 kept periods, 21 of 441 runs at LLE +0.024 - +0.028 1/s that
+  all settle on the period-1 orbit when run on) whose section points overlap
   in the (x2, x2') plane, cut into cells of ``CELL_RTOL`` of the state scale, are on one set:
   two runs that share a cell are merged, and merging is transitive (the connected components of
   "shares a cell"). The set is **chaotic** if the mean LLE of its runs is > ``tol``, else
@@ -25,13 +38,14 @@ tol the system's chaos threshold, ``vibro.systems.scales.lle_tolerance``):
   decided on the pooled LLE, not run by run: one run's LLE over its kept periods scatters by
   about tol, so a weakly chaotic set (measured: omega = 3.36, LLE 0.03 1/s) would otherwise
   split into a "chaotic" and a "quasi-periodic" set with the same points.
-- **unsettled** (label ``UNSETTLED``): no period and LLE < -tol (contracting, but not
-  converged within the budget), or no finite LLE. Never merged into an attractor.
+- **unsettled** (label ``UNSETTLED``): a periodic run farther than the tolerance from its limit,
+  no period and LLE < -tol (contracting, but not converged within the budget), no period and
+  less than ``min_time`` s kept, or no finite LLE. Never merged into an attractor.
 
 Limits of the rule: two distinct chaotic sets whose (x2, x2') projections interleave on one
 cell are merged; a chaotic transient longer than the run's budget is called chaotic (the LLE and
-the points are of the kept part only); two periodic orbits closer than the label tolerance are
-one, and two closer than the cap are one when a run on them has not converged.
+the points are of the kept part only); two periodic orbits closer than 3 label tolerances are
+one.
 A chaotic set is chaotic over the kept periods of its runs: where transient chaos outlives the
 budget (measured: omega = 4.46, where the chaotic share of one grid falls from 85 % after a
 60 s transient to 33 % after 400 s, the rest ending on the period-1 orbit), it is a chaotic
@@ -51,6 +65,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vibro.poincare import distance_to_limit
+
 DIVERGED = -1  # label of a run that diverged or failed
 UNSETTLED = -2  # label of a run that had not settled within its budget
 KINDS = ("periodic", "chaotic", "quasi-periodic")
@@ -64,8 +80,8 @@ class Attractor:
     """One attractor of a set of runs.
 
     kind: one of KINDS; period: k for a periodic orbit, 0 for a set.
-    points: (k, 4) the orbit's section points (x1, x1', x2, x2'), m and m/s, of its first run;
-      for a set, (m, 4) section points of its runs, m <= MAX_SET_POINTS.
+    points: (k, 4) the orbit's section points (x1, x1', x2, x2'), m and m/s, of its first run of
+      the shortest period; for a set, (m, 4) section points of its runs, m <= MAX_SET_POINTS.
     lle: mean LLE of its runs, 1/s (NaN if none computed); runs: how many runs ended on it.
     """
 
@@ -123,9 +139,12 @@ def identify(
     failed: np.ndarray,
     *,
     tol: np.ndarray,
+    error: np.ndarray,
     scale: np.ndarray,
     T: float,
     lle_tol: float,
+    kept: np.ndarray,
+    min_time: float,
 ) -> Identification:
     """Group n runs of one omega into attractors (module docstring).
 
@@ -133,31 +152,43 @@ def identify(
       points: (n, P, 4) each run's kept section points, oldest first, NaN-padded.
       count: (n,) points kept; period: (n,) period label (0: none); lle: (n,) 1/s (NaN: none).
       failed: (n,) diverged or failed runs.
-      tol: (4,) or (n, 4) the label tolerance, m and m/s; scale: (4,) the state scale.
+      tol: (4,) or (n, 4) the label tolerance, m and m/s; error: (4,) or (n, 4) the engine's own
+        error of a section point; scale: (4,) the state scale.
       T: the forcing period, s; lle_tol: the chaos threshold, 1/s (``lle_tolerance``).
+      kept: (n,) s of each run's kept part (a lower bound will do); min_time: s, the least kept
+        time of an aperiodic set's run.
     """
     n = len(count)
     tol = np.broadcast_to(np.asarray(tol, dtype=float), (n, 4))
+    error = np.broadcast_to(np.asarray(error, dtype=float), (n, 4))
     labels = np.full(n, UNSETTLED, dtype=np.int64)
     labels[failed] = DIVERGED
     attractors: list[Attractor] = []
     members: list[list[int]] = []
-    slack: list[np.ndarray] = []  # the first run's distance to its limit, per attractor (4,)
-    cap = CELL_RTOL * np.asarray(scale, dtype=float)
+    slack: list[np.ndarray] = []  # the distance to its limit of the run that gave its points (4,)
     for i in np.flatnonzero(~failed & (period > 0)):
-        orbit = _reduced(points[i, count[i] - period[i] : count[i]], tol[i])
-        k = len(orbit)
-        own = _to_limit(points[i, : count[i]], k, lle[i] + lle_tol, T, cap)
+        latest = points[i, : count[i]]
+        own = distance_to_limit(
+            latest[None], period[i : i + 1], lle[i : i + 1] + lle_tol, np.array([T]), error[i : i + 1]
+        )[0]
+        if not (own <= tol[i]).all():
+            continue  # still converging: unsettled
+        orbit = _reduced(latest[-period[i] :], tol[i] + 2 * own)
         for a, att in enumerate(attractors):
-            if att.period == k and _orbit_distance(orbit, att.points, tol[i] + own + slack[a]) < 1:
+            if _same_orbit(orbit, att.points, tol[i] + own + slack[a]):
+                if len(orbit) < att.period:  # the attractor has the shorter period
+                    attractors[a] = Attractor(
+                        kind="periodic", period=len(orbit), points=orbit, lle=np.nan, runs=0
+                    )
+                    slack[a] = own
                 members[a].append(i)
                 break
         else:
-            attractors.append(Attractor(kind="periodic", period=k, points=orbit, lle=np.nan, runs=0))
+            attractors.append(Attractor(kind="periodic", period=len(orbit), points=orbit, lle=np.nan, runs=0))
             members.append([i])
             slack.append(own)
     with np.errstate(invalid="ignore"):
-        runs = np.flatnonzero(~failed & (period == 0) & (lle >= -lle_tol))
+        runs = np.flatnonzero(~failed & (period == 0) & (lle >= -lle_tol) & (kept >= min_time))
     cell = CELL_RTOL * np.asarray(scale, dtype=float)[2:]
     for group in _overlapping([points[i, : count[i], 2:] for i in runs], cell):
         cloud = np.concatenate([points[runs[j], : count[runs[j]]] for j in group])
@@ -187,13 +218,13 @@ def _reduced(orbit: np.ndarray, tol: np.ndarray) -> np.ndarray:
     return orbit
 
 
-def _to_limit(points: np.ndarray, k: int, rate: float, T: float, cap: np.ndarray) -> np.ndarray:
-    """(4,) estimated distance of a run's latest point (points (c, 4)) to the limit of its period-k
-    orbit, contracting at ``rate`` 1/s (>= 0, NaN: no bound, the cap), at most cap (4,)."""
-    if len(points) <= k or not rate < 0:
-        return cap
-    change = np.abs(points[-1] - points[-1 - k])
-    return np.minimum(change / -np.expm1(rate * k * T), cap)
+def _same_orbit(a: np.ndarray, b: np.ndarray, unit: np.ndarray) -> bool:
+    """Whether orbits a (k, 4) and b (j, 4), one period a multiple of the other, are one: the
+    shorter tiled to the longer within unit (4,) (m and m/s) at the best cyclic shift."""
+    short, long = sorted((a, b), key=len)
+    if len(long) % len(short):
+        return False
+    return _orbit_distance(long, np.tile(short, (len(long) // len(short), 1)), unit) < 1
 
 
 def _orbit_distance(a: np.ndarray, b: np.ndarray, unit: np.ndarray) -> float:

@@ -34,7 +34,7 @@ from vibro import __version__
 from vibro.attractors import Identification, continue_attractors, identify
 from vibro.engines.base import period
 from vibro.errors import VibroError
-from vibro.poincare import label_tolerance
+from vibro.poincare import first_section, label_tolerance
 from vibro.simulate import make_engine
 from vibro.sweep import (
     MAX_POINTS_WITHOUT_YES,
@@ -65,7 +65,9 @@ class BasinConfig:
 
     sweep: the omegas (rad/s), the run (engine, parameters, stepping, transient s, periods) and
       the orbit options (``vibro.sweep.SweepConfig``; its chunk is runs per batch, its
-      run.initial_state the fixed state components, param unused).
+      run.initial_state the fixed state components, param unused; settle=True, as ``vibro
+      basins`` sets it, runs each periodic run until it is within the label tolerance of its
+      limit, which ``identify`` asks of an attractor's runs).
     axes: map mode, two (name, values) of ``STATE_NAMES``: the grid, first along x.
     box: fractions mode, (name, low, high) per sampled component; samples, seed: how many states,
       drawn uniformly from the box by numpy's default_rng(seed), the same at every omega.
@@ -197,8 +199,10 @@ class BasinResult:
 
     def identification(self, row: int) -> Identification:
         """The attractors of omega number ``row`` and each run's label (``vibro.attractors``)."""
-        run = self.config.sweep.run
-        engine = make_engine(run, self.config.omega[row : row + 1], nthread=1)
+        sweep = self.config.sweep
+        engine = make_engine(sweep.run, self.config.omega[row : row + 1], nthread=1)
+        T = float(period(engine.omega)[0])
+        start = first_section(engine.omega, sweep.run.transient)[0] * T / 4  # s, the latest kept start
         return identify(
             self.poincare[row],
             self.count[row],
@@ -206,9 +210,12 @@ class BasinResult:
             self.lle[row],
             self.status[row] != "ok",
             tol=label_tolerance(engine)[0],
+            error=engine.section_tolerance[0],
             scale=state_scale(engine.system),
-            T=float(period(engine.omega)[0]),
+            T=T,
             lle_tol=lle_tolerance(engine.system),
+            kept=self.sim_time[row] - start,
+            min_time=sweep.min_time,
         )
 
     def identifications(self) -> list[Identification]:

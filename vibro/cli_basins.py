@@ -19,7 +19,8 @@ from vibro.sweep import EXTEND, SweepConfig, parse_range
 # s, the most discarded before the kept part: at omega = 3.4 and 6 every run of the exact engine
 # from the default box settles by 130 s (docs/basins.md)
 # runs stop early once their last 4k points repeat to 1e-6 m (the reference's label tolerance),
-# not the sweeps' 1e-9 m: which orbit a run is on needs no more (``vibro.attractors``)
+# not the sweeps' 1e-9 m, and they are within the label tolerance of their limit (settle): which
+# orbit a run is on needs no more (``vibro.attractors``)
 EARLY_STOP_RTOL = PERIOD_RTOL
 PERIODS = 30  # section points kept at most
 
@@ -157,6 +158,7 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
         omega=tuple(omega.tolist()),
         tol=EARLY_STOP_RTOL,
         extend=args.extend,
+        settle=True,
         chunk=args.chunk,
         nthread=args.threads,
     )
