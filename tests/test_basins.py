@@ -8,26 +8,30 @@ import pytest
 from conftest import vibro_impact
 
 from vibro.attractors import DIVERGED, UNSETTLED, Attractor, continue_attractors, identify
+from vibro.poincare import detect_period
 from vibro.systems.scales import lle_tolerance
 
 SCALE = np.array([0.03, 1.0, 0.03, 1.0])  # m, m/s
 TOL = 1e-6 * SCALE
-P = 24  # kept points per run
+P = 24  # kept points per run, one per second
+NOISE = 0.3  # the synthetic engine's error of a section point, in label tolerances
 LLE_TOL = lle_tolerance(vibro_impact())  # the seed oscillator's chaos threshold, 0.02 1/s
 
 
 class Runs:
     """Synthetic runs: each a list of section points with a period label and an LLE."""
 
-    def __init__(self) -> None:
-        self.points, self.period, self.lle, self.failed, self.truth = [], [], [], [], []
+    def __init__(self, error=NOISE * TOL) -> None:
+        self.points, self.period, self.lle, self.failed, self.kept, self.truth = [], [], [], [], [], []
+        self.error = error  # the engine's error of a section point, m and m/s
 
-    def add(self, pts, *, period=0, lle=-0.3, failed=False, truth):
+    def add(self, pts, *, period=0, lle=-0.3, failed=False, kept=float(P), truth):
         pts = np.asarray(pts, dtype=float)
         self.points.append(np.vstack([pts, np.full((P - len(pts), 4), np.nan)]))
         self.period.append(period)
         self.lle.append(lle)
         self.failed.append(failed)
+        self.kept.append(kept)
         self.truth.append(truth)
 
     def orbit(self, orbit, *, shift, noise, rng, truth):
@@ -43,9 +47,12 @@ class Runs:
             np.array(self.lle),
             np.array(self.failed),
             tol=TOL,
+            error=self.error,
             scale=SCALE,
             T=1.0,
             lle_tol=LLE_TOL,
+            kept=np.array(self.kept),
+            min_time=float(P),
         )
 
 
@@ -63,8 +70,8 @@ def synthetic(rng):
     p2b = [p + np.array([0, 0, 1e-5, 0]) for p in p2a]  # 10 tol away from p2a: another orbit
     for truth, orbit in (("p1a", p1a), ("p1b", p1b), ("p2a", p2a), ("p2b", p2b)):
         for r in range(4):
-            runs.orbit(orbit, shift=r, noise=0.3, rng=rng, truth=truth)
-    runs.orbit(p1a * 3, shift=0, noise=0.3, rng=rng, truth="p1a")  # labelled period 3: p1a yet
+            runs.orbit(orbit, shift=r, noise=NOISE, rng=rng, truth=truth)
+    runs.orbit(p1a * 3, shift=0, noise=NOISE, rng=rng, truth="p1a")  # labelled period 3: p1a yet
     for truth, centre in (("chaos-a", (0.0, 0.0)), ("chaos-b", (0.02, 0.4))):
         for _ in range(6):  # clouds of 6 runs, each 24 points, about 4 x 4 cells wide
             pts = [_state(centre[0] + 0.006 * u, centre[1] + 0.2 * v) for u, v in rng.random((P, 2))]
@@ -126,6 +133,45 @@ def test_runs_off_the_orbit_by_more_than_the_tolerance_are_another_orbit():
     assert labels[0] == labels[1] != labels[2]
 
 
+def _approach(limit, distance, mu):
+    """P points converging to ``limit`` along x2 by a factor mu per period, the latest ``distance``
+    (m) from it."""
+    return [limit + np.array([0, 0, distance * mu ** (j - P + 1), 0]) for j in range(P)]
+
+
+def test_a_period1_orbit_approached_alternating_is_period1():
+    # an exact engine, T = 1 s: a period-1 orbit with a multiplier of -0.9 (omega = 2.76: -0.896)
+    # is approached alternating; its latest points repeat with period 2 to the tolerance, not
+    # with period 1, and on main it was a period-2 attractor beside the period-1 one
+    runs = Runs(error=0.0)
+    orbit = _state(0.02, 0.1)
+    runs.add([orbit + np.array([0, 0, 0.6 * TOL[2] * (-1) ** j, 0]) for j in range(P)], period=2, truth="p1")
+    runs.add(_approach(orbit, 0.6 * TOL[2], -0.9), period=2, lle=np.log(0.9), truth="p1")
+    runs.add([orbit] * P, period=1, truth="p1")
+    far = _state(-0.01, 0.2)  # a genuine period-2 orbit, its two points 3 tolerances apart
+    runs.add([far + np.array([0, 0, 1.5 * TOL[2] * (-1) ** j, 0]) for j in range(P)], period=2, truth="p2")
+    assert detect_period(np.array(runs.points[1]), tol=TOL, repeats=3) == 2
+    found = runs.identify()
+    assert found.labels.tolist() == [0, 0, 0, 1]
+    assert [a.name for a in found.attractors] == ["period-1", "period-2"]
+    assert found.attractors[0].points == pytest.approx(np.array([orbit]), abs=TOL[2])
+
+
+def test_runs_not_yet_settled_are_unsettled():
+    # a run whose points repeat to the tolerance while still 3 tolerances from its orbit (LLE
+    # -0.05 1/s), and an LLE above the chaos threshold over 10 s, less than min_time: on main a
+    # period-1 attractor and a chaotic set
+    runs = Runs(error=0.0)
+    orbit = _state(0.02, 0.1)
+    runs.add([orbit] * P, period=1, truth="p1")
+    runs.add(_approach(orbit, 3 * TOL[2], 0.95), period=1, lle=np.log(0.95), truth="unsettled")
+    cloud = [_state(0.006 * u, 0.2 * v) for u, v in np.random.default_rng(3).random((P, 2))]
+    runs.add(cloud, lle=0.1, kept=10.0, truth="unsettled")
+    found = runs.identify()
+    assert found.labels.tolist() == [0, UNSETTLED, UNSETTLED]
+    assert [a.name for a in found.attractors] == ["period-1"]
+
+
 def test_continuation_matches_attractors_across_omega():
     def orbit(x2, k=1):
         return Attractor(
@@ -148,15 +194,19 @@ def test_continuation_matches_attractors_across_omega():
 
 from vibro.basins import BasinConfig, load_basins, run_basins  # noqa: E402
 from vibro.cli import main  # noqa: E402
+from vibro.cli_basins import EARLY_STOP_RTOL as BASINS_RTOL  # noqa: E402
 from vibro.simulate import RunConfig  # noqa: E402
-from vibro.sweep import SweepConfig  # noqa: E402
+from vibro.sweep import EARLY_STOP_RTOL, SweepConfig  # noqa: E402
 
 PERIOD1_446 = (0.01594, -0.01722)  # x2, x2' of the period-1 orbit at omega = 4.46 (reference)
+PERIOD1_276 = (0.0292318842, -0.0175311307)  # ... at 2.76, by shooting (vibro.shooting)
+PERIOD1_6 = (-0.0221846534, -0.0992119602)  # ... at 6
+LABEL_TOL = np.array([1e-6, 3.1e-5])  # the reference's label tolerance of x2, x2', m and m/s
 
 
-def _config(omega=(4.46,), *, axes=(), box=(), samples=0, transient=60.0, periods=30):
+def _config(omega=(4.46,), *, axes=(), box=(), samples=0, transient=60.0, periods=30, tol=EARLY_STOP_RTOL):
     run = RunConfig(engine="reference", transient=transient, periods=periods)
-    sweep = SweepConfig(run=run, omega=omega, chunk=16, nthread=1)
+    sweep = SweepConfig(run=run, omega=omega, tol=tol, settle=True, chunk=16, nthread=1)
     return BasinConfig(sweep=sweep, axes=axes, box=box, samples=samples)
 
 
@@ -179,6 +229,31 @@ def test_real_runs_at_446_are_a_period1_orbit_and_a_chaotic_set(map446):
     # each periodic run's latest point is on the orbit it was put on
     for i in np.flatnonzero(found.labels == found.attractors.index(orbit)):
         assert map446.poincare[0, i, map446.count[0, i] - 1, 2:] == pytest.approx(PERIOD1_446, abs=2e-5)
+
+
+def test_real_runs_approaching_alternating_at_276_are_one_period1_orbit():
+    # omega = 2.76: one stable period-1 orbit, multiplier -0.896 (vibro.shooting); with the CLI's
+    # options (1e-6 m early stop, 150 s transient) main labelled the runs from the first two
+    # states period-2 and called them a second attractor, their points alternating about it
+    axes = (("x2", (-0.05, -0.046, -0.022)), ("v2", (-0.5, 0.0)))
+    found = run_basins(_config((2.76,), axes=axes, transient=150.0, tol=BASINS_RTOL), progress=False)
+    found = found.identification(0)
+    assert [a.name for a in found.attractors] == ["period-1"] and found.fractions[0] == 1.0
+    assert (np.abs(found.attractors[0].points[0, 2:] - PERIOD1_276) < LABEL_TOL).all()
+
+
+def test_runs_still_converging_after_a_short_budget_are_not_attractors():
+    # omega = 6, 20 s transient, 10 kept periods: on main, runs spiralling onto the period-1 orbit
+    # (multipliers -0.11 +- 0.845i) were period-4 and period-2 attractors on its point, and
+    # transients with an LLE of +0.024 - +0.028 1/s over 10 s a chaotic set; with a 150 s
+    # transient the grid has a period-1 and a period-4 orbit only
+    axes = (("x2", (-0.042, -0.018, -0.01, 0.006, 0.01)), ("v2", (-0.5, -0.4, -0.35)))
+    config = _config((6.0,), axes=axes, transient=20.0, periods=10, tol=BASINS_RTOL)
+    found = run_basins(config, progress=False).identification(0)
+    assert sorted(a.name for a in found.attractors) == ["period-1", "period-4"]
+    orbit = next(a for a in found.attractors if a.period == 1)
+    assert (np.abs(orbit.points[0, 2:] - PERIOD1_6) < LABEL_TOL).all()
+    assert found.fractions.sum() + found.unsettled == pytest.approx(1.0)
 
 
 def test_a_run_is_the_same_alone_or_in_a_map(map446):
