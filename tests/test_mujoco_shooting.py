@@ -80,6 +80,9 @@ def test_shooting_on_mujocos_map_converges_to_the_exact_orbit():
     assert found.residual[0] < NEWTON_TOL and found.iterations[0] >= 2
     assert np.all(np.abs(found.state - orbit.state) < engine.section_tolerance)
     assert found.impacts[0] == orbit.impacts[0] == 1
+    # the 4.5 ms contact, sampled on every step (0.22 ms apart at most): 1.2568e-4 m deep, 2.2e-8
+    # deeper than the exact one
+    assert found.min_gap[0] == pytest.approx(orbit.min_gap[0], abs=5e-8)
     # Euler's error and the copies' kinks where a contact gains or loses a step: 2.3e-3 at the
     # default step (docs/contact-vs-penalty.md, section 8)
     assert np.abs(np.abs(found.multipliers[0]) - np.abs(orbit.multipliers[0])).max() < 5e-3

@@ -16,6 +16,7 @@ from vibro.systems.scales import state_scale
 
 SYSTEM = vibro_impact()
 OMEGA = np.array([1.3, 3.64])
+LITERAL = vibro_impact(obstacle_force="literal")  # the stop's force c3 x2: a jump of c3 B at the wall
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +59,57 @@ def test_shooting_fixed_point_is_the_sweeps_section_point(sweep_orbits):
     # times the eigenbasis' conditioning (< 10), of the fixed point
     assert np.abs((orbit.state - last) / scale).max() < 1e-6
     assert orbit.impacts.tolist() == [0, 1]  # 1.3: no impact (8e-5 m clear), 3.64: one per period
+
+
+def test_gaps_are_the_exact_solutions_peaks(sweep_orbits):
+    """The gaps at the peaks of the exact solution: 8.1474064e-5 m clear at 1.3 rad/s, and the
+    4.5 ms contact at 3.64 rad/s 1.2568213e-4 m deep, as an exact propagation in fixed steps
+    (1e-8 s within reach of the wall) gives them to 3e-13 m; a cubic through samples 5 ms apart
+    made that contact 8.90e-5 m deep (1.2512e-4 1.8 ms apart, as the samples were next to 1.3)."""
+    engine, runs = sweep_orbits
+    orbit = shoot(engine, runs.points[np.arange(2), runs.count - 1])
+    assert orbit.peak_gap == pytest.approx([8.1474064e-5, -1.25682134e-4], abs=1e-12)
+    assert orbit.min_gap == pytest.approx(orbit.peak_gap, abs=1e-15)
+
+
+def _literal_orbit(omega: float, period: int = 1, state: np.ndarray | None = None):
+    """The literal force's period-k orbit at omega, from ``state`` or 100 periods after rest.
+    Newton to 1e-10 of the state scale: each contact's time, located to rounding, moves the map
+    by the force's jump over the time's last bit, ~1e-11 of the scale."""
+    engine = ReferenceEngine(LITERAL, [omega])
+    if state is None:
+        state = engine.advance(np.zeros((1, 4)), np.zeros(1, dtype=np.int64), 1 + 4 * 100).last
+    return shoot(engine, state, period=period, tol=1e-10)
+
+
+def test_the_literal_forces_bounces_are_counted():
+    """With the literal force a contact is a bounce of 1e-5 - 4e-5 s. The period-2 attractor at 5.0
+    rad/s bounces three times, 2.666e-6, 2.153e-6 and 3.046e-7 m deep: the exact propagation in
+    fixed steps of 1e-9 s within reach of the wall finds the same three to 5e-10 m. Samples 5 ms
+    apart saw none, the nearest peak 5.9e-5 m clear."""
+    orbit = _literal_orbit(5.0, period=2)
+    assert orbit.impacts[0] == 3
+    assert orbit.min_gap[0] == pytest.approx(-2.6664e-6, abs=1e-9)
+    assert orbit.peak_gap[0] == pytest.approx(-3.0456e-7, abs=1e-9)
+
+
+def test_the_literal_forces_period_1_orbit_bounces_once_over_3_6_to_3_7():
+    """Over 3.6-3.7 rad/s the literal force's period-1 orbit bounces once per period, 3.7e-7 m deep
+    at 3.6 to 1.9e-7 at 3.7 (2.627e-7 at 3.65, the fixed-step propagation's to 3e-11 m): no
+    grazing. Samples 5 ms apart counted none at 3.65 (min gap 9.1e-5 m), and the continuation
+    reported grazings at 3.6414 and 3.6656 rad/s with |mu| unchanged."""
+    omega = np.linspace(3.6, 3.7, 11)
+    state, impacts, peaks = None, [], []
+    for w in omega:
+        orbit = _literal_orbit(w, state=state)
+        state = orbit.state
+        impacts.append(orbit.impacts[0])
+        peaks.append(orbit.peak_gap[0])
+    assert impacts == [1] * 11
+    assert peaks[0] == pytest.approx(-3.7002e-7, abs=1e-11) and peaks[-1] == pytest.approx(
+        -1.9394e-7, abs=1e-11
+    )
+    assert peaks[5] == pytest.approx(-2.6266e-7, abs=1e-11) and (np.diff(peaks) > 0).all()
 
 
 def test_linear_oscillator_matches_the_closed_form():
@@ -198,7 +250,11 @@ def test_a_non_smooth_fold_at_a_grazing_is_crossed():
     assert branch.end == "left the range" and branch.values[-1] > 2.46
     events = [(b.kind, round(b.value, 5)) for b in branch.bifurcations]
     assert events == [("fold", 2.43525), ("fold", 2.43472), ("grazing", 2.43472)]
-    assert abs(branch.bifurcations[1].value - branch.bifurcations[2].value) < 1e-6
+    # the orbit grazes at 2.4347188: shot at fixed omega, the one-impact orbit's peak gap is linear in
+    # omega there, the two-impact one's like a square root, and both reach 0 within 3e-8 of it. The
+    # chord across the turn meets the branch on both sides, and the located points are as close as
+    # the point the branch was crossed from (2.4347213 here): within 4e-6, whatever their brackets
+    assert all(abs(b.value - 2.4347188) < 4e-6 for b in branch.bifurcations[1:])
     # the smooth fold is located to 1e-9; at the grazing the corrector gives up sooner (9.6e-8)
     assert branch.bifurcations[0].bracket < 1e-8 and max(b.bracket for b in branch.bifurcations) < 1e-6
     assert branch.impacts[0] == 2 and branch.impacts[-1] == 1 and branch.stable[-1]

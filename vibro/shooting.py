@@ -10,9 +10,13 @@ by central differences (``fd_monodromy``): 2d copies x +- h_j e_j and x itself, 
 one batch, which needs uniform steps (``Engine.uniform_steps``). The Floquet multipliers are M's
 eigenvalues; the orbit is stable when all |mu| < 1. A stroboscopic section needs no phase condition.
 
-The orbit's distance to the obstacle is read from samples of it (``orbit_gaps``): the gap's
-cubic Hermite interpolant (gap and rate at both ends of each sample interval) at every local
-minimum of the gap, i.e. every peak towards the obstacle, in contact (gap < 0) or not.
+The orbit's distance to the obstacle (``orbit_gaps``) is the gap at every local minimum of it,
+i.e. every peak towards a stop, in contact (gap < 0) or not. The exact engine locates them as it
+locates switches, as the crossings of each stop's rate d' = 0 (markers, ``ReferenceEngine``), and
+counts the contacts as the entries into a stop: exact however short a contact is (the "literal"
+obstacle force's bounce lasts ~1e-5 s). A stepped engine's gaps are read from samples on its
+steps: the gap's cubic Hermite interpolant (gap and rate at both ends of each sample interval) at
+every local minimum, its contacts where the samples or the interpolant enter a stop.
 """
 
 from __future__ import annotations
@@ -22,8 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vibro.engines.base import Engine, TangentEngine, period
+from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.systems.scales import free_rate, state_scale
+from vibro.systems.scales import fastest_rate, state_scale
 
 # residual |P^k(x) - x| of a converged orbit, in units of the state scale
 NEWTON_TOL = 1e-12
@@ -31,9 +36,10 @@ MAX_NEWTON = 25
 # an orbit whose peak nearest to the obstacle is within this fraction of the state scale of it
 # grazes (1e-7 m for the paper's oscillator): its map is not smooth there
 GRAZING_RTOL = 3.4e-6
-# longest spacing h of the samples the gaps are read from, as the phase free_rate * h, rad: the
-# Hermite interpolant's error at a free-flight peak is ~ (rate h)^4 / 384 of the amplitude
-# (the paper's oscillator: h = 5 ms, 3e-9 m)
+# longest spacing h of a stepped engine's samples the gaps are read from, as the phase
+# fastest_rate * h, rad: the Hermite interpolant's error at a peak is ~ (rate h)^4 / 384 of the
+# motion's amplitude at that rate, 1.5e-6 of it at the fastest (a contact's penetration); the
+# paper's oscillator: h = 0.22 ms, 20 samples per 4.5 ms contact
 GAP_SAMPLE_PHASE = 0.155
 # central-difference step of ``fd_monodromy``, in units of the state scale (5.9e-5 m, 1.8e-3 m/s for
 # the paper's oscillator), from the measured error against the step (docs/contact-vs-penalty.md, section 8)
@@ -52,7 +58,7 @@ class Orbit:
     monodromy: (n, d, d) DP^k at ``state``.
     min_gap: (n,) smallest distance to the obstacle over the orbit, m (< 0: in contact).
     peak_gap: (n,) the gap at the orbit's peak nearest to the obstacle (signed), m: 0 at grazing.
-    impacts: (n,) peaks in contact per orbit.
+    impacts: (n,) contacts per orbit (entries into a stop).
     residual: (n,) |P^k(x) - x| in units of the state scale.
     iterations: (n,) Newton iterations taken.
     """
@@ -143,14 +149,14 @@ def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, .
     """The gaps of the orbits through states (n, d) over k periods (``System.impact_gap``).
 
     Returns min_gap (n,) m, peak_gap (n,) m (the signed gap of the peak nearest to the obstacle),
-    impacts (n,) peaks in contact, and returns (n, k, d) P^j(state), j = 1..k.
+    impacts (n,) contacts per orbit, and returns (n, k, d) P^j(state), j = 1..k.
     """
-    h = GAP_SAMPLE_PHASE / free_rate(engine.system)
     state = np.asarray(state, dtype=float)
-    if np.isnan(engine.dt).all():
-        return _gaps(engine, state, k, int(np.ceil(period(engine.omega).max() / (4 * h))))
+    if isinstance(engine, ReferenceEngine):
+        return _located_gaps(engine, state, k)
     # a stepped engine samples on its steps: one frequency at a time, at the fewest samples that
     # divide its quarter period's steps
+    h = GAP_SAMPLE_PHASE / fastest_rate(engine.system)
     parts = []
     for i, omega in enumerate(engine.omega):
         steps = round(period(omega) / (4 * engine.dt[i]))
@@ -158,6 +164,42 @@ def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, .
         samples = next((s for s in range(least, steps) if steps % s == 0), steps)
         parts.append(_gaps(engine.with_omega(engine.omega[i : i + 1]), state[i : i + 1], k, samples))
     return tuple(np.concatenate(values) for values in zip(*parts, strict=True))
+
+
+def _located_gaps(engine: ReferenceEngine, state: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
+    """``orbit_gaps`` from the exact engine's crossings: the contacts are the entries into a stop,
+    the peaks the crossings of the nearest stop's rate d' = 0 from approaching to receding."""
+    n, count = len(state), len(engine.system.surfaces)
+    contact = np.array(engine.system.stop_surfaces, dtype=int)  # (S,)
+    normals, offsets = engine.normals[contact], engine.offsets[contact]  # (S, d) over the positions
+    # each stop's d' = 0: a surface of the system's (an asymmetric damper on its link), a marker
+    # added for another stop (on its link, the other side), or a new marker; d' = orient * its function
+    planes = {i: v for i, v in enumerate(engine.normals[:count]) if engine.offsets[i] == 0}
+    surface, orient, markers = np.zeros(len(contact), dtype=int), np.ones(len(contact)), []
+    for j, rate in enumerate(np.roll(normals, 1, axis=1)):  # a normal moved onto the velocities
+        found = next(((i, o) for i, v in planes.items() for o in (1, -1) if (v == o * rate).all()), None)
+        if found is None:
+            found = (count + len(markers), 1)
+            planes[found[0]] = rate
+            markers.append(rate)
+        surface[j], orient[j] = found
+    seg, cross = engine.with_markers(np.reshape(markers, (-1, state.shape[-1]))).advance_crossings(
+        state, np.ones(n, dtype=np.int64), 4 * k, samples=k
+    )
+    impacts = np.bincount(cross.row[cross.beyond & np.isin(cross.surface, contact)], minlength=n)
+    sections = np.concatenate([state[:, None], seg.state], axis=1)
+    min_gap, peak_gap = engine.system.impact_gap(sections).min(axis=1), np.full(n, np.inf)
+    if contact.size:
+        gaps = offsets - cross.state @ normals.T  # (e, S)
+        nearest = np.argmin(gaps, axis=1)
+        # the nearest stop's d' falls through 0
+        peak = (cross.surface == surface[nearest]) & (cross.beyond == (orient[nearest] < 0))
+        rows, value = cross.row[peak], gaps[peak, nearest[peak]]
+        np.minimum.at(min_gap, rows, value)
+        order = np.lexsort((np.abs(value), rows))
+        first_rows, first = np.unique(rows[order], return_index=True)
+        peak_gap[first_rows] = value[order][first]
+    return min_gap, peak_gap, impacts, seg.state
 
 
 def _gaps(engine: Engine, state: np.ndarray, k: int, per_quarter: int) -> tuple[np.ndarray, ...]:
@@ -192,7 +234,9 @@ def _gaps(engine: Engine, state: np.ndarray, k: int, per_quarter: int) -> tuple[
     nearest = np.argmin(np.abs(peaks), axis=1)
     peak_gap = peaks[np.arange(n), nearest]
     min_gap = np.minimum(gap.min(axis=1), peaks.min(axis=1))
-    impacts = (peaks < 0).sum(axis=1)
+    # contacts: a sample interval entering a stop, or one the interpolant dips into a stop within
+    entries = (g0 >= 0) & (g1 < 0) | peak & (g0 >= 0) & (g1 >= 0) & (value < 0)
+    impacts = entries.sum(axis=1)
     return min_gap, peak_gap, impacts, states[:, per_period::per_period]
 
 

@@ -15,6 +15,10 @@ the closed form. Only what the bound cannot decide (near-grazing) is checked ste
 by step, at most ``resolution`` rad of the fastest mode per step (at most one
 extremum of g per step), as a plain event search. Steps never limit the accuracy.
 
+Markers are hyperplanes m . x = 0 whose crossings are located as switches are, without changing
+the vector field: each doubles the regions with a copy of the system's (``advance_crossings`` reports
+every crossing, e.g. of a stop's rate d' = 0: the gap's extrema).
+
 The tangent (variational) flow uses the same propagator on (dx, 0, 0, 0); at a
 switch it is mapped by the saltation matrix S = I + (f+ - f-) n^T / (n^T f-),
 n the surface normal; it is the identity where the vector field is continuous
@@ -22,6 +26,8 @@ n the surface normal; it is the identity where the vector field is continuous
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -43,6 +49,23 @@ STEPS_AFTER_SWITCH = 128
 ROUNDING = 1e-14
 
 
+@dataclass(frozen=True)
+class Crossings:
+    """The switching surfaces and markers crossed by n simulations, e crossings in all, each
+    simulation's in time order.
+
+    row: (e,) the simulation; surface: (e,) its index in the system's surfaces, then the markers;
+    beyond: (e,) True when crossed to the positive side; t: (e,) when, s; state: (e, d) just past
+    the crossing, m and m/s.
+    """
+
+    row: np.ndarray
+    surface: np.ndarray
+    beyond: np.ndarray
+    t: np.ndarray
+    state: np.ndarray
+
+
 class ReferenceEngine:
     """Exact piecewise-linear solution of a ``System`` for n excitation frequencies.
 
@@ -53,6 +76,8 @@ class ReferenceEngine:
         smaller only adds checks.
       skip_clear: step over intervals proven free of switches; False checks events at
         every resolution step instead (slow, the plain event search, for cross-checks).
+      markers: (m, d) normals of hyperplanes through the origin whose crossings are located too,
+        the vector field the same on both sides; None for none.
     """
 
     name = "reference"
@@ -66,6 +91,7 @@ class ReferenceEngine:
         *,
         resolution: float = DEFAULT_RESOLUTION,
         skip_clear: bool = True,
+        markers: np.ndarray | None = None,
     ) -> None:
         if not 0 < resolution <= 0.5:
             raise VibroError(f"resolution: must be in (0, 0.5] rad, got {resolution}")
@@ -74,21 +100,29 @@ class ReferenceEngine:
         self.resolution = resolution
         self.skip_clear = skip_clear
         self.dim = d = system.dim  # state dimension 2N; z has d + 3 components
-        self.generator = np.stack([system.generators(w) for w in self.omega])  # (n, R, d + 3, d + 3)
-        self.eigval, self.eigvec = np.linalg.eig(self.generator)
-        cond = np.linalg.cond(self.eigvec)
+        self.markers = (
+            np.zeros((0, d)) if markers is None else np.asarray(markers, dtype=float).reshape(-1, d)
+        )
+        generator = np.stack([system.generators(w) for w in self.omega])  # (n, 2**J, d + 3, d + 3)
+        eigval, eigvec = np.linalg.eig(generator)
+        cond = np.linalg.cond(eigvec)
         if not np.all(cond < 1e10):
             i = int(np.unravel_index(np.argmax(cond), cond.shape)[0])
             raise VibroError(
                 f"omega={self.omega[i]:g}: the forcing is resonant with an undamped mode; "
                 "the exact solution is not diagonalisable (add damping or change omega)"
             )
+        # the markers' bits above the surfaces': region r has the dynamics of region r mod 2**J
+        copies = 2 ** len(self.markers)
+        self.generator = np.tile(generator, (1, copies, 1, 1))  # (n, R, d + 3, d + 3)
+        self.eigval, self.eigvec = np.tile(eigval, (1, copies, 1)), np.tile(eigvec, (1, copies, 1, 1))
         self.eigvec_inv = np.linalg.inv(self.eigvec)
         self.step = resolution / np.abs(self.eigval).max(axis=-1)  # (n, R) s
-        self.normals = np.array([sf.normal for sf in system.surfaces], dtype=float).reshape(-1, d)  # (J, d)
-        self.offsets = np.array([sf.offset for sf in system.surfaces], dtype=float)  # (J,)
+        surfaces = np.array([sf.normal for sf in system.surfaces], dtype=float).reshape(-1, d)
+        self.normals = np.concatenate([surfaces, self.markers])  # (J + m, d)
+        self.offsets = np.concatenate([[sf.offset for sf in system.surfaces], np.zeros(len(self.markers))])
         self.limits = system.runaway_limits()
-        self.bits = 1 << np.arange(len(self.offsets))  # (J,)
+        self.bits = 1 << np.arange(len(self.offsets))  # (J + m,)
         # surface functions g = sign (n . x - offset), > 0 once the state leaves region r
         sign = np.where(np.arange(self.generator.shape[1])[:, None] & self.bits, -1.0, 1.0)  # (R, J)
         self.surface_offsets = sign * self.offsets  # (R, J) m
@@ -109,7 +143,15 @@ class ReferenceEngine:
 
     def with_omega(self, omega: np.ndarray) -> ReferenceEngine:
         """The same engine and settings for other frequencies (n',)."""
-        return ReferenceEngine(self.system, omega, resolution=self.resolution, skip_clear=self.skip_clear)
+        return ReferenceEngine(
+            self.system, omega, resolution=self.resolution, skip_clear=self.skip_clear, markers=self.markers
+        )
+
+    def with_markers(self, markers: np.ndarray) -> ReferenceEngine:
+        """The same engine and settings, with the markers (m, d) instead of its own."""
+        return ReferenceEngine(
+            self.system, self.omega, resolution=self.resolution, skip_clear=self.skip_clear, markers=markers
+        )
 
     def twins(self) -> ReferenceEngine:
         """Each frequency twice, (2n,), for two-trajectory methods (the solution is exact)."""
@@ -128,6 +170,17 @@ class ReferenceEngine:
         """Advance from t = q0 T/4 by nq quarter periods; see ``Engine.advance``."""
         segment, _ = self._run(state, q0, nq, samples, tangent=None, active=active)
         return segment
+
+    def advance_crossings(
+        self, state: np.ndarray, q0: np.ndarray, nq: int | np.ndarray, *, samples: int = 1
+    ) -> tuple[Segment, Crossings]:
+        """As ``advance``, also returning every crossing of a switching surface or a marker."""
+        none = (np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0, dtype=bool), np.zeros(0))
+        found = [(*none, np.zeros((0, self.dim)))]
+        segment, _ = self._run(state, q0, nq, samples, tangent=None, active=None, crossings=found)
+        row, surface, beyond, t, at = (np.concatenate(part) for part in zip(*found, strict=True))
+        order = np.argsort(row, kind="stable")  # each simulation's crossings were found in time order
+        return segment, Crossings(row[order], surface[order], beyond[order], t[order], at[order])
 
     def advance_tangent(
         self,
@@ -150,7 +203,9 @@ class ReferenceEngine:
         beyond = state @ self.normals.T > self.offsets
         return (beyond * self.bits).sum(axis=-1)
 
-    def _run(self, state, q0, nq, samples, tangent, active):
+    def _run(self, state, q0, nq, samples, tangent, active, crossings=None):
+        """Advance as ``advance``; with a list ``crossings``, append (rows, surface, beyond, t, state)
+        of the crossings of each step taken."""
         n = len(self.omega)
         d = self.dim
         state = np.asarray(state, dtype=float).reshape(n, d)
@@ -195,6 +250,10 @@ class ReferenceEngine:
                     salt = self._saltation(act[hit], reg[hit], new_region, surface[hit], z_new[hit, :, 0])
                     z_new[hit, :d, 1] = np.einsum("mij,mj->mi", salt, z_new[hit, :d, 1])
                 region[act[hit]] = new_region
+                if crossings is not None:
+                    beyond = (new_region & self.bits[surface[hit]]) > 0
+                    at = t[act[hit]] + advance[hit]
+                    crossings.append((act[hit], surface[hit], beyond, at, z_new[hit, :d, 0].copy()))
             reached = advance >= target - t[act]
             t[act] = np.where(reached, target, t[act] + advance)
             z[act] = z_new

@@ -42,6 +42,9 @@ class System(Protocol):
     state_labels: tuple[str, ...]
     plotted: int
     surfaces: tuple[Surface, ...]
+    # the index in surfaces of each stop's contact, a surface over the positions: its gap is
+    # offset - normal . s, m, and impact_gap the least of them
+    stop_surfaces: tuple[int, ...]
     # MuJoCo's default (dt, coarse dt or None) for this system, s: the stepping its sweeps trust
     mujoco_stepping: tuple[float, float | None]
     # (actuator, phase rad, power of omega): the control omega**power sin(wt + phase) of each

@@ -216,17 +216,21 @@ class ImpactOscillator:
                 out.append(Surface(tuple(float(v) for v in normal), offset, f"{stop.name} release"))
         return tuple(out)
 
+    @property
+    def stop_surfaces(self) -> tuple[int, ...]:
+        """The index in ``surfaces`` of each stop's contact (d = gap); a damped stop's release follows it."""
+        first, out = len(self.asymmetric_dampers), []
+        for stop in self.stops:
+            out.append(first)
+            first += 2 if stop.damping else 1
+        return tuple(out)
+
     def _engaged(self, region: int) -> list[bool]:
         """Whether each stop is engaged in ``region`` (bits in the order of ``surfaces``)."""
-        bit, out = len(self.asymmetric_dampers), []
-        for stop in self.stops:
-            engaged = bool(region >> bit & 1)
-            if stop.damping:
-                bit += 1
-                engaged &= bool(region >> bit & 1)
-            out.append(engaged)
-            bit += 1
-        return out
+        return [
+            bool(region >> bit & 1) and (not stop.damping or bool(region >> (bit + 1) & 1))
+            for stop, bit in zip(self.stops, self.stop_surfaces, strict=True)
+        ]
 
     # -- reference -------------------------------------------------------------------
     def generators(self, omega: float) -> np.ndarray:
