@@ -91,6 +91,30 @@ def test_literal_obstacle_force():
     assert (np.abs(end - free).max(axis=1) > 1e-4).all()  # every run did hit the wall
 
 
+def test_a_marker_locates_the_extrema_and_leaves_the_solution():
+    """A marker x2' = 0 is crossed at every extremum of x2, the vector field the same on both sides.
+    The literal force's period-2 orbit at 5.0 rad/s bounces three times in its two periods, each
+    bounce 1e-5 - 4e-5 s long with its deepest point, the marker's crossing, inside."""
+    literal = vibro_impact(obstacle_force="literal")
+    state, q = settle(literal, [5.0], 100.0)
+    engine = ReferenceEngine(literal, [5.0])
+    plain = engine.advance(state, q, 8, samples=8)
+    seg, cross = engine.with_markers(np.array([[0.0, 0.0, 0.0, 1.0]])).advance_crossings(
+        state, q, 8, samples=8
+    )
+    np.testing.assert_allclose(seg.state, plain.state, rtol=0, atol=1e-12)
+    assert (cross.row == 0).all() and (np.diff(cross.t) > 0).all()
+    stop, marker = cross.surface == 0, cross.surface == 1
+    assert np.abs(cross.state[stop, 2] - 0.03).max() < 1e-15 and np.abs(cross.state[marker, 3]).max() < 1e-11
+    entries = np.flatnonzero(stop & cross.beyond)
+    assert len(entries) == 3
+    # entry, the deepest point (x2' turns negative), exit
+    for i in entries:
+        assert cross.surface[i + 1] == 1 and not cross.beyond[i + 1] and cross.state[i + 1, 2] > 0.03
+        assert cross.surface[i + 2] == 0 and not cross.beyond[i + 2]
+        assert 1e-5 < cross.t[i + 2] - cross.t[i] < 4e-5
+
+
 def test_a_one_nanometre_graze_is_not_missed():
     # the impact-free steady state at 1.3 rad/s, with the wall moved to 1e-9 m below its peak
     free = vibro_impact_params(B=1.0)
