@@ -204,6 +204,28 @@ def test_a_non_smooth_fold_at_a_grazing_is_crossed():
     assert branch.impacts[0] == 2 and branch.impacts[-1] == 1 and branch.stable[-1]
 
 
+def test_a_force_amplitude_is_followed_through_zero():
+    """A parameter's admissible range is the system file's: a force amplitude may be 0 or negative,
+    a damping not negative. a1 (0 N by default) is followed from 0 both ways out of -5..5 N on its
+    absolute scale (the other force's 100 N), through the orbit shooting finds at -1 N; b2 (0 N s/m)
+    stops at its end of the range, 0, with the system file's reason."""
+    family = Family(param="a1")
+    start = _settled(family.omega)
+    result = continue_orbits(family, start, 0.0, bounds=(-5.0, 5.0), max_period=1)
+    assert family.scale == 100.0 and Family(param="b2").scale == 4000.0  # a2, b1
+    (branch,) = result.branches
+    assert branch.end == "left the range; left the range"
+    assert branch.values.min() < -5.0 and branch.values.max() > 5.0
+    at = family.params.replace(a1=-1.0)
+    orbit = shoot(ReferenceEngine(family._system(at), [family.omega]), start)
+    x = np.array([np.interp(-1.0, branch.values, branch.state[:, j]) for j in range(4)])
+    assert np.abs((x - orbit.state[0]) / state_scale(SYSTEM)).max() < 1e-2  # the branch passes it
+    damping = follow(Family(param="b2"), start, 0.0, bounds=(0.0, 100.0), direction=-1.0)
+    assert len(damping.values) == 1 and damping.end.startswith(
+        "left the admissible range at b2 = 0 (b2: must be >= 0"
+    )
+
+
 @pytest.mark.parametrize(
     "argv, field",
     [

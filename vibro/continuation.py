@@ -80,8 +80,25 @@ class Family:
 
     @property
     def scale(self) -> float:
-        """The parameter's unit of arclength: 1 rad/s for omega, else its starting value."""
-        return 1.0 if self.param == "omega" else abs(self.params[self.param]) or 1.0
+        """The parameter's unit of arclength: 1 rad/s for omega, else its value; for a value of 0,
+        the largest of the system's parameters in the same unit (a force amplitude: the other
+        forces), else 1 (SI)."""
+        if self.param == "omega":
+            return 1.0
+        unit = self.description.unit(self.param)
+        alike = [abs(v) for name, v in self.params.values if unit and self.description.unit(name) == unit]
+        return abs(self.params[self.param]) or max(alike, default=0.0) or 1.0
+
+    def inadmissible(self, value: float) -> str | None:
+        """Why the system is not valid at parameter ``value`` (omega must be > 0; any other
+        parameter, as the system file's own checks say), or None if it is."""
+        if self.param == "omega":
+            return None if value > 0 else f"omega: must be > 0 rad/s, got {value:g}"
+        try:
+            self.description.evaluate(self.params.replace(**{self.param: value}))
+        except VibroError as exc:
+            return str(exc)
+        return None
 
     def engine(self, value: float) -> ReferenceEngine:
         """One simulation at parameter ``value``."""
@@ -188,16 +205,23 @@ class _Problem:
         """Scaled residual (d,) and the point at y (d + 1,)."""
         d = self.d
         x, p = y[:d] * self.xs, float(y[d] * self.ps)
-        if not (np.isfinite(y).all() and (p > 0)):
-            raise VibroError(f"continuation: left the admissible range ({self.family.param} = {p:g})")
+        why = self.family.inadmissible(p) if np.isfinite(y).all() else "not a finite point"
+        if why is not None:
+            raise VibroError(f"continuation: left the admissible range ({why})")
         engine = self.family.engine(p)
         end, m, failed, reason = monodromy(engine, x[None], self.k)
+        # dP/dp by central differences, one-sided at the end of the admissible range
         h = FD_STEP * self.ps
-        shifted = [self.family.engine(p + s * h) for s in (1, -1)]
-        ends = [e.advance(x[None], np.ones(1, dtype=np.int64), 4 * self.k) for e in shifted]
-        if failed[0] or any(s.failed[0] for s in ends):
+        shifts = [s for s in (h, -h) if self.family.inadmissible(p + s) is None]
+        runs = [
+            self.family.engine(p + s).advance(x[None], np.ones(1, dtype=np.int64), 4 * self.k) for s in shifts
+        ]
+        if failed[0] or not runs or any(r.failed[0] for r in runs):
             raise VibroError(f"continuation: the run failed at {self.family.param} = {p:g} ({reason[0]})")
-        dfdp = (ends[0].last[0] - ends[1].last[0]) / (2 * h)
+        ends = [r.last[0] for r in runs]
+        if len(runs) == 1:
+            shifts, ends = [*shifts, 0.0], [*ends, end[0]]
+        dfdp = (ends[0] - ends[1]) / (shifts[0] - shifts[1])
         jac = np.empty((d, d + 1))
         jac[:, :d] = (m - np.eye(d)) * self.xs[None, :] / self.xs[:, None]
         jac[:, d] = dfdp * self.ps / self.xs
@@ -311,6 +335,13 @@ def follow(
         ds = max(ds, min_step)
         point, t = points[-1], tangents[-1]
         behind = points[-2] if len(points) > 1 else None
+        beyond = family.inadmissible(point.p + ds * t[-1] * prob.ps)
+        if beyond is not None:  # approach the end of the admissible range to the shortest step
+            if ds > min_step:
+                ds *= 0.5
+                continue
+            end = f"left the admissible range at {family.param} = {point.p:.6g} ({beyond})"
+            break
         result = prob.correct(point.y + ds * t, t)
         if result is not None and _retraces(result[0], point, behind):
             result = None
