@@ -199,9 +199,63 @@ def test_a_non_smooth_fold_at_a_grazing_is_crossed():
     events = [(b.kind, round(b.value, 5)) for b in branch.bifurcations]
     assert events == [("fold", 2.43525), ("fold", 2.43472), ("grazing", 2.43472)]
     assert abs(branch.bifurcations[1].value - branch.bifurcations[2].value) < 1e-6
-    # the smooth fold is located to 1e-9; at the grazing the corrector gives up sooner (9.6e-8)
-    assert branch.bifurcations[0].bracket < 1e-8 and max(b.bracket for b in branch.bifurcations) < 1e-6
+    # the smooth fold is located to 1e-9; the non-smooth one, by the orbits' existence, to 3.1e-7
+    # (below that Newton at fixed omega converges for one of the two orbits only)
+    fold, graze = branch.bifurcations[1:]
+    assert branch.bifurcations[0].bracket < 1e-8 and (fold.value, fold.bracket) == (
+        graze.value,
+        graze.bracket,
+    )
+    assert fold.bracket < 1e-6
     assert branch.impacts[0] == 2 and branch.impacts[-1] == 1 and branch.stable[-1]
+
+
+@pytest.fixture(scope="module")
+def tip():
+    """The non-smooth fold at 6.0557025 rad/s, passed both ways: the one-impact orbit followed down
+    from 6.3 turns back at the grazing of its second peak as a two-impact saddle (leaving
+    6.0-6.31); that saddle followed down from its last point below 6.1 turns back there as the
+    one-impact orbit (leaving 6.0-6.1)."""
+    down = follow(Family(), _settled(6.3), 6.3, bounds=(6.0, 6.31), direction=-1.0)
+    inside = np.flatnonzero((down.values < 6.1) & (down.impacts == 2))[-1]
+    up = follow(Family(), down.state[inside], down.values[inside], bounds=(6.0, 6.1), direction=-1.0)
+    return down, up
+
+
+def _converges(omega: float, state: np.ndarray) -> int | None:
+    """The number of impacts of the period-1 orbit Newton converges to from state at omega, or None."""
+    try:
+        return int(shoot(ReferenceEngine(SYSTEM, [omega]), state, grazing_rtol=0.0).impacts[0])
+    except VibroError:
+        return None
+
+
+def test_a_jump_of_the_multipliers_at_a_grazing_is_no_bifurcation(tip):
+    """At the non-smooth fold the multipliers jump from 0.61 +- 0.40i (|mu| = 0.73, one impact) to
+    (10, 0.12) (two impacts): no pair is on the unit circle, and the Neimark-Sacker test's sign
+    change across the grazing is no Neimark-Sacker point: only the fold and the grazing are there."""
+    for branch in tip:
+        assert [b.kind for b in branch.bifurcations] == ["fold", "grazing"]
+        assert branch.impacts[0] != branch.impacts[-1]
+
+
+def test_a_non_smooth_fold_is_bracketed_by_the_orbits_existence(tip):
+    """The tip of the non-smooth fold, from either side, lies in its bracket: both orbits (one and two
+    impacts) exist at the reported value (independent shooting from the branch's points either side
+    of the grazing) and neither just beyond the bracket (the branch turns back as omega falls)."""
+    brackets = []
+    for branch in tip:
+        i = np.flatnonzero(np.diff(branch.impacts))[0]
+        sides = branch.state[i : i + 2]
+        for b in branch.bifurcations:
+            assert sorted(_converges(b.value, x) for x in sides) == [1, 2]
+            assert [_converges(b.value - b.bracket - 1e-9, x) for x in sides] == [None, None]
+        fold, graze = branch.bifurcations
+        assert (fold.value, fold.bracket) == (graze.value, graze.bracket) and fold.bracket < 1e-8
+        brackets.append((fold.value - fold.bracket, fold.value))
+    (lo_down, hi_down), (lo_up, hi_up) = brackets
+    assert max(lo_down, lo_up) <= min(hi_down, hi_up)  # the same tip from both sides
+    assert hi_down == pytest.approx(6.0557025, abs=1e-7)
 
 
 def test_a_force_amplitude_is_followed_through_zero():

@@ -128,7 +128,7 @@ def run_continue(args: argparse.Namespace) -> int:
     for i, b in result.bifurcations:
         mu = abs(b.multipliers[0])
         print(
-            f"{b.kind:16s} omega={b.value:.7f} rad/s (bracket {b.bracket:.0e})  period-{b.period}  "
+            f"{b.kind:16s} omega={b.value:.7f} rad/s (bracket {b.bracket_text})  period-{b.period}  "
             f"branch {i}  |mu1|={mu:.4f}"
         )
     count = len(result.bifurcations)

@@ -3,25 +3,33 @@
 Pseudo-arclength continuation of the fixed points of P^k (``vibro.shooting``) in
 y = (x / state scale, p / parameter scale): a predictor along the branch's tangent, then Newton
 on [P^k(x) - x; t . (y - y_pred)] = 0, so the branch passes folds. dP^k/dp is a central
-difference. The step grows when the corrector converges fast and halves when it fails; near
-grazing it is at most ``GRAZING_FRACTION`` of the predicted arclength to it (the map's
-Jacobian grows like 1 / sqrt(distance) there). Where the corrector fails at the shortest step,
-the branch crosses the grazing by Newton at fixed parameters just either side: the branch on
-the other side has another number of impacts, and may turn back (a non-smooth fold).
+difference (one-sided at the end of the parameter's admissible range, which the system file's
+own checks set; omega > 0). The step grows when the corrector converges fast and halves when it
+fails; near grazing it is at most ``GRAZING_FRACTION`` of the predicted arclength to it (the
+map's Jacobian grows like 1 / sqrt(distance) there). Where the corrector fails at the shortest
+step, the branch crosses the grazing by Newton at fixed parameters just either side: the branch
+on the other side has another number of impacts, and may turn back (a non-smooth fold).
 
 Bifurcations are detected between consecutive points by sign changes of test functions of the
-multipliers, and located by safeguarded regula falsi (Illinois) on the chord between them:
+multipliers. A fold, doubling or Neimark-Sacker point is reported only where it is shown: the
+sign change lies on one smooth piece of the branch (one number of impacts; across a grazing the
+multipliers jump, and the segment is split at the grazing), it is located there by safeguarded
+regula falsi (Illinois) on the chord's hyperplanes without leaving the piece, and the multipliers
+at the located point are those of the bifurcation (``MU_ATOL``):
 
-- fold: prod(mu - 1) (a multiplier through +1 where the parameter turns back; else a branch point);
-- period doubling: prod(mu + 1) (through -1). There the period-2k branch crosses the period-k
-  one as fixed points of P^2k (a pitchfork): it is followed from the point along the -1
+- fold: prod(mu - 1) (a real multiplier at +1 where the parameter turns back; else a branch point);
+- period doubling: prod(mu + 1) (a real one at -1). There the period-2k branch crosses the
+  period-k one as fixed points of P^2k (a pitchfork): it is followed from the point along the -1
   eigenvector until its two halves swap or meet, where it returns to period k at another
-  doubling, located on the period-k branch (doublings at a grazing, where the multipliers jump
-  and have no -1 eigenvector, are not switched at);
-- Neimark-Sacker: prod_{i<j} (mu_i mu_j - 1), where the pair is complex (a real pair with
+  doubling, located on the period-k branch;
+- Neimark-Sacker: prod_{i<j} (mu_i mu_j - 1) (a complex pair on the unit circle; a real pair with
   mu_i mu_j = 1 is a neutral saddle, not a bifurcation);
 - grazing: the number of impacts changes; located on the signed gap of the peak nearest to the
-  obstacle.
+  obstacle;
+- a non-smooth fold (the branch turns back at a grazing): a fold and a grazing at its tip, which
+  is bracketed by the existence of the orbits of the two sides (``_tip``).
+
+Each point's bracket is the width of a parameter interval shown to hold it (``Bifurcation``).
 """
 
 from __future__ import annotations
@@ -51,9 +59,12 @@ MAX_TURN = 0.2  # rad, largest angle between consecutive tangents
 LOCATE_TOL = 1e-9  # bifurcation points to this fraction of the parameter scale
 LOCATE_ITER = 60
 MATCH_RTOL = 1e-6  # two bifurcation points this close (parameter scale) are the same point
+# a located fold, doubling, Neimark-Sacker point: its multiplier this close to +1, -1, |mu| = 1
+# (measured: 3e-6 at folds, 3e-8 at doublings, 9e-4 at the grazing-induced doubling at 1.384)
+MU_ATOL = 1e-2
+TIP_WIDENINGS = 12  # a non-smooth fold's tip is looked for up to 2^12 segment spans beyond it
 # branch switching at a period doubling: first steps along the -1 eigenvector (state scale)
 SWITCH_STEPS = (1e-4, 1e-3, 1e-2)
-FLIP_ATOL = 0.1  # the multiplier of a doubling switched at is real and this close to -1
 MERGED_RTOL = 1e-8  # a period-2k orbit whose halves are this close (state scale) has period k
 KINDS = ("fold", "branch-point", "period-doubling", "neimark-sacker", "grazing")
 
@@ -115,10 +126,10 @@ class Family:
 
 @dataclass(frozen=True)
 class Bifurcation:
-    """A located bifurcation point: kind (one of KINDS), parameter value, period k of the branch,
-    its section point (d,) and multipliers (d,) there. bracket: the width of the parameter
-    interval it is known to lie in (below ``LOCATE_TOL`` of the parameter scale once located; the
-    whole step where the corrector failed on the way)."""
+    """A bifurcation point: kind (one of KINDS), parameter value, period k of the branch, its
+    section point (d,) and multipliers (d,) there. bracket: the width of a parameter interval
+    shown to hold both value and the point (``LOCATE_TOL`` of the parameter scale once located;
+    wider where the corrector gave up on the way), NaN where the point is not located."""
 
     kind: str
     value: float
@@ -126,6 +137,11 @@ class Bifurcation:
     state: np.ndarray
     multipliers: np.ndarray
     bracket: float = 0.0
+
+    @property
+    def bracket_text(self) -> str:
+        """The bracket's width for tables: two digits, or "not located"."""
+        return "not located" if np.isnan(self.bracket) else f"{self.bracket:.2g}"
 
 
 @dataclass(frozen=True)
@@ -478,39 +494,139 @@ def _grazing_limit(points: list[_Point], prob: _Problem, max_step: float) -> flo
 
 
 def _events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray) -> list[Bifurcation]:
-    """The bifurcations between two consecutive points."""
+    """The bifurcations between two consecutive points, in order along the branch. Across a grazing
+    the multipliers jump, and a test function's sign change there is no bifurcation: folds,
+    doublings and Neimark-Sacker points are located on the smooth pieces either side of it
+    (``_smooth_events``). Where the branch turns back at the grazing (a non-smooth fold), the fold
+    and the grazing are its tip, bracketed by the existence of the orbits (``_tip``)."""
+    if _impacts(a) == _impacts(b):
+        return _smooth_events(prob, a, b, ta, tb)
+    turned = ta[-1] * tb[-1] < 0
+    tip = _tip(prob, a, b, ta) if turned else None
+    if tip is not None:
+        near_a, near_b, width = tip
+        at = [Bifurcation(kind, near_a.p, prob.k, near_a.x, near_a.mu, width) for kind in ("fold", "grazing")]
+        before = _smooth_events(prob, a, near_a, ta, prob.tangent(near_a, ta))
+        return [*before, *at, *_smooth_events(prob, near_b, b, prob.tangent(near_b, tb), tb)]
+    side = _impacts(a)
+
+    def signed_gap(p: _Point) -> float:
+        gap = abs(prob.with_gaps(p).gaps[1][0])
+        return gap if _impacts(p) == side else -gap
+
+    lo, hi = _locate(prob, a, b, signed_gap)
+    t_lo, t_hi = prob.tangent(lo, ta), prob.tangent(hi, tb)
+    # where the branch turned back, lo and hi may lie on its two sides: no chord joins them
+    middle = [] if turned else _smooth_events(prob, lo, hi, t_lo, t_hi)
+    found = [*_smooth_events(prob, a, lo, ta, t_lo), *middle, *_smooth_events(prob, hi, b, t_hi, tb)]
+    at = min((lo, hi), key=lambda p: abs(p.gaps[1][0]))
+    bracket = abs(lo.p - hi.p)
+    if turned and not any(f.kind == "fold" for f in found):
+        # the branch turned back at the grazing, and its tip is not bracketed: the points either
+        # side of the grazing may lie on its two sides, which do not meet between them
+        bracket = np.nan
+        found.append(Bifurcation("fold", at.p, prob.k, at.x, at.mu, np.nan))
+    found.append(Bifurcation("grazing", at.p, prob.k, at.x, at.mu, bracket))
+    return found
+
+
+def _smooth_events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.ndarray) -> list[Bifurcation]:
+    """The folds (branch points), doublings and Neimark-Sacker points between two points of a
+    branch: where a test function changes sign on one smooth piece of it (the two points left
+    either side of the sign change have the same number of impacts; else it jumps at a grazing),
+    shown by the multipliers there (``_shown``). The bracket is the parameter interval between
+    those two points; at a fold, widened by how far the parameter can pass them (|dp/ds| times
+    the arclength)."""
     out = []
     for kind, test in TESTS.items():
-        if test(a.mu) * test(b.mu) < 0:
-            at, bracket = _locate(prob, a, b, lambda p, test=test: test(p.mu))
-            if kind == "fold" and ta[-1] * tb[-1] > 0:
-                kind = "branch-point"
-            if kind == "neimark-sacker":
-                i, j = np.triu_indices(len(at.mu), 1)
-                pair = np.argmin(np.abs(at.mu[i] * at.mu[j] - 1))
-                if abs(at.mu[i[pair]].imag) < 1e-6:
-                    continue  # a neutral saddle
-            out.append(Bifurcation(kind, at.p, prob.k, at.x, at.mu, bracket))
-    if a.gaps[2][0] != b.gaps[2][0]:
-        side = a.gaps[2][0]
-
-        def signed_gap(p: _Point) -> float:
-            prob.with_gaps(p)
-            gap = abs(p.gaps[1][0])
-            return gap if p.gaps[2][0] == side else -gap
-
-        at, bracket = _locate(prob, a, b, signed_gap)
-        out.append(Bifurcation("grazing", at.p, prob.k, at.x, at.mu, bracket))
+        if not test(a.mu) * test(b.mu) < 0:
+            continue
+        ends = _locate(prob, a, b, lambda p, test=test: test(p.mu))
+        if _impacts(ends[0]) != _impacts(ends[1]):
+            continue  # a jump of the multipliers at a grazing
+        at = min(ends, key=lambda p, test=test: abs(test(p.mu)))
+        if kind == "fold" and ta[-1] * tb[-1] > 0:
+            kind = "branch-point"
+        if not _shown(kind, at.mu):
+            continue
+        width = abs(ends[0].p - ends[1].p)
+        if kind == "fold":  # and no finer than the points' own accuracy in the parameter there
+            slope = max(abs(prob.tangent(p, ta)[-1]) for p in ends)
+            width = max(width + slope * np.linalg.norm(ends[1].y - ends[0].y) * prob.ps, LOCATE_TOL * prob.ps)
+        out.append(Bifurcation(kind, at.p, prob.k, at.x, at.mu, width))
     return out
 
 
-def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float]) -> tuple[_Point, float]:
-    """The point between a and b where test changes sign, by Illinois on the chord's hyperplanes,
-    and the width of the parameter bracket left (parameter units)."""
+def _shown(kind: str, mu: np.ndarray) -> bool:
+    """Whether multipliers mu (d,) are those of a bifurcation of this kind: a real one within
+    ``MU_ATOL`` of +1 (fold, branch point) or -1 (period doubling), a complex pair within
+    ``MU_ATOL`` of the unit circle (Neimark-Sacker: a real pair with mu_i mu_j = 1 is a neutral
+    saddle)."""
+    real = mu.imag == 0
+    if kind == "neimark-sacker":
+        return bool(np.any(~real & (np.abs(np.abs(mu) - 1) < MU_ATOL)))
+    target = -1.0 if kind == "period-doubling" else 1.0
+    return bool(np.any(real & (np.abs(mu - target) < MU_ATOL)))
+
+
+def _tip(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray) -> tuple[_Point, _Point, float] | None:
+    """The tip of a non-smooth fold between a and b (other numbers of impacts; the branch turned
+    back), bracketed by the orbits' existence: each is followed by Newton at fixed parameter from
+    its nearest orbit. From the segment's end nearer the tip (where both must exist) the
+    parameter moves beyond by doubling steps until neither exists, then the bracket is bisected
+    to ``LOCATE_TOL`` (or until only one of the two converges: the bracket found stands). Returns
+    the two orbits at the last value where both exist (a's first) and the bracket's width, or None
+    if it is not shown."""
+    beyond = np.sign(ta[-1])  # the branch went this way before it turned back
+    reach = np.linalg.norm(b.y - a.y)
+
+    def orbits(value: float, near: tuple[_Point, _Point]) -> list[_Point | None]:
+        found = []
+        for orbit in near:
+            result = prob.correct(np.append(orbit.y[:-1], value / prob.ps), prob.fixed)
+            new = None if result is None else prob.with_gaps(result[0])
+            same = new is not None and _impacts(new) == _impacts(orbit)
+            found.append(new if same and np.linalg.norm(new.y - orbit.y) <= reach else None)
+        return found
+
+    both = beyond * max(beyond * a.p, beyond * b.p)
+    near = orbits(both, (a, b))
+    if not all(near):
+        return None
+    step, neither = abs(a.p - b.p) or LOCATE_TOL * prob.ps, None
+    for _ in range(TIP_WIDENINGS):
+        found = orbits(both + beyond * step, near)
+        if not any(found):
+            neither = both + beyond * step
+            break
+        if not all(found):
+            return None
+        both, near, step = both + beyond * step, found, 2 * step
+    if neither is None:
+        return None
+    while abs(neither - both) > LOCATE_TOL * prob.ps:
+        middle = 0.5 * (both + neither)
+        found = orbits(middle, near)
+        if all(found):
+            both, near = middle, found
+        elif not any(found):
+            neither = middle
+        else:
+            break
+    return near[0], near[1], abs(neither - both)
+
+
+def _impacts(point: _Point) -> int:
+    return int(point.gaps[2][0])
+
+
+def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float]) -> tuple[_Point, _Point]:
+    """The last points either side of test's sign change between a and b (a's side first), by
+    Illinois on the chord's hyperplanes, with their gaps."""
     chord = b.y - a.y
     normal = chord / np.linalg.norm(chord)
     lo, hi, f_lo, f_hi = 0.0, 1.0, test(a), test(b)
-    best = a
+    ends = [a, b]
     for _ in range(LOCATE_ITER):
         if abs(hi - lo) * abs(chord[-1]) < LOCATE_TOL and (hi - lo) * np.linalg.norm(chord) < 1e-8:
             break
@@ -523,15 +639,15 @@ def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float
             result = _on_chord(prob, a.y + theta * chord, normal, chord)
             if result is None:
                 break
-        best = result[0]
-        f = test(best)
+        point = prob.with_gaps(result[0])
+        f = test(point)
         if f * f_lo > 0:
-            lo, f_lo = theta, f
+            lo, f_lo, ends[0] = theta, f, point
             f_hi *= 0.5
         else:
-            hi, f_hi = theta, f
+            hi, f_hi, ends[1] = theta, f, point
             f_lo *= 0.5
-    return prob.with_gaps(best), float(abs(hi - lo) * abs(chord[-1]) * prob.ps)
+    return ends[0], ends[1]
 
 
 def _on_chord(prob: _Problem, guess: np.ndarray, normal: np.ndarray, chord: np.ndarray) -> tuple | None:
@@ -657,9 +773,7 @@ def _switch(family: Family, bif: Bifurcation, **options) -> Branch | None:
     _, at = single.evaluate(y_star)
     along = single.tangent(at, single.fixed)
     mu, vectors = np.linalg.eig(at.m)
-    flip = np.argmin(np.abs(mu + 1))
-    if abs(mu[flip].imag) > 0 or abs(mu[flip] + 1) > FLIP_ATOL:
-        return None  # a doubling at a grazing, where the multipliers jump: no -1 eigenvector
+    flip = np.argmin(np.abs(mu + 1))  # real and within MU_ATOL of -1 (``_shown``)
     v = vectors[:, flip].real / single.xs  # in scaled coordinates
     v *= np.sign(v[np.argmax(np.abs(v))])  # eig's sign is arbitrary: the phase stored is not
     e = np.append(v, 0.0)
@@ -762,7 +876,7 @@ def save_continuation(result: Continuation, directory: Path | str) -> list[Path]
             for i, b in bifs:
                 w.writerow(
                     [b.kind, f"{b.value:.9g}", b.period, i, f"{b.state[result.plotted]:.9g}"]
-                    + [f"{abs(b.multipliers[0]):.6g}", f"{b.bracket:.2g}"]
+                    + [f"{abs(b.multipliers[0]):.6g}", b.bracket_text]
                 )
     except OSError as exc:
         raise VibroError(f"out: cannot write in {str(directory)!r}: {exc.strerror}") from None
