@@ -58,9 +58,10 @@ PARAMETER_JUMPS = (1e-6, 1e-5, 1e-4, 1e-3)
 MAX_TURN = 0.2  # rad, largest angle between consecutive tangents
 LOCATE_TOL = 1e-9  # bifurcation points to this fraction of the parameter scale
 LOCATE_ITER = 60
+REFINE_TOL = 1e-12  # a crossing whose multiplier is not yet shown at LOCATE_TOL, to this fraction
 MATCH_RTOL = 1e-6  # two bifurcation points this close (parameter scale) are the same point
 # a located fold, doubling, Neimark-Sacker point: its multiplier this close to +1, -1, |mu| = 1
-# (measured: 3e-6 at folds, 3e-8 at doublings, 9e-4 at the grazing-induced doubling at 1.384)
+# (measured: 3e-6 at folds, 3e-8 at doublings, 5e-5 to 1e-3 at the doublings next to a grazing)
 MU_ATOL = 1e-2
 TIP_WIDENINGS = 12  # a non-smooth fold's tip is looked for up to 2^12 segment spans beyond it
 # branch switching at a period doubling: first steps along the -1 eigenvector (state scale)
@@ -545,6 +546,9 @@ def _smooth_events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.
         if _impacts(ends[0]) != _impacts(ends[1]):
             continue  # a jump of the multipliers at a grazing
         at = min(ends, key=lambda p, test=test: abs(test(p.mu)))
+        if not _shown(kind, at.mu):  # a steep crossing, next to a grazing: resolve it further
+            ends = _locate(prob, *ends, lambda p, test=test: test(p.mu), tol=REFINE_TOL)
+            at = min(ends, key=lambda p, test=test: abs(test(p.mu)))
         if kind == "fold" and ta[-1] * tb[-1] > 0:
             kind = "branch-point"
         if not _shown(kind, at.mu):
@@ -620,15 +624,18 @@ def _impacts(point: _Point) -> int:
     return int(point.gaps[2][0])
 
 
-def _locate(prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float]) -> tuple[_Point, _Point]:
+def _locate(
+    prob: _Problem, a: _Point, b: _Point, test: Callable[[_Point], float], tol: float = LOCATE_TOL
+) -> tuple[_Point, _Point]:
     """The last points either side of test's sign change between a and b (a's side first), by
-    Illinois on the chord's hyperplanes, with their gaps."""
+    Illinois on the chord's hyperplanes to tol of the parameter scale (and 10 tol of arclength),
+    with their gaps."""
     chord = b.y - a.y
     normal = chord / np.linalg.norm(chord)
     lo, hi, f_lo, f_hi = 0.0, 1.0, test(a), test(b)
     ends = [a, b]
     for _ in range(LOCATE_ITER):
-        if abs(hi - lo) * abs(chord[-1]) < LOCATE_TOL and (hi - lo) * np.linalg.norm(chord) < 1e-8:
+        if abs(hi - lo) * abs(chord[-1]) < tol and (hi - lo) * np.linalg.norm(chord) < 10 * tol:
             break
         theta = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
         if not lo < theta < hi:
