@@ -542,17 +542,19 @@ def _smooth_events(prob: _Problem, a: _Point, b: _Point, ta: np.ndarray, tb: np.
     for kind, test in TESTS.items():
         if not test(a.mu) * test(b.mu) < 0:
             continue
-        ends = _locate(prob, a, b, lambda p, test=test: test(p.mu))
-        if _impacts(ends[0]) != _impacts(ends[1]):
-            continue  # a jump of the multipliers at a grazing
-        at = min(ends, key=lambda p, test=test: abs(test(p.mu)))
-        if not _shown(kind, at.mu):  # a steep crossing, next to a grazing: resolve it further
-            ends = _locate(prob, *ends, lambda p, test=test: test(p.mu), tol=REFINE_TOL)
-            at = min(ends, key=lambda p, test=test: abs(test(p.mu)))
+
+        def value(p: _Point, test: Callable[[np.ndarray], float] = test) -> float:
+            return test(p.mu)
+
+        ends = _locate(prob, a, b, value)
+        smooth = _impacts(ends[0]) == _impacts(ends[1])  # else a jump of the multipliers at a grazing
+        if smooth and not _shown(kind, min(ends, key=lambda p: abs(value(p))).mu):
+            ends = _locate(prob, *ends, value, tol=REFINE_TOL)  # a steep crossing next to a grazing
+        at = min(ends, key=lambda p: abs(value(p)))
+        if _impacts(ends[0]) != _impacts(ends[1]) or not _shown(kind, at.mu):
+            continue
         if kind == "fold" and ta[-1] * tb[-1] > 0:
             kind = "branch-point"
-        if not _shown(kind, at.mu):
-            continue
         width = abs(ends[0].p - ends[1].p)
         if kind == "fold":  # and no finer than the points' own accuracy in the parameter there
             slope = max(abs(prob.tangent(p, ta)[-1]) for p in ends)
