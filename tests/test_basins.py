@@ -3,6 +3,8 @@ basin fractions across omega and the ``vibro basins`` command."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import vibro_impact
@@ -343,3 +345,36 @@ def test_bad_input_is_one_line_naming_the_field(tmp_path, monkeypatch, capsys, a
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("vibro: error:")
     assert field in err
+
+
+@pytest.mark.parametrize(
+    "system, omega, grid",
+    [
+        ("quarter-car", "25", "z1=-0.02:0.02:0.01,z2'=-0.2:0.2:0.1"),
+        (
+            str(Path(__file__).parent.parent / "docs" / "systems" / "absorber.toml"),
+            "31",
+            "x2=-0.005:0.005:0.01,v2=-0.3:0.3:0.6",
+        ),
+    ],
+)
+def test_basins_on_any_system_by_its_state_names(system, omega, grid, tmp_path):
+    out, figure = tmp_path / "b.npz", tmp_path / "b.png"
+    argv = ["basins", "--system", system, "--engine", "reference", "--omega", omega, "--grid", grid]
+    assert main([*argv, "--out", str(out), "--figure", str(figure), "--quiet"]) == 0
+    result = load_basins(out)
+    (a, xs), (b, ys) = result.config.axes
+    assert (a, b) == tuple(part.split("=")[0] for part in grid.split(","))
+    assert result.poincare.shape[-1] == 4 and figure.stat().st_size > 0
+    with np.load(out) as f:
+        assert f["label_grid"].shape == (len(ys), len(xs)) and a in f.files and b in f.files
+    found = result.identification(0)
+    # the quarter car has one period-1 orbit; the absorber at 31 rad/s one chaotic set, not one per
+    # run (its 30 points span the 0.004 m stroke, many cells of 5 % of its 0.002 m scale)
+    assert [att.name for att in found.attractors] == (["period-1"] if "quarter" in system else ["chaotic"])
+
+
+def test_a_state_name_the_system_lacks_is_one_line(capsys):
+    code = main(["basins", "--system", "quarter-car", "--omega", "25", "--grid", "x2=0:1:0.5,v2=0:1:0.5"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "no state component 'x2'" in err and "z2'" in err

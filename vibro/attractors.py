@@ -31,9 +31,14 @@ tol the system's chaos threshold, ``vibro.systems.scales.lle_tolerance``):
   periodic early stop's averaging time: an LLE over less cannot tell chaos from a transient;
   measured at omega = 6 with 10 kept periods, 21 of 441 runs at LLE +0.024 - +0.028 1/s that
   all settle on the period-1 orbit when run on) whose section points overlap
-  in the (x2, x2') plane, cut into cells of ``CELL_RTOL`` of the state scale, are on one set:
-  two runs that share a cell are merged, and merging is transitive (the connected components of
-  "shares a cell"). The set is **chaotic** if the mean LLE of its runs is > ``tol``, else
+  in the plane (q, q') of the system's plotted coordinate (x2 for the paper's oscillator), cut
+  into cells, are on one set: two runs that share a cell are merged, and merging is transitive
+  (the connected components of "shares a cell"). A cell is ``CELL_RTOL`` of the state scale, or
+  twice the typical spacing of one run's points (its extent / sqrt(points), the median over the
+  runs) where that is larger: a run of 30 points on a set that spans many state scales (the
+  absorber at 31 rad/s: 0.004 m of stroke on a 0.002 m scale) shares no 5 % cell with the others,
+  and each run would be a "chaotic attractor" of its own (measured: 11 at LLE 10.2 - 10.8 1/s).
+  The set is **chaotic** if the mean LLE of its runs is > ``tol``, else
   **quasi-periodic** (no period, no exponential divergence: an invariant curve). The kind is
   decided on the pooled LLE, not run by run: one run's LLE over its kept periods scatters by
   about tol, so a weakly chaotic set (measured: omega = 3.36, LLE 0.03 1/s) would otherwise
@@ -80,8 +85,8 @@ class Attractor:
     """One attractor of a set of runs.
 
     kind: one of KINDS; period: k for a periodic orbit, 0 for a set.
-    points: (k, 4) the orbit's section points (x1, x1', x2, x2'), m and m/s, of its first run of
-      the shortest period; for a set, (m, 4) section points of its runs, m <= MAX_SET_POINTS.
+    points: (k, d) the orbit's section points (q1, q1', ..., qN, qN'), m and m/s, of its first run of
+      the shortest period; for a set, (m, d) section points of its runs, m <= MAX_SET_POINTS.
     lle: mean LLE of its runs, 1/s (NaN if none computed); runs: how many runs ended on it.
     """
 
@@ -145,27 +150,30 @@ def identify(
     lle_tol: float,
     kept: np.ndarray,
     min_time: float,
+    plane: int = 2,
 ) -> Identification:
     """Group n runs of one omega into attractors (module docstring).
 
     Args:
-      points: (n, P, 4) each run's kept section points, oldest first, NaN-padded.
+      points: (n, P, d) each run's kept section points, oldest first, NaN-padded.
       count: (n,) points kept; period: (n,) period label (0: none); lle: (n,) 1/s (NaN: none).
       failed: (n,) diverged or failed runs.
-      tol: (4,) or (n, 4) the label tolerance, m and m/s; error: (4,) or (n, 4) the engine's own
-        error of a section point; scale: (4,) the state scale.
+      tol: (d,) or (n, d) the label tolerance, m and m/s; error: (d,) or (n, d) the engine's own
+        error of a section point; scale: (d,) the state scale.
       T: the forcing period, s; lle_tol: the chaos threshold, 1/s (``lle_tolerance``).
       kept: (n,) s of each run's kept part (a lower bound will do); min_time: s, the least kept
         time of an aperiodic set's run.
+      plane: the coordinate q whose plane (q, q') the sets' cells are in (the system's plotted).
+    d = points.shape[-1], the state dimension (4 above for the paper's oscillator).
     """
-    n = len(count)
-    tol = np.broadcast_to(np.asarray(tol, dtype=float), (n, 4))
-    error = np.broadcast_to(np.asarray(error, dtype=float), (n, 4))
+    n, d = len(count), points.shape[-1]
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), (n, d))
+    error = np.broadcast_to(np.asarray(error, dtype=float), (n, d))
     labels = np.full(n, UNSETTLED, dtype=np.int64)
     labels[failed] = DIVERGED
     attractors: list[Attractor] = []
     members: list[list[int]] = []
-    slack: list[np.ndarray] = []  # the distance to its limit of the run that gave its points (4,)
+    slack: list[np.ndarray] = []  # the distance to its limit of the run that gave its points (d,)
     for i in np.flatnonzero(~failed & (period > 0)):
         latest = points[i, : count[i]]
         own = distance_to_limit(
@@ -189,8 +197,12 @@ def identify(
             slack.append(own)
     with np.errstate(invalid="ignore"):
         runs = np.flatnonzero(~failed & (period == 0) & (lle >= -lle_tol) & (kept >= min_time))
-    cell = CELL_RTOL * np.asarray(scale, dtype=float)[2:]
-    for group in _overlapping([points[i, : count[i], 2:] for i in runs], cell):
+    clouds = [points[i, : count[i], plane : plane + 2] for i in runs]
+    cell = CELL_RTOL * np.asarray(scale, dtype=float)[plane : plane + 2]
+    if clouds:  # twice a run's typical point spacing, where that is coarser
+        spacing = np.median([np.ptp(c, axis=0) / np.sqrt(len(c)) for c in clouds], axis=0)
+        cell = np.maximum(cell, 2 * spacing)
+    for group in _overlapping(clouds, cell):
         cloud = np.concatenate([points[runs[j], : count[runs[j]]] for j in group])
         kind = "chaotic" if lle[runs[group]].mean() > lle_tol else "quasi-periodic"
         step = max(1, len(cloud) // MAX_SET_POINTS)
@@ -209,8 +221,8 @@ def _with(att: Attractor, *, lle: float, runs: int) -> Attractor:
 
 
 def _reduced(orbit: np.ndarray, tol: np.ndarray) -> np.ndarray:
-    """The orbit (k, 4) as its smallest period d | k: its latest d points, if all k repeat with d
-    to tol (4,)."""
+    """The orbit (k, d) as its smallest period d | k: its latest d points, if all k repeat with d
+    to tol (d,)."""
     k = len(orbit)
     for d in (d for d in range(1, k) if k % d == 0):
         if (np.abs(orbit[d:] - orbit[:-d]) < tol).all():
@@ -219,8 +231,8 @@ def _reduced(orbit: np.ndarray, tol: np.ndarray) -> np.ndarray:
 
 
 def _same_orbit(a: np.ndarray, b: np.ndarray, unit: np.ndarray) -> bool:
-    """Whether orbits a (k, 4) and b (j, 4), one period a multiple of the other, are one: the
-    shorter tiled to the longer within unit (4,) (m and m/s) at the best cyclic shift."""
+    """Whether orbits a (k, d) and b (j, d), one period a multiple of the other, are one: the
+    shorter tiled to the longer within unit (d,) (m and m/s) at the best cyclic shift."""
     short, long = sorted((a, b), key=len)
     if len(long) % len(short):
         return False
@@ -228,8 +240,8 @@ def _same_orbit(a: np.ndarray, b: np.ndarray, unit: np.ndarray) -> bool:
 
 
 def _orbit_distance(a: np.ndarray, b: np.ndarray, unit: np.ndarray) -> float:
-    """The smallest, over cyclic shifts, largest component distance of orbits a, b (k, 4) in units
-    (4,) (m and m/s)."""
+    """The smallest, over cyclic shifts, largest component distance of orbits a, b (k, d) in units
+    (d,) (m and m/s)."""
     return min(float((np.abs(np.roll(a, s, axis=0) - b) / unit).max()) for s in range(len(a)))
 
 
@@ -255,7 +267,7 @@ def _overlapping(clouds: Sequence[np.ndarray], cell: np.ndarray) -> list[list[in
 
 
 def attractor_distance(a: Attractor, b: Attractor, scale: np.ndarray) -> float:
-    """Distance of two attractors in units of the state scale (4,); inf if of different kinds or
+    """Distance of two attractors in units of the state scale (d,); inf if of different kinds or
     periods: orbits by their points (best cyclic shift), sets by their centroids."""
     if a.kind != b.kind or a.period != b.period:
         return np.inf

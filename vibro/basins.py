@@ -49,10 +49,9 @@ from vibro.sweep import (
     store_chunk,
     write_npz,
 )
+from vibro.systems import ImpactOscillator
 from vibro.systems.scales import lle_tolerance, state_scale
 
-STATE_NAMES = ("x1", "v1", "x2", "v2")
-STATE_UNITS = ("m", "m/s", "m", "m/s")
 # MuJoCo stepping of basin runs, s: Euler at 1e-4 around impacts, RK4 at 1e-2 in free flight
 # (measured at omega = 4.46 on 256 runs: the period-1 points within 2.3e-5 of those at the
 # sweeps' 3e-3 free-flight step, 2.3x faster); the sweeps' own (2.5e-5, 3e-3) is 5x slower
@@ -69,7 +68,7 @@ class BasinConfig:
       run.initial_state the fixed state components, param unused; settle=True, as ``vibro
       basins`` sets it, runs each periodic run until it is within the label tolerance of its
       limit, which ``identify`` asks of an attractor's runs).
-    axes: map mode, two (name, values) of ``STATE_NAMES``: the grid, first along x.
+    axes: map mode, two (name, values) of state components (``component``): the grid, first along x.
     box: fractions mode, (name, low, high) per sampled component; samples, seed: how many states,
       drawn uniformly from the box by numpy's default_rng(seed), the same at every omega.
     """
@@ -91,7 +90,7 @@ class BasinConfig:
             if len(self.axes) != 2:
                 raise VibroError(f"grid: expected two state components, got {len(self.axes)}")
             for name, values in self.axes:
-                _name("grid", name)
+                component(self.system, name, "grid")
                 if len(values) < 2:
                     raise VibroError(f"grid: {name} needs at least 2 values")
             if self.axes[0][0] == self.axes[1][0]:
@@ -101,7 +100,7 @@ class BasinConfig:
                 raise VibroError(f"samples: must be >= 1, got {self.samples}")
             names = [name for name, _, _ in self.box]
             for name, low, high in self.box:
-                _name("box", name)
+                component(self.system, name, "box")
                 if not (math.isfinite(low) and math.isfinite(high) and low < high):
                     raise VibroError(f"box: {name} needs finite low < high, got {low:g}:{high:g}")
             if len(set(names)) != len(names):
@@ -110,6 +109,10 @@ class BasinConfig:
     @property
     def omega(self) -> np.ndarray:
         return np.asarray(self.sweep.omega)
+
+    @property
+    def system(self) -> ImpactOscillator:
+        return self.sweep.run.make_system()
 
     @property
     def runs_per_omega(self) -> int:
@@ -123,18 +126,19 @@ class BasinConfig:
         return (len(self.omega), self.runs_per_omega)
 
     def initial_states(self) -> np.ndarray:
-        """(N, 4) the initial states (x1, x1', x2, x2') at t = 0, the same at every omega; a map's
-        run j is grid point (j // nx, j % nx), row by the second axis, column by the first."""
+        """(N, d) the initial states (q1, q1', ..., qN, qN') at t = 0, the same at every omega; a
+        map's run j is grid point (j // nx, j % nx), row by the second axis, column by the first."""
         n = self.runs_per_omega
+        system = self.system
         states = np.tile(np.array(self.sweep.run.initial_state, dtype=float), (n, 1))
         if self.axes:
             (a, xs), (b, ys) = self.axes
             x, y = np.meshgrid(xs, ys)
-            states[:, STATE_NAMES.index(a)], states[:, STATE_NAMES.index(b)] = x.ravel(), y.ravel()
+            states[:, component(system, a)], states[:, component(system, b)] = x.ravel(), y.ravel()
         else:
             rng = np.random.default_rng(self.seed)
             for name, low, high in self.box:
-                states[:, STATE_NAMES.index(name)] = rng.uniform(low, high, n)
+                states[:, component(system, name)] = rng.uniform(low, high, n)
         return states
 
     def to_dict(self) -> dict:
@@ -164,9 +168,31 @@ class BasinConfig:
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _name(field: str, name: str) -> None:
-    if name not in STATE_NAMES:
-        raise VibroError(f"{field}: unknown state component {name!r}; accepted: {', '.join(STATE_NAMES)}")
+def component_names(system: ImpactOscillator) -> dict[str, int]:
+    """A state component's names -> its index: the system's state labels (x1, x1', ...), and for
+    each velocity q' also v + q without its first letter (x2' is v2), where that is unique."""
+    labels = system.state_labels
+    names = {label: i for i, label in enumerate(labels)}
+    aliases = [("v" + labels[i - 1][1:], i) for i in range(1, len(labels), 2) if len(labels[i - 1]) > 1]
+    short = [a for a, _ in aliases]
+    names.update({a: i for a, i in aliases if short.count(a) == 1 and a not in names})
+    return names
+
+
+def component(system: ImpactOscillator, name: str, field: str = "state") -> int:
+    """The index of state component ``name`` (``component_names``); one line naming ``field`` if
+    the system has none of that name."""
+    names = component_names(system)
+    if name not in names:
+        raise VibroError(
+            f"{field}: {system.name} has no state component {name!r}; accepted: {', '.join(names)}"
+        )
+    return names[name]
+
+
+def component_unit(index: int) -> str:
+    """The unit of state component ``index``: m for a coordinate, m/s for its velocity."""
+    return "m/s" if index % 2 else "m"
 
 
 @dataclass(frozen=True)
@@ -217,6 +243,7 @@ class BasinResult:
             lle_tol=lle_tolerance(engine.system),
             kept=self.sim_time[row] - start,
             min_time=sweep.min_time,
+            plane=engine.system.plotted,
         )
 
     def identifications(self) -> list[Identification]:
@@ -284,7 +311,7 @@ def _empty(config: BasinConfig) -> BasinResult:
     g = config.shape
     return BasinResult(
         config=config,
-        poincare=np.full(g + (config.sweep.run.periods, 4), np.nan),
+        poincare=np.full(g + (config.sweep.run.periods, config.sweep.run.dim), np.nan),
         count=np.zeros(g, dtype=np.int64),
         lle=np.full(g, np.nan),
         status=np.full(g, "pending", dtype="<U8"),
@@ -296,9 +323,9 @@ def _empty(config: BasinConfig) -> BasinResult:
     )
 
 
-def attractor_arrays(found: list[Identification], ids: list[np.ndarray]) -> dict[str, np.ndarray]:
+def attractor_arrays(found: list[Identification], ids: list[np.ndarray], dim: int) -> dict[str, np.ndarray]:
     """The attractors of every omega as flat arrays, A attractors in all: omega_index, id (the
-    global id across omega), kind, period, lle (1/s), runs, fraction (A,); points (A, M, 4)
+    global id across omega), kind, period, lle (1/s), runs, fraction (A,); points (A, M, dim)
     NaN-padded section points, M the most points of one; and per omega the diverged and
     unsettled fractions (W,)."""
     atts = [
@@ -307,7 +334,7 @@ def attractor_arrays(found: list[Identification], ids: list[np.ndarray]) -> dict
         for j, (a, i) in enumerate(zip(f.attractors, ids_w, strict=True))
     ]
     m = max((len(a.points) for _, _, a, _ in atts), default=0)
-    points = np.full((len(atts), m, 4), np.nan)
+    points = np.full((len(atts), m, dim), np.nan)
     for j, (_, _, a, _) in enumerate(atts):
         points[j, : len(a.points)] = a.points
     return {
@@ -357,7 +384,7 @@ def save_basins(result: BasinResult, path: Path | str) -> None:
         "sim_time": result.sim_time,
     }
     if len(complete) == len(found):
-        arrays |= attractor_arrays(complete, global_ids(result, complete))
+        arrays |= attractor_arrays(complete, global_ids(result, complete), cfg.sweep.run.dim)
     if cfg.axes:
         (a, xs), (b, ys) = cfg.axes
         arrays |= {"label_grid": labels[0].reshape(len(ys), len(xs)), a: np.asarray(xs), b: np.asarray(ys)}

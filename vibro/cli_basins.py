@@ -6,8 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from vibro.basins import CHUNK, STATE_NAMES, STEPPING, BasinConfig, BasinResult, run_basins
-from vibro.cli_args import integer, number, system_params
+from vibro.basins import CHUNK, STEPPING, BasinConfig, BasinResult, component, run_basins
+from vibro.cli_args import add_system_args, integer, number, system_params
 from vibro.cli_map import VIEWER_FORMATS, check_figure_path
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
@@ -15,6 +15,7 @@ from vibro.models import OBSTACLES, ModelOptions
 from vibro.poincare import PERIOD_RTOL
 from vibro.simulate import RunConfig
 from vibro.sweep import EXTEND, SweepConfig, parse_range
+from vibro.systems import ImpactOscillator
 
 # s, the most discarded before the kept part: at omega = 3.4 and 6 every run of the exact engine
 # from the default box settles by 130 s (docs/basins.md)
@@ -23,6 +24,7 @@ from vibro.sweep import EXTEND, SweepConfig, parse_range
 # orbit a run is on needs no more (``vibro.attractors``)
 EARLY_STOP_RTOL = PERIOD_RTOL
 PERIODS = 30  # section points kept at most
+DEFAULT_BOX = "x2=-0.05:0.03,v2=-0.5:0.5"  # m, m/s: the paper's oscillator, from below the wall
 
 
 def add_parsers(sub) -> None:
@@ -33,14 +35,13 @@ def add_parsers(sub) -> None:
     what.add_argument(
         "--grid",
         metavar="NAME=START:STOP:STEP,NAME=START:STOP:STEP",
-        help=f"a basin map over two state components ({', '.join(STATE_NAMES)}; m, m/s)",
+        help="a basin map over two state components, by the system's state labels (x2, x2' or v2; m, m/s)",
     )
     what.add_argument("--samples", type=integer, help="fractions: random initial states per omega")
     bs.add_argument(
         "--box",
-        default="x2=-0.05:0.03,v2=-0.5:0.5",
         metavar="NAME=LOW:HIGH,...",
-        help="fractions: the box the states are drawn from (default: x2=-0.05:0.03,v2=-0.5:0.5)",
+        help=f"fractions: the box the states are drawn from (default for vibro-impact: {DEFAULT_BOX})",
     )
     bs.add_argument("--seed", type=integer, default=0, help="fractions: the sampling seed (default: 0)")
     bs.add_argument(
@@ -54,13 +55,14 @@ def add_parsers(sub) -> None:
         "--obstacle", default="contact", choices=OBSTACLES, help="MuJoCo obstacle (default: contact)"
     )
     bs.add_argument(
-        "--dt", type=number, default=STEPPING[0], help=f"MuJoCo timestep, s (default: {STEPPING[0]:g})"
+        "--dt",
+        type=number,
+        help=f"MuJoCo timestep, s (default: {STEPPING[0]:g} for vibro-impact, else the system's)",
     )
     bs.add_argument(
         "--coarse-dt",
         type=number,
-        default=STEPPING[1],
-        help=f"MuJoCo free-flight timestep, s (default: {STEPPING[1]:g})",
+        help=f"MuJoCo free-flight timestep, s (default: {STEPPING[1]:g} for vibro-impact, else the system's)",
     )
     bs.add_argument(
         "--transient",
@@ -77,13 +79,7 @@ def add_parsers(sub) -> None:
         default=EXTEND,
         help=f"undecided runs go on to this many times --periods (default: {EXTEND})",
     )
-    bs.add_argument(
-        "--param",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a fixed parameter of the seed's oscillator (SI units)",
-    )
+    add_system_args(bs)
     bs.add_argument("--chunk", type=integer, default=CHUNK, help=f"runs per batch (default: {CHUNK})")
     bs.add_argument("--threads", type=integer, default=0, help="cores, worker processes (default: 0, all)")
     bs.add_argument("--out", type=Path, default=Path("basins.npz"), help="results (default: basins.npz)")
@@ -94,20 +90,20 @@ def add_parsers(sub) -> None:
     bs.add_argument("--yes", action="store_true", help="allow more than 10^6 runs")
 
 
-def _components(text: str, field: str) -> list[tuple[str, str]]:
-    """NAME=TEXT,NAME=TEXT as (state component, text) pairs."""
+def _components(text: str, field: str, system: ImpactOscillator) -> list[tuple[str, str]]:
+    """NAME=TEXT,NAME=TEXT as (state component, text) pairs, NAME a state component of the system
+    (``vibro.basins.component``)."""
     out = []
     for item in filter(None, (t.strip() for t in text.split(","))):
         name, sep, value = (part.strip() for part in item.partition("="))
-        if not sep or name not in STATE_NAMES:
-            raise VibroError(
-                f"{field}: expected NAME=..., NAME one of {', '.join(STATE_NAMES)}; got {item!r}"
-            )
+        if not sep:
+            raise VibroError(f"{field}: expected NAME=..., got {item!r}")
+        component(system, name, field)
         if name in (n for n, _ in out):
             raise VibroError(f"{field}: {name} twice")
         out.append((name, value))
     if not out and field != "state":
-        raise VibroError(f"{field}: empty; expected NAME=...,NAME=..., NAME one of {', '.join(STATE_NAMES)}")
+        raise VibroError(f"{field}: empty; expected NAME=...,NAME=..., NAME a state component")
     return out
 
 
@@ -124,33 +120,44 @@ def _numbers(text: str, field: str, count: int, form: str) -> list[float]:
 def basin_config(args: argparse.Namespace) -> BasinConfig:
     """The BasinConfig of the options."""
     omega = parse_range(args.omega, name="omega")
-    state = [0.0] * 4
-    fixed = _components(args.state, "state")
+    system_name, description, params = system_params(args)
+    system = RunConfig(
+        system=system_name, engine="reference", description=description, params=params
+    ).make_system()
+    state = [0.0] * system.dim
+    fixed = _components(args.state, "state", system)
     for name, text in fixed:
-        state[STATE_NAMES.index(name)] = _numbers(text, f"state {name}", 1, "a number")[0]
+        state[component(system, name)] = _numbers(text, f"state {name}", 1, "a number")[0]
     axes: tuple = ()
     box: tuple = ()
     if args.grid is not None:
-        for name, text in _components(args.grid, "grid"):
+        for name, text in _components(args.grid, "grid", system):
             _numbers(text, f"grid {name}", 3, "START:STOP:STEP")
             axes += ((name, tuple(parse_range(text, name=f"grid {name}").tolist())),)
         swept = {name for name, _ in axes}
     else:
-        for name, text in _components(args.box, "box"):
+        if args.box is None and system_name != "vibro-impact":
+            raise VibroError(
+                f"box: give --box NAME=LOW:HIGH,... for {system.name} (the default is vibro-impact's)"
+            )
+        for name, text in _components(DEFAULT_BOX if args.box is None else args.box, "box", system):
             box += ((name, *_numbers(text, f"box {name}", 2, "LOW:HIGH")),)
         swept = {name for name, _, _ in box}
     for name, _ in fixed:
         if name in swept:
             raise VibroError(f"state: {name} is also a grid or box component")
     mujoco = ENGINE_KINDS[args.engine].mujoco_model
-    system, description, params = system_params(args)
+    # the basins' stepping was measured on the paper's oscillator; any other system steps at its own
+    dt, coarse = STEPPING if system_name == "vibro-impact" else (None, "auto")
+    dt = dt if args.dt is None else args.dt
+    coarse = coarse if args.coarse_dt is None else args.coarse_dt
     run = RunConfig(
-        system=system,
+        system=system_name,
         description=description,
         engine=args.engine,
         params=params,
-        model=ModelOptions(obstacle=args.obstacle, timestep=args.dt),
-        coarse_dt=args.coarse_dt if mujoco else None,
+        model=ModelOptions(obstacle=args.obstacle, timestep=dt),
+        coarse_dt=coarse if mujoco else None,
         transient=args.transient,
         periods=args.periods,
         initial_state=tuple(state),

@@ -13,11 +13,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from vibro.attractors import UNSETTLED, Attractor
-from vibro.basins import STATE_NAMES, STATE_UNITS, BasinResult, global_ids
+from vibro.basins import BasinResult, component, component_unit, global_ids
 from vibro.engines import ENGINE_KINDS
 
 UNSETTLED_COLOR, DIVERGED_COLOR = "0.8", "black"
-STATE_TITLES = {"x1": "x1", "v1": "x1'", "x2": "x2", "v2": "x2'"}
 
 
 def attractor_color(i: int) -> tuple[float, float, float]:
@@ -79,12 +78,15 @@ def plot_basin_map(path: Path | str, result: BasinResult) -> None:
     shown = set(ids.tolist())
     handles = [Patch(color=c, label=name) for j, (name, c) in enumerate(classes) if j in shown]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.1), ncols=2, fontsize=8, frameon=False)
-    ax.set_xlabel(f"{STATE_TITLES[a]}(0) ({STATE_UNITS[STATE_NAMES.index(a)]})")
-    ax.set_ylabel(f"{STATE_TITLES[b]}(0) ({STATE_UNITS[STATE_NAMES.index(b)]})")
+    system = cfg.system
+    labels = system.state_labels
+    ia, ib = component(system, a), component(system, b)
+    ax.set_xlabel(f"{labels[ia]}(0) ({component_unit(ia)})")
+    ax.set_ylabel(f"{labels[ib]}(0) ({component_unit(ib)})")
     fixed = [
-        f"{STATE_TITLES[n]}(0) = {v:g}"
-        for n, v in zip(STATE_TITLES, cfg.sweep.run.initial_state, strict=True)
-        if n not in (a, b)
+        f"{label}(0) = {v:g}"
+        for i, (label, v) in enumerate(zip(labels, cfg.sweep.run.initial_state, strict=True))
+        if i not in (ia, ib)
     ]
     ax.set_title(
         f"Basins at omega = {cfg.omega[0]:g} rad/s, {len(xs)} x {len(ys)} initial states "
@@ -117,7 +119,10 @@ def plot_fractions(path: Path | str, result: BasinResult) -> None:
     ax.set_ylim(0, 1)
     ax.set_xlabel("omega (rad/s)")
     ax.set_ylabel("basin fraction")
-    box = ", ".join(f"{STATE_TITLES[n]}(0) in [{lo:g}, {hi:g}]" for n, lo, hi in cfg.box)
+    system = cfg.system
+    box = ", ".join(
+        f"{system.state_labels[component(system, n)]}(0) in [{lo:g}, {hi:g}]" for n, lo, hi in cfg.box
+    )
     ax.set_title(
         f"Basin fractions of {cfg.samples} initial states ({box}; seed {cfg.seed})\n{run_title(result)}",
         fontsize=9,
