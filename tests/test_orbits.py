@@ -385,3 +385,36 @@ def test_every_period_2_branch_of_the_paper_range():
     # where a branch returns, the doubling is located afresh: it is the main branch's to 1e-8 rad/s
     assert all(np.abs(flips - b.returns.value).min() < 1e-8 for b in doubled if b.returns is not None)
     assert all(b.stable[1:-1].all() for b in doubled if round(b.origin.value, 4) in (1.384, 2.7841))
+
+
+def test_vibro_continue_in_a_parameter_from_the_cli(tmp_path):
+    # a1 (the force on m1) from its default 0 through both signs, at a fixed omega = 3.64: the
+    # branch's point at a1 = 0 is the orbit that shooting finds there
+    from vibro.cli import main
+
+    argv = ["continue", "--param-range", "a1=-50:50", "--omega", "3.64", "--max-period", "1"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    with np.load(tmp_path / "branches.npz") as f:
+        assert str(f["param"]) == "a1"
+        values, state = f["values"], f["state"]
+    assert values.min() < -50 and values.max() > 50
+    i = int(np.argmin(np.abs(values)))
+    orbit = shoot(Family(param="a1", omega=3.64).engine(values[i]), state[i][None])
+    np.testing.assert_allclose(orbit.state[0], state[i], atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["--param-range", "m9=0:1", "--omega", "3.64"], "param-range"),
+        (["--param-range", "a1=1:0", "--omega", "3.64"], "param-range"),
+        (["--param-range", "a1=5:10", "--omega", "3.64"], "param-range"),  # a1 = 0 is outside
+        (["--param-range", "a1=-1:1", "--omega-range", "1:2", "--omega", "3.64"], "not allowed"),
+    ],
+)
+def test_vibro_continue_in_a_parameter_bad_input(argv, field, capsys, tmp_path):
+    from vibro.cli import main
+
+    assert main(["continue", *argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and field in err

@@ -1,5 +1,6 @@
-"""``vibro continue``: periodic orbits followed in omega from a sweep point or a given state
-(``vibro.continuation``), with their bifurcation points and figures."""
+"""``vibro continue``: periodic orbits followed in omega, or in any parameter of the system at a
+fixed omega, from a sweep point or a given state (``vibro.continuation``), with their
+bifurcation points and figures."""
 
 from __future__ import annotations
 
@@ -15,13 +16,24 @@ from vibro.errors import VibroError
 
 def add_parsers(sub) -> None:
     """Register ``continue`` on the ``vibro`` subparsers."""
-    co = sub.add_parser("continue", help="follow periodic orbits in omega: Floquet multipliers, bifurcations")
-    co.add_argument("--omega-range", required=True, metavar="LO:HI", help="omega bounds, rad/s")
+    co = sub.add_parser(
+        "continue", help="follow periodic orbits in omega or a parameter: Floquet multipliers, bifurcations"
+    )
+    along = co.add_mutually_exclusive_group(required=True)
+    along.add_argument("--omega-range", metavar="LO:HI", help="continue in omega within these bounds, rad/s")
+    along.add_argument(
+        "--param-range",
+        metavar="NAME=LO:HI",
+        help="continue in the system's parameter NAME within these bounds (SI), at the fixed --omega; "
+        "it starts from the parameter's value",
+    )
     start = co.add_mutually_exclusive_group(required=True)
     start.add_argument(
         "--from-sweep", type=Path, metavar="SWEEP.npz", help="start at the sweep's first period-k point"
     )
-    start.add_argument("--omega", type=number, help="start at this omega, rad/s")
+    start.add_argument(
+        "--omega", type=number, help="start at this omega (with --param-range: the fixed omega), rad/s"
+    )
     co.add_argument(
         "--state",
         type=state,
@@ -41,14 +53,15 @@ def add_parsers(sub) -> None:
     co.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory (created)")
 
 
-def _bounds(text: str) -> tuple[float, float]:
+def _bounds(text: str, field: str = "omega-range", positive: bool = True) -> tuple[float, float]:
     lo, sep, hi = text.partition(":")
     try:
         bounds = float(lo), float(hi)
     except ValueError:
-        raise VibroError(f"omega-range: expected LO:HI in rad/s, got {text!r}") from None
-    if not sep or not all(map(math.isfinite, bounds)) or not 0 < bounds[0] < bounds[1]:
-        raise VibroError(f"omega-range: expected finite 0 < LO < HI, got {text!r}")
+        raise VibroError(f"{field}: expected LO:HI, got {text!r}") from None
+    low = 0 if positive else -math.inf
+    if not sep or not all(map(math.isfinite, bounds)) or not low < bounds[0] < bounds[1]:
+        raise VibroError(f"{field}: expected finite {'0 < ' if positive else ''}LO < HI, got {text!r}")
     return bounds
 
 
@@ -77,7 +90,17 @@ def run_continue(args: argparse.Namespace) -> int:
     from vibro.plots.orbits import plot_branches, plot_multipliers
     from vibro.systems.scales import default_transient
 
-    bounds = _bounds(args.omega_range)
+    name = "omega"
+    if args.param_range is not None:
+        name, sep, text = args.param_range.partition("=")
+        if not sep or not name.strip():
+            raise VibroError(f"param-range: expected NAME=LO:HI, got {args.param_range!r}")
+        name = name.strip()
+        if args.from_sweep is not None:
+            raise VibroError("param-range: a continuation in a parameter starts from --omega, not a sweep")
+        bounds = _bounds(text, "param-range", positive=False)
+    else:
+        bounds = _bounds(args.omega_range)
     if args.period < 1:
         raise VibroError(f"period: must be >= 1, got {args.period}")
     if args.max_period < args.period:
@@ -95,24 +118,31 @@ def run_continue(args: argparse.Namespace) -> int:
         )
     else:
         omega, force = args.omega, "offset"
-        if not (math.isfinite(omega) and bounds[0] <= omega <= bounds[1]):
-            raise VibroError(f"omega: must be inside --omega-range, got {omega:g}")
         _, description, params = system_params(args)
+        if name != "omega" and name not in params.names:
+            raise VibroError(f"param-range: unknown parameter {name!r}; accepted: {', '.join(params.names)}")
+        if not (math.isfinite(omega) and omega > 0):
+            raise VibroError(f"omega: must be a finite number > 0 rad/s, got {omega:g}")
+        start = omega if name == "omega" else params[name]
+        if not bounds[0] <= start <= bounds[1]:
+            where = "--omega-range" if name == "omega" else f"--param-range (its value {start:g})"
+            raise VibroError(f"{'omega' if name == 'omega' else 'param-range'}: must start inside {where}")
         dim = 2 * len(description.masses)
         if args.state is not None and len(args.state) != dim:
             raise VibroError(f"state: expected {dim} numbers Q1,V1,...,QN,VN, got {len(args.state)} values")
         state = args.state
-    family = Family(description=description, params=params, obstacle_force=force)
+    family = Family(param=name, description=description, params=params, omega=omega, obstacle_force=force)
+    value = omega if name == "omega" else params[name]
     if state is None:
         from vibro.poincare import first_section
 
-        engine = family.engine(omega)
+        engine = family.engine(value)
         q = first_section(engine.omega, default_transient(engine.system))
         state = engine.advance(np.zeros((1, engine.system.dim)), np.zeros(1, dtype=np.int64), q).last[0]
     result = continue_orbits(
         family,
         np.asarray(state, dtype=float),
-        omega,
+        value,
         period=args.period,
         bounds=bounds,
         max_period=args.max_period,
@@ -126,7 +156,7 @@ def run_continue(args: argparse.Namespace) -> int:
     for i, b in result.bifurcations:
         mu = abs(b.multipliers[0])
         print(
-            f"{b.kind:16s} omega={b.value:.7f} rad/s (bracket {b.bracket_text})  period-{b.period}  "
+            f"{b.kind:16s} {name}={b.value:.7f} (bracket {b.bracket_text})  period-{b.period}  "
             f"branch {i}  |mu1|={mu:.4f}"
         )
     count = len(result.bifurcations)
