@@ -98,3 +98,42 @@ def test_to_xarray_labels_the_dimensions_by_the_system():
     np.testing.assert_array_equal(ds["poincare"].sel(B=0.03, omega=3.64).values, swept.poincare[1, 1])
     run = vibro.simulate(omega=3.64, engine="reference", transient=20.0, periods=4)
     assert run.to_xarray()["trajectory"].dims == ("time", "state")
+
+
+def test_every_result_file_says_what_made_it(tmp_path):
+    from vibro._files import read_npz
+
+    vibro.simulate(omega=3.64, engine="reference", transient=5.0, periods=2).save(tmp_path / "run.npz")
+    vibro.sweep(
+        omega=[3.64], engine="reference", transient=5.0, periods=4, out=tmp_path / "s.npz", progress=False
+    )
+    grid = ["--grid", "x2=-0.02:0.0:0.02,v2=0:0.1:0.1", "--engine", "reference", "--transient", "5"]
+    files = ["--out", str(tmp_path / "b.npz"), "--figure", str(tmp_path / "b.png"), "--quiet"]
+    assert main(["basins", "--omega", "6", *grid, *files]) == 0
+    argv = ["continue", "--omega-range", "3.6:3.62", "--omega", "3.61", "--max-period", "1"]
+    assert main([*argv, "--out", str(tmp_path / "c")]) == 0
+    for path in ("run.npz", "s.npz", "b.npz", "c/branches.npz"):
+        made = read_npz(tmp_path / path, "file", ())["meta"]["made_by"]
+        assert made["vibro"] == vibro.__version__ and set(made) == {
+            "vibro",
+            "mujoco",
+            "numpy",
+            "python",
+            "platform",
+        }
+
+
+def test_resume_refuses_a_file_of_another_mujoco(tmp_path, capsys, monkeypatch):
+    import importlib
+
+    import vibro._version
+
+    out = tmp_path / "s.npz"
+    argv = ["sweep", "--omega", "3.6:3.7:0.05", "--engine", "reference", "--transient", "5", "--periods", "4"]
+    assert main([*argv, "--out", str(out), "--quiet"]) == 0
+    real = vibro._version.made_by
+    module = importlib.import_module("vibro.sweep")  # the module: ``vibro.sweep`` is the function
+    monkeypatch.setattr(module, "made_by", lambda: {**real(), "mujoco": "9.9.9"})
+    assert main([*argv, "--out", str(out), "--quiet", "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "made with mujoco" in err and "9.9.9" in err

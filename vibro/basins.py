@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from vibro._files import read_npz
-from vibro._version import __version__
+from vibro._version import __version__, made_by
 from vibro.attractors import Identification, continue_attractors, identify
 from vibro.engines.base import period
 from vibro.errors import VibroError
@@ -393,6 +393,7 @@ def save_basins(result: BasinResult, path: Path | str) -> None:
         "fingerprint": cfg.fingerprint(),
         "seed": cfg.seed if cfg.box else None,
         "version": __version__,
+        "made_by": made_by(),
         "wall_time": result.wall_time,
     }
     write_npz(Path(path), arrays | {"meta": np.array(json.dumps(meta))})

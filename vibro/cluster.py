@@ -24,10 +24,7 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import TypeVar
 
-import mujoco
-import numpy as np
-
-from vibro._version import __version__
+from vibro._version import made_by
 from vibro.errors import VibroError
 
 CONNECT_TIMEOUT = 10.0  # s to reach a scheduler and see its first worker
@@ -41,7 +38,7 @@ R = TypeVar("R")  # its result
 
 def versions() -> dict[str, str]:
     """The package versions a worker must share with the coordinator."""
-    return {"vibro": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__}
+    return {key: made_by()[key] for key in ("vibro", "mujoco", "numpy")}
 
 
 @contextmanager

@@ -37,6 +37,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import itertools
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vibro._version import made_by
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
 from vibro.shooting import NEWTON_TOL, monodromy, orbit_gaps, sorted_eigenvalues
@@ -863,6 +865,7 @@ def save_continuation(result: Continuation, directory: Path | str) -> list[Path]
             bif_multipliers=np.array([b.multipliers for _, b in bifs]).reshape(len(bifs), d),
             bif_bracket=np.array([b.bracket for _, b in bifs]),
             wall_time=np.array(result.wall_time),
+            meta=json.dumps({"made_by": made_by(), "param": result.param}),
         )
         with paths[1].open("w", newline="") as f:
             w = csv.writer(f)

@@ -20,7 +20,7 @@ import numpy as np
 
 from vibro import lyapunov
 from vibro._files import read_npz
-from vibro._version import __version__
+from vibro._version import __version__, made_by
 from vibro.engines import ENGINE_KINDS, ENGINES, EngineKind
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError, VibroWarning
@@ -301,6 +301,7 @@ class RunResult:
             "wall_time": round(self.wall_time, 3),
             "config": self.config.to_dict(),
             "version": __version__,
+            "made_by": made_by(),
         }
 
 

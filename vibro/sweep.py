@@ -60,7 +60,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vibro._files import check_output, read_npz
-from vibro._version import __version__
+from vibro._version import RESUMABLE_WITH, __version__, made_by
 from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
@@ -555,6 +555,13 @@ def resumable(config, out: Path | None, *, resume: bool, load: Callable, empty: 
         result = load(out)
         if result.config.fingerprint() != config.fingerprint():
             raise VibroError(f"resume: {str(out)!r} was made by a different {kind} configuration")
+        theirs, here = read_npz(out, f"{kind} file", ())["meta"].get("made_by", {}), made_by()
+        for package in RESUMABLE_WITH:
+            if theirs.get(package) != here[package]:
+                raise VibroError(
+                    f"resume: {str(out)!r} was made with {package} {theirs.get(package, 'unknown')}, this is "
+                    f"{here[package]}: its points would mix two versions' results; start it afresh"
+                )
     else:
         result = empty(config)
     if out is not None:
@@ -847,6 +854,7 @@ def save_sweep(result: SweepResult, path: Path | str) -> None:
         "params": cfg.run.params.to_dict(),
         "param": cfg.param,
         "version": __version__,
+        "made_by": made_by(),
         "seed": None,  # nothing is random: the twin starts at d0 along (1, ..., 1) / sqrt(d)
         "wall_time": result.wall_time,
     }
