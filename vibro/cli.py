@@ -19,7 +19,7 @@ from pathlib import Path
 
 from vibro import cli_basins, cli_compare, cli_continue, cli_map, cli_sweep
 from vibro._files import check_output
-from vibro.cli_args import add_system_args, integer, number, state, system_params
+from vibro.cli_args import add_contact_args, add_system_args, integer, number, state, system_params
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError, VibroWarning
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -84,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="forcing periods kept, one section point each (default: 20)",
     )
     cli_sweep.add_stepping_args(sim)
+    add_contact_args(sim)
     sim.add_argument(
         "--integrator", default="Euler", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)"
     )
@@ -147,7 +148,13 @@ def run_simulate(args: argparse.Namespace) -> int:
         engine=args.engine,
         omega=omega,
         params=params,
-        model=ModelOptions(obstacle=args.obstacle, timestep=dt, integrator=args.integrator),
+        model=ModelOptions(
+            obstacle=args.obstacle,
+            timestep=dt,
+            integrator=args.integrator,
+            solref=args.solref,
+            solimp=args.solimp,
+        ),
         coarse_dt=coarse_dt,
         obstacle_force=args.obstacle_force,
         transient=args.transient,
@@ -227,6 +234,10 @@ def _add_replay_parser(sub) -> None:
     )
     rep.add_argument("--periods", type=integer, default=20, help="forcing periods replayed (default: 20)")
     cli_sweep.add_stepping_args(rep)
+    add_contact_args(rep)
+    rep.add_argument(
+        "--integrator", default="Euler", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)"
+    )
     _add_state_args(rep)
     rep.add_argument("--rrd", type=Path, metavar="FILE", help="write the recording to this .rrd file")
     rep.add_argument(
@@ -255,7 +266,13 @@ def run_replay(args: argparse.Namespace) -> int:
             engine=engine,
             omega=args.omega,
             params=params,
-            model=ModelOptions(obstacle=args.obstacle, timestep=dt),
+            model=ModelOptions(
+                obstacle=args.obstacle,
+                timestep=dt,
+                integrator=args.integrator,
+                solref=args.solref,
+                solimp=args.solimp,
+            ),
             coarse_dt=coarse_dt,
             obstacle_force="offset" if ENGINE_KINDS[engine].mujoco_model else args.obstacle_force,
             transient=args.transient,

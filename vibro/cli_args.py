@@ -68,3 +68,35 @@ def system_params(
     description = load_system(name)
     params = make_params(parse_overrides(args.param, description.parameters), description.parameters)
     return name, description, params
+
+
+def numbers(count: int, form: str):
+    """An option of ``count`` comma-separated numbers (``form`` names them in the error)."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            values = ()
+        if len(values) != count:
+            raise argparse.ArgumentTypeError(f"expected {form}, got {text!r}")
+        return values
+
+    return parse
+
+
+def add_contact_args(parser: argparse.ArgumentParser) -> None:
+    """--solref and --solimp: MuJoCo's solver parameters of every stop (``vibro.models.ModelOptions``)."""
+    parser.add_argument(
+        "--solref",
+        type=numbers(2, "TIMECONST,DAMPRATIO (> 0) or -STIFFNESS,-DAMPING (<= 0)"),
+        metavar="TIMECONST,DAMPRATIO",
+        help="MuJoCo solref of every stop (standard: timeconst s, dampratio; or -stiffness,-damping); "
+        "default: the stop variant's own (contact and limit: tuned to the penalty spring)",
+    )
+    parser.add_argument(
+        "--solimp",
+        type=numbers(5, "DMIN,DMAX,WIDTH,MID,POWER"),
+        metavar="DMIN,DMAX,WIDTH,MID,POWER",
+        help="MuJoCo solimp of every stop (default: the stop variant's own)",
+    )

@@ -7,11 +7,11 @@ import sys
 from pathlib import Path
 
 from vibro.basins import CHUNK, STEPPING, BasinConfig, BasinResult, component, run_basins
-from vibro.cli_args import add_system_args, integer, number, system_params
+from vibro.cli_args import add_contact_args, add_system_args, integer, number, system_params
 from vibro.cli_map import VIEWER_FORMATS, check_figure_path
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
-from vibro.models import OBSTACLES, ModelOptions
+from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.poincare import PERIOD_RTOL
 from vibro.simulate import RunConfig
 from vibro.sweep import EXTEND, SweepConfig, parse_range
@@ -80,6 +80,10 @@ def add_parsers(sub) -> None:
         help=f"undecided runs go on to this many times --periods (default: {EXTEND})",
     )
     add_system_args(bs)
+    add_contact_args(bs)
+    bs.add_argument(
+        "--integrator", default="Euler", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)"
+    )
     bs.add_argument("--chunk", type=integer, default=CHUNK, help=f"runs per batch (default: {CHUNK})")
     bs.add_argument("--threads", type=integer, default=0, help="cores, worker processes (default: 0, all)")
     bs.add_argument("--out", type=Path, default=Path("basins.npz"), help="results (default: basins.npz)")
@@ -156,7 +160,13 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
         description=description,
         engine=args.engine,
         params=params,
-        model=ModelOptions(obstacle=args.obstacle, timestep=dt),
+        model=ModelOptions(
+            obstacle=args.obstacle,
+            timestep=dt,
+            integrator=args.integrator,
+            solref=args.solref,
+            solimp=args.solimp,
+        ),
         coarse_dt=coarse if mujoco else None,
         transient=args.transient,
         periods=args.periods,

@@ -16,7 +16,7 @@ import numpy as np
 
 from vibro._files import check_output
 from vibro.analysis import category, classify, write_windows_csv
-from vibro.cli_args import integer, number, state
+from vibro.cli_args import add_contact_args, integer, number, state
 from vibro.config_file import load_config, range_text
 from vibro.engines import ENGINES
 from vibro.errors import VibroError
@@ -39,6 +39,8 @@ DEFAULTS: dict[str, Any] = {
     "dt": "auto",
     "coarse_dt": "auto",
     "integrator": "Euler",
+    "solref": None,  # the stop variant's own
+    "solimp": None,
     **{key: _SWEEP[key] for key in ("lyapunov", "early_stop", "tol", "min_points", "min_time", "extend")},
     "follow": None,
     "chunk": _SWEEP["chunk"],
@@ -81,6 +83,7 @@ def add_parsers(sub) -> None:
     sw.add_argument("--periods", type=integer, help="section points kept at most (default: 100)")
     add_stepping_args(sw)
     sw.add_argument("--integrator", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)")
+    add_contact_args(sw)
     sw.add_argument("--lyapunov", action=argparse.BooleanOptionalAction, help="compute the LLE per point")
     sw.add_argument(
         "--early-stop",
@@ -238,7 +241,13 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         engine=merged["engine"],
         omega=1.0,  # unused: the sweep's frequencies are SweepConfig.omega
         params=base,
-        model=ModelOptions(obstacle=merged["obstacle"], timestep=dt, integrator=merged["integrator"]),
+        model=ModelOptions(
+            obstacle=merged["obstacle"],
+            timestep=dt,
+            integrator=merged["integrator"],
+            solref=merged["solref"],
+            solimp=merged["solimp"],
+        ),
         coarse_dt=coarse,
         obstacle_force=merged["obstacle_force"],
         transient=None if merged["transient"] is None else float(merged["transient"]),

@@ -107,11 +107,29 @@ def variants(*, dt: float = DEFAULT_DT) -> dict[str, Variant]:
 
 
 def select(names: Sequence[str], available: Mapping[str, Variant]) -> dict[str, Variant]:
-    """The named variants, in order; a one-line error for unknown names."""
-    unknown = [n for n in names if n not in available]
-    if unknown:
-        raise VibroError(f"variants: unknown {unknown[0]!r}; accepted: {', '.join(available)}")
-    return {n: available[n] for n in names}
+    """The named variants, in order: the study's, or any std-<timeconst>-<dampratio> (standard-
+    format solref, MuJoCo's default solimp, at the others' dt); a one-line error for others."""
+    out = {}
+    dt = next((v.model.timestep for v in available.values() if v.model.timestep is not None), DEFAULT_DT)
+    for name in names:
+        if name in available:
+            out[name] = available[name]
+            continue
+        kind, _, numbers = name.partition("-")
+        parts = numbers.split("-")
+        if kind != "std" or len(parts) != 2:
+            raise VibroError(
+                f"variants: unknown {name!r}; accepted: {', '.join(available)}, or std-TIMECONST-DAMPRATIO"
+            )
+        try:
+            solref = (float(parts[0]), float(parts[1]))
+        except ValueError:
+            raise VibroError(f"variants: {name!r}: expected std-TIMECONST-DAMPRATIO, two numbers") from None
+        if not all(v > 0 for v in solref):
+            raise VibroError(f"variants: {name!r}: timeconst and dampratio must be > 0 (standard format)")
+        model = ModelOptions(obstacle="mujoco-default", timestep=dt, solref=solref)
+        out[name] = Variant(name=name, model=model)
+    return out
 
 
 # -- per-impact measures ------------------------------------------------------------------

@@ -35,6 +35,8 @@ KEYS: dict[str, tuple[type, ...]] = {
     "dt": NUMBER,
     "coarse_dt": NUMBER + (str,),
     "integrator": (str,),
+    "solref": (list,),
+    "solimp": (list,),
     "lyapunov": (bool,),
     "early_stop": (bool,),
     "tol": NUMBER,

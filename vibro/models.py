@@ -89,6 +89,11 @@ class ModelOptions:
                     f"solref: expected timeconst,dampratio > 0 or -stiffness,-damping <= 0, got {self.solref}"
                 )
             object.__setattr__(self, "solref", solref)
+        if self.obstacle == "spring" and (self.solref is not None or self.solimp is not None):
+            raise VibroError(
+                "solref: the spring obstacle is a tendon spring, not a constraint; "
+                "solref and solimp need --obstacle contact, limit or mujoco-default"
+            )
         if self.solimp is not None:
             solimp = _numbers("solimp", self.solimp, 5)
             dmin, dmax, width, midpoint, power = solimp
@@ -98,6 +103,11 @@ class ModelOptions:
                     f"got {self.solimp}"
                 )
             object.__setattr__(self, "solimp", solimp)
+        if self.timestep is not None and self.solref is not None and 0 < self.solref[0] < 2 * self.timestep:
+            raise VibroError(
+                f"solref: timeconst {self.solref[0]:g} s is below 2 dt = {2 * self.timestep:g} s, "
+                "which MuJoCo would silently clamp it to; a larger timeconst or a smaller dt"
+            )
         if self.obstacle == "spring" and (self.solref is not None or self.solimp is not None):
             raise VibroError("solref/solimp: the 'spring' obstacle (a tendon spring) has no solver options")
 
