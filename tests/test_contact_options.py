@@ -36,8 +36,12 @@ SHORT = ["--omega", "3.64", "--transient", "1", "--periods", "1"]
     ],
 )
 def test_bad_contact_settings_are_one_line(command, extra, option, value, words, capsys, tmp_path):
-    outputs = {"simulate": [], "sweep": ["--out", str(tmp_path / "s.npz")], "replay": ["--rrd", str(tmp_path / "r.rrd")],
-               "basins": ["--out", str(tmp_path / "b.npz"), "--figure", str(tmp_path / "b.png")]}  # fmt: skip
+    outputs = {
+        "simulate": [],
+        "sweep": ["--out", str(tmp_path / "s.npz")],
+        "replay": ["--rrd", str(tmp_path / "r.rrd")],
+        "basins": ["--out", str(tmp_path / "b.npz"), "--figure", str(tmp_path / "b.png")],
+    }
     argv = [command, *SHORT, *extra, *outputs[command], option, value]
     if command == "basins":
         argv.remove("--transient")
