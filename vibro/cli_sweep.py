@@ -20,7 +20,7 @@ from vibro.cli_args import add_contact_args, integer, number, state
 from vibro.config_file import load_config, range_text
 from vibro.engines import ENGINES
 from vibro.errors import VibroError
-from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
+from vibro.models import INTEGRATORS, OBSTACLES, SWEEP_PREFIX, SWEEPABLE, ModelOptions
 from vibro.simulate import RunConfig
 from vibro.sweep import SWEEP_PERIODS, SweepConfig, parse_range, run_sweep
 from vibro.systems import SYSTEM_FILES, load_system
@@ -200,9 +200,16 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
     names = description.parameters.names
     fixed, axis = {}, None
     for name, value in params.items():
-        if name not in names:
-            raise VibroError(f"param {name}: unknown parameter for {system}; accepted: {', '.join(names)}")
+        setting = name.startswith(SWEEP_PREFIX)
+        if not setting and name not in names:
+            raise VibroError(
+                f"param {name}: unknown parameter for {system}; accepted: {', '.join(names)}, "
+                f"or {', '.join(SWEEP_PREFIX + n for n in SWEEPABLE)} as a sweep axis"
+            )
         text = range_text(value)
+        if setting and not (":" in text or "," in text):
+            raise VibroError(f"param {name}: a MuJoCo setting is a sweep axis (START:STOP:STEP); give one "
+                             "value with --solref, --solimp or --dt")  # fmt: skip
         if ":" in text or "," in text:
             if axis is not None:
                 raise VibroError(f"param {name}: only one parameter can be swept (already {axis[0]})")

@@ -7,6 +7,7 @@ everything a study changes is written into the spec, never into XML.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -16,6 +17,37 @@ from pathlib import Path
 import mujoco
 
 from vibro.errors import VibroError
+
+# MuJoCo settings a sweep can vary (``--param mujoco.NAME=START:STOP:STEP``): name -> unit
+SWEEPABLE = {
+    "timeconst": "s",
+    "dampratio": "",
+    "dt": "s",
+    "dmin": "",
+    "dmax": "",
+    "width": "m",
+    "midpoint": "",
+    "power": "",
+}
+SWEEP_PREFIX = "mujoco."
+
+
+def with_setting(options: ModelOptions, name: str, value: float) -> ModelOptions:
+    """``options`` with one MuJoCo setting (``SWEEPABLE``) at ``value``: timeconst and dampratio
+    are the standard-format solref's (the other from the options' solref, else MuJoCo's default
+    (0.02 s, 1)), dmin ... power the solimp's (the others from the options' solimp, else MuJoCo's
+    default), dt the timestep."""
+    if name == "dt":
+        return dataclasses.replace(options, timestep=value)
+    if name in ("timeconst", "dampratio"):
+        base = options.solref if options.solref is not None and options.solref[0] > 0 else DEFAULT_SOLREF
+        solref = (value, base[1]) if name == "timeconst" else (base[0], value)
+        return dataclasses.replace(options, solref=solref)
+    if name in SWEEPABLE:
+        solimp = list(options.solimp if options.solimp is not None else DEFAULT_SOLIMP)
+        solimp[("dmin", "dmax", "width", "midpoint", "power").index(name)] = value
+        return dataclasses.replace(options, solimp=tuple(solimp))
+    raise VibroError(f"param {SWEEP_PREFIX}{name}: not a MuJoCo setting; accepted: {', '.join(SWEEPABLE)}")
 
 
 def contain_mujoco_log() -> Path:

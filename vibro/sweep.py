@@ -65,6 +65,7 @@ from vibro.engines import ENGINE_KINDS
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.lyapunov import DEFAULT_D0, average, perturbations
+from vibro.models import SWEEP_PREFIX, SWEEPABLE, with_setting
 from vibro.poincare import detect_period, distance_to_limit, first_section, label_tolerance
 from vibro.simulate import RunConfig, make_engine
 from vibro.systems.scales import default_min_time, lle_tolerance, state_scale
@@ -156,12 +157,18 @@ class SweepConfig:
             raise VibroError("omega: every value must be a finite number > 0 rad/s")
         names = self.run.params.names
         if self.param is not None:
-            if self.param not in names:
-                raise VibroError(f"param {self.param}: unknown parameter; accepted: {', '.join(names)}")
+            setting = self.param.startswith(SWEEP_PREFIX)
+            if setting and not ENGINE_KINDS[self.run.engine].mujoco_model:
+                raise VibroError(f"param {self.param}: a MuJoCo setting needs --engine mujoco")
+            if not setting and self.param not in names:
+                raise VibroError(
+                    f"param {self.param}: unknown parameter; accepted: {', '.join(names)}, "
+                    f"or {', '.join(SWEEP_PREFIX + n for n in SWEEPABLE)}"
+                )
             if len(self.values) == 0:
                 raise VibroError(f"param {self.param}: the range is empty")
-            for v in self.values:  # each value must make a valid system
-                self.run.description.evaluate(self.run.params.replace(**{self.param: float(v)}))
+            for v in self.values:  # each value must make a valid run
+                self.run_at(float(v))
         if not (self.tol > 0 and math.isfinite(self.tol)):
             raise VibroError(f"tol: must be > 0, got {self.tol}")
         if self.min_points < 1:
@@ -188,6 +195,23 @@ class SweepConfig:
                 f"periods: {math.prod(self.shape)} points x {self.run.periods} periods is "
                 f"{size / 2**30:.3g} GiB of section points; at most {MAX_RESULT_BYTES / 2**30:g} GiB"
             )
+
+    def run_at(self, value: float) -> RunConfig:
+        """The run of one value of the second axis: a system parameter, or a MuJoCo setting
+        (``mujoco.NAME``, ``vibro.models.with_setting``); checked like any RunConfig."""
+        if self.param.startswith(SWEEP_PREFIX):
+            model = with_setting(self.run.model, self.param.removeprefix(SWEEP_PREFIX), value)
+            return dataclasses.replace(self.run, model=model)
+        return dataclasses.replace(self.run, params=self.run.params.replace(**{self.param: value}))
+
+    @property
+    def param_unit(self) -> str:
+        """The unit of the second axis ('' if none or dimensionless)."""
+        if self.param is None:
+            return ""
+        if self.param.startswith(SWEEP_PREFIX):
+            return SWEEPABLE.get(self.param.removeprefix(SWEEP_PREFIX), "")
+        return self.run.description.unit(self.param)
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -259,8 +283,7 @@ class SweepResult:
         grid = (self.config.param, "omega") if self.config.param else ("omega",)
         coords = {"omega": ("omega", self.omega, {"units": "rad/s"}), "state": labels}
         if self.config.param:
-            unit = self.config.run.description.unit(self.config.param)
-            coords[self.config.param] = (self.config.param, self.values, {"units": unit})
+            coords[self.config.param] = (self.config.param, self.values, {"units": self.config.param_unit})
         return xarray.Dataset(
             {
                 "poincare": ((*grid, "point", "state"), self.poincare),
@@ -710,9 +733,7 @@ def compute_chunk(
 ) -> ChunkResult:
     """The results of one chunk's points: a function of the configuration and the chunk alone
     (nthread, the batch's threads, changes nothing but the speed)."""
-    run = config.run
-    if chunk.row is not None:
-        run = dataclasses.replace(run, params=run.params.replace(**{config.param: config.values[chunk.row]}))
+    run = config.run if chunk.row is None else config.run_at(config.values[chunk.row])
     omega = np.asarray(config.omega)[chunk.cols]
     return chunk_result(
         config, chunk, run, omega, np.array(run.initial_state), nthread=nthread, on_finish=on_finish

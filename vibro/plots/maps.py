@@ -124,7 +124,7 @@ def map_grid(result: SweepResult) -> MapGrid:
     )
     return MapGrid(
         param=cfg.param,
-        unit=run.description.unit(cfg.param),
+        unit=cfg.param_unit,
         lle_tol=chaos_threshold(result),
         omega=result.omega[cols],
         values=result.values[rows],
