@@ -1,4 +1,4 @@
-"""Analyses of sweep results: period/chaos classification, windows, the seed's claims.
+"""Analyses of sweep results: period/chaos classification, windows, the paper's claims.
 
 Classification rule, per frequency (section points in m and m/s, LLE in 1/s):
   - "failed" if the run diverged or errored;
@@ -153,9 +153,9 @@ def write_windows_csv(path: Path, omega: np.ndarray, labels: np.ndarray, engine:
 
 
 def claims_report(results: dict[str, SweepResult]) -> str:
-    """Markdown: for each of the seed's claims about figs. 2-3, what each sweep found."""
+    """Markdown: for each of the paper's claims about figs. 2-3, what each sweep found."""
     lines = [
-        "# The seed's claims against the sweeps",
+        "# The paper's claims against the sweeps",
         "",
         f"Classification: `vibro.analysis` (period to {PERIOD_RTOL:g} of the state scale or the "
         "engine's own error, LLE threshold "

@@ -1,4 +1,4 @@
-"""The seed's figures 2-7 for the vibro-impact oscillator (matplotlib, PNG).
+"""The paper's figures 2-7 for the vibro-impact oscillator (matplotlib, PNG).
 
 Fig. 2: x2 at the section against omega; Fig. 3: LLE against omega; Figs. 4-7:
 attractor projections on (x2, x2') with their Poincaré sections. Every figure
