@@ -122,3 +122,14 @@ def test_diverged_run_is_reported(capsys):
     assert code == 1
     assert summary["status"] == "diverged" and summary["reason"]
     assert summary["poincare"] == []
+
+
+def test_version_and_exit_codes_in_help(capsys):
+    import vibro
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"vibro {vibro.__version__}"
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "exit codes: 0 done; 1" in capsys.readouterr().out

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from vibro import cli_basins, cli_compare, cli_continue, cli_map, cli_sweep
 from vibro._files import check_output
+from vibro._version import __version__
 from vibro.cli_args import add_contact_args, add_system_args, integer, number, state, system_params
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError, VibroWarning
@@ -60,7 +61,13 @@ def _add_state_args(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="vibro", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="vibro",
+        description=__doc__.splitlines()[0],
+        epilog="exit codes: 0 done; 1 done, but some run diverged or failed (reported); 2 bad input "
+        "(one line naming the field, before any work); 130 interrupted (what finished is saved)",
+    )
+    parser.add_argument("--version", action="version", version=f"vibro {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sim = sub.add_parser("simulate", help="one run at one excitation frequency")
