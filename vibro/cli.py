@@ -20,7 +20,15 @@ from pathlib import Path
 from vibro import cli_basins, cli_compare, cli_continue, cli_map, cli_sweep
 from vibro._files import check_output
 from vibro._version import __version__
-from vibro.cli_args import add_contact_args, add_system_args, integer, number, state, system_params
+from vibro.cli_args import (
+    add_contact_args,
+    add_system_args,
+    integer,
+    model_options,
+    number,
+    state,
+    system_params,
+)
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError, VibroWarning
 from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
@@ -155,13 +163,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         engine=args.engine,
         omega=omega,
         params=params,
-        model=ModelOptions(
-            obstacle=args.obstacle,
-            timestep=dt,
-            integrator=args.integrator,
-            solref=args.solref,
-            solimp=args.solimp,
-        ),
+        model=model_options(args, dt),
         coarse_dt=coarse_dt,
         obstacle_force=args.obstacle_force,
         transient=args.transient,
@@ -273,13 +275,7 @@ def run_replay(args: argparse.Namespace) -> int:
             engine=engine,
             omega=args.omega,
             params=params,
-            model=ModelOptions(
-                obstacle=args.obstacle,
-                timestep=dt,
-                integrator=args.integrator,
-                solref=args.solref,
-                solimp=args.solimp,
-            ),
+            model=model_options(args, dt),
             coarse_dt=coarse_dt,
             obstacle_force="offset" if ENGINE_KINDS[engine].mujoco_model else args.obstacle_force,
             transient=args.transient,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from vibro.models import ModelOptions
 from vibro.params import make_params, parse_overrides
 from vibro.systems import SYSTEM_FILES, Parameters, SystemDescription, load_system
 
@@ -99,4 +100,16 @@ def add_contact_args(parser: argparse.ArgumentParser) -> None:
         type=numbers(5, "DMIN,DMAX,WIDTH,MID,POWER"),
         metavar="DMIN,DMAX,WIDTH,MID,POWER",
         help="MuJoCo solimp of every stop (default: the stop variant's own)",
+    )
+
+
+def model_options(args: argparse.Namespace, timestep: float | None) -> ModelOptions:
+    """MuJoCo's options from --obstacle, --integrator, --solref and --solimp, at ``timestep`` s
+    (None: the system's)."""
+    return ModelOptions(
+        obstacle=args.obstacle,
+        timestep=timestep,
+        integrator=args.integrator,
+        solref=args.solref,
+        solimp=args.solimp,
     )

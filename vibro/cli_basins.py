@@ -7,11 +7,11 @@ import sys
 from pathlib import Path
 
 from vibro.basins import CHUNK, STEPPING, BasinConfig, BasinResult, component, run_basins
-from vibro.cli_args import add_contact_args, add_system_args, integer, number, system_params
+from vibro.cli_args import add_contact_args, add_system_args, integer, model_options, number, system_params
 from vibro.cli_map import VIEWER_FORMATS, check_figure_path
 from vibro.engines import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
-from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
+from vibro.models import INTEGRATORS, OBSTACLES
 from vibro.poincare import PERIOD_RTOL
 from vibro.simulate import RunConfig
 from vibro.sweep import EXTEND, SweepConfig, parse_range
@@ -160,13 +160,7 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
         description=description,
         engine=args.engine,
         params=params,
-        model=ModelOptions(
-            obstacle=args.obstacle,
-            timestep=dt,
-            integrator=args.integrator,
-            solref=args.solref,
-            solimp=args.solimp,
-        ),
+        model=model_options(args, dt),
         coarse_dt=coarse if mujoco else None,
         transient=args.transient,
         periods=args.periods,
