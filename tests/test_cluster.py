@@ -100,7 +100,8 @@ def test_a_cluster_that_loses_every_worker_keeps_what_finished(monkeypatch, in_p
 
 
 def test_workers_with_another_version_are_refused_before_any_work(client, monkeypatch):
-    monkeypatch.setattr(cluster, "__version__", "0.0.0-other")
+    real = cluster.made_by
+    monkeypatch.setattr(cluster, "made_by", lambda: {**real(), "vibro": "0.0.0-other"})
     with pytest.raises(VibroError, match=r"scheduler: worker tcp://.* runs vibro .*here 0\.0\.0-other"):
         cluster.check_workers(client)
 

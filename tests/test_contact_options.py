@@ -54,7 +54,7 @@ def test_bad_contact_settings_are_one_line(command, extra, option, value, words,
 
 def test_solref_on_a_spring_stop_is_refused(capsys):
     assert main(["simulate", *SHORT, "--obstacle", "spring", "--solref", "0.01,1"]) == 2
-    assert "spring obstacle" in capsys.readouterr().err
+    assert "the 'spring' obstacle (a tendon spring) has no solver options" in capsys.readouterr().err
 
 
 def test_contact_settings_are_stored_and_applied(capsys, tmp_path):

@@ -2,6 +2,7 @@
 checkpoints and resume, determinism, and the CLI's bad input."""
 
 import dataclasses
+import functools
 import importlib
 import json
 import signal
@@ -265,7 +266,10 @@ def test_a_stopped_sweep_exits_at_once_keeps_what_finished_and_resumes(tmp_path,
     argv = [sys.executable, "-m", "vibro", "sweep", "--engine", "reference", "--omega", "0.5:7:0.025"]
     argv += ["--lyapunov", "--transient", "60", "--periods", "40", "--chunk", "2", "--threads", "2"]
     argv += ["--out", str(out), "--quiet"]
-    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
+    # a background job of a non-interactive shell inherits SIGINT ignored, and so would the sweep
+    # (it then runs to its end): give it the default, as a terminal's Ctrl-C finds it
+    default_sigint = functools.partial(signal.signal, signal.SIGINT, signal.SIG_DFL)
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     start = time.monotonic()
     while not out.exists():
         assert proc.poll() is None and time.monotonic() - start < 60

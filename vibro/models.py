@@ -121,11 +121,6 @@ class ModelOptions:
                     f"solref: expected timeconst,dampratio > 0 or -stiffness,-damping <= 0, got {self.solref}"
                 )
             object.__setattr__(self, "solref", solref)
-        if self.obstacle == "spring" and (self.solref is not None or self.solimp is not None):
-            raise VibroError(
-                "solref: the spring obstacle is a tendon spring, not a constraint; "
-                "solref and solimp need --obstacle contact, limit or mujoco-default"
-            )
         if self.solimp is not None:
             solimp = _numbers("solimp", self.solimp, 5)
             dmin, dmax, width, midpoint, power = solimp
