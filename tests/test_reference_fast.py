@@ -102,7 +102,10 @@ def test_a_marker_locates_the_extrema_and_leaves_the_solution():
     seg, cross = engine.with_markers(np.array([[0.0, 0.0, 0.0, 1.0]])).advance_crossings(
         state, q, 8, samples=8
     )
-    np.testing.assert_allclose(seg.state, plain.state, rtol=0, atol=1e-12)
+    # the marker's crossings split the steps elsewhere; the literal force's acceleration jumps by
+    # c3 B / m2 = 1.45e4 m/s^2 at the wall, so an event time's last bits (~1e-15 s) move x2' by
+    # ~1.5e-11 m/s per bounce (measured: 2.8e-12 m/s over these 3 bounces)
+    np.testing.assert_allclose(seg.state, plain.state, rtol=0, atol=1e-10)
     assert (cross.row == 0).all() and (np.diff(cross.t) > 0).all()
     stop, marker = cross.surface == 0, cross.surface == 1
     assert np.abs(cross.state[stop, 2] - 0.03).max() < 1e-15 and np.abs(cross.state[marker, 3]).max() < 1e-11
@@ -147,10 +150,16 @@ def test_dense_samples_agree():
     fast = ReferenceEngine(vibro_impact(), omega).advance(state, q, 4, samples=200)
     plain = ReferenceEngine(vibro_impact(), omega, **PLAIN).advance(state, q, 4, samples=200)
     assert fast.force.max() > 0  # samples inside contacts
-    # inside a contact the stiff mode's eigenvectors cost ~1e-10 m/s of rounding: the plain
-    # search itself at resolution 0.1 and 0.02 differs by 1.04e-10 m/s here
-    np.testing.assert_allclose(fast.state[..., 0::2], plain.state[..., 0::2], rtol=0, atol=1e-10)
-    np.testing.assert_allclose(fast.state[..., 1::2], plain.state[..., 1::2], rtol=0, atol=2e-10)
+    # inside a contact the stiff mode's eigenvectors cost ~1e-10 m/s of rounding, growing with the
+    # time since the step began: the plain search itself at resolution 0.1 and 0.02 differs by
+    # 1.04e-10 m/s here, and the fast one, whose samples are read off steps that run on to the
+    # next switch, by 2.1e-10 m/s. So it is held to 3 times the plain search's own spread
+    coarse = ReferenceEngine(vibro_impact(), omega, **dict(PLAIN, resolution=0.1)).advance(
+        state, q, 4, samples=200
+    )
+    spread = np.abs(coarse.state - plain.state).max(axis=(0, 1))  # (4,)
+    assert (spread < 1e-9).all()
+    np.testing.assert_array_less(np.abs(fast.state - plain.state).max(axis=(0, 1)), 3 * spread + 1e-12)
 
 
 def test_inactive_simulations_keep_state_and_tangent():

@@ -250,7 +250,9 @@ class ReferenceEngine:
             if act.size == 0:
                 break
             reg = region[act]
-            target = targets[act, done[act]]
+            # each step goes as far as the last sample (or a switch); the samples it passes are
+            # read off its exact solution at once, not stepped to one by one
+            target = targets[act, -1]
             limit = span[act] if self.skip_clear else self.step[act, reg]
             tau = np.minimum(limit, target - t[act])
             lam = self.eigval[act, reg]  # (m, d + 3)
@@ -270,14 +272,20 @@ class ReferenceEngine:
                     at = t[act[hit]] + advance[hit]
                     crossings.append((act[hit], surface[hit], beyond, at, z_new[hit, :d, 0].copy()))
             reached = advance >= target - t[act]
-            t[act] = np.where(reached, target, t[act] + advance)
+            end = np.where(reached, target, t[act] + advance)
+            passed = (targets[act] <= end[:, None]).sum(axis=1) - done[act]  # samples in this step
+            for i in np.flatnonzero(passed > 0):
+                r, ks = act[i], np.arange(done[act[i]], done[act[i]] + passed[i])
+                wave = np.exp(lam[i][:, None] * (targets[r, ks] - t[r])[None, :])  # (d + 3, k)
+                out[r, ks] = (self.eigvec[r, reg[i]] @ (coef[i, :, :1] * wave)).real[:d].T
+                done[r] += passed[i]
+            t[act] = end
             z[act] = z_new
             hit_rows = act[reached]
             if hit_rows.size:
                 w = self.omega[hit_rows] * t[hit_rows]
                 z[hit_rows, d, 0], z[hit_rows, d + 1, 0] = np.sin(w), np.cos(w)  # no phase drift
-                out[hit_rows, done[hit_rows]] = z[hit_rows, :d, 0]
-                done[hit_rows] += 1
+                out[hit_rows, -1] = z[hit_rows, :d, 0]  # the last sample is the state carried on
                 span[hit_rows] = np.inf
             bad = failure_mask(
                 z_new[:, :d, :1].transpose(0, 2, 1),
