@@ -182,6 +182,11 @@ def test_an_empty_system_is_not_the_default(capsys):
     one_line_error(capsys, ["simulate", "--omega", "1.3", "--system", "", *SHORT], "system")
 
 
+def test_a_system_name_too_long_for_the_file_system(capsys):
+    # found by the property test: os.stat raised ENAMETOOLONG through load_system
+    one_line_error(capsys, ["simulate", "--omega", "1.3", "--system", "1" * 400, *SHORT], "system")
+
+
 def test_follow_refuses_a_cluster(capsys, tmp_path):
     argv = ["sweep", "--omega", "1:2:0.5", *SHORT, "--follow", "up", "--workers", "1"]
     one_line_error(capsys, [*argv, "--out", str(tmp_path / "s.npz")], "follow")

@@ -89,7 +89,14 @@ def _one_line_or_success(code, err):
     assert len(errors) <= 1 and (code != 2 or (len(errors) == 1 and err.count("\n") == 1)), err
 
 
-@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# derandomized: CI explores the same examples every run (a new bug found by a wider search, as
+# `--system` with a 400-character name was, gets its own test in test_hostile.py)
+@settings(
+    max_examples=50,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 @given(args=argv())
 def test_random_arguments_are_one_line_or_a_short_run(args, capsys, tmp_path_factory):
     out = tmp_path_factory.mktemp("h")
@@ -134,7 +141,7 @@ def system_files(draw):
     return data
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(data=system_files())
 def test_random_system_files_build_or_are_one_line(data):
     try:

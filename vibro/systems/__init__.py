@@ -26,7 +26,11 @@ def load_system(name_or_path: str | Path) -> SystemDescription:
     if str(name_or_path) in SYSTEM_FILES:
         return load_system_file(SYSTEM_FILES[str(name_or_path)])
     path = Path(name_or_path)
-    if path.suffix != ".toml" and not path.exists():
+    try:
+        exists = path.exists()
+    except OSError as exc:  # a name the file system refuses (too long, ...)
+        raise VibroError(f"system: cannot read {str(name_or_path)[:60]!r}...: {exc.strerror}") from None
+    if path.suffix != ".toml" and not exists:
         raise VibroError(
             f"system: unknown {str(name_or_path)!r}; accepted: {', '.join(SYSTEM_FILES)} "
             "or a system .toml file"
