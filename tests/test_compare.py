@@ -1,10 +1,13 @@
 """The contact-vs-penalty study: solver-parameter overrides, per-impact measures, ``vibro compare``."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import vibro_impact
 from rerun.chunk import RrdReader
 
+from vibro import compare
 from vibro.cli import main
 from vibro.compare import (
     Variant,
@@ -171,3 +174,13 @@ def test_vibro_compare_bad_input_is_one_line_exit_2(argv, message, capsys):
     assert main(["compare", *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
+
+
+def test_a_diverged_row_does_not_read_like_a_measured_one():
+    chosen = {"reference": compare.variants()["reference"]}
+    rows, _ = compare.compare([3.64], chosen, transient=5.0, periods=2, lyapunov_time=0.0)
+    table = compare.format_table(rows)
+    assert "DIVERGED" not in table
+    diverged = dataclasses.replace(rows[0], status="diverged")
+    assert "reference DIVERGED" in compare.format_table([diverged])
+    assert "reference DIVERGED" in compare.format_table([diverged], markdown=True)

@@ -582,10 +582,13 @@ TABLE_COLUMNS = (  # (field, header, format)
 
 
 def format_table(rows: Sequence[Row], *, markdown: bool = False) -> str:
-    """The rows as an aligned text table (or a markdown table); NaN as '-'."""
+    """The rows as an aligned text table (or a markdown table); NaN as '-'. A row whose run did
+    not finish says so in its variant cell ("spring DIVERGED"), never reads like a measured one."""
     cells = [[h for _, h, _ in TABLE_COLUMNS]]
     for row in rows:
         d = row.to_dict()
+        if row.status != "ok":
+            d["variant"] = f"{row.variant} {row.status.upper()}"
         cells.append([_cell(d[f], fmt) for f, _, fmt in TABLE_COLUMNS])
     if markdown:
         lines = ["| " + " | ".join(c) + " |" for c in cells]
