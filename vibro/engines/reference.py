@@ -274,11 +274,19 @@ class ReferenceEngine:
             reached = advance >= target - t[act]
             end = np.where(reached, target, t[act] + advance)
             passed = (targets[act] <= end[:, None]).sum(axis=1) - done[act]  # samples in this step
-            for i in np.flatnonzero(passed > 0):
-                r, ks = act[i], np.arange(done[act[i]], done[act[i]] + passed[i])
-                wave = np.exp(lam[i][:, None] * (targets[r, ks] - t[r])[None, :])  # (d + 3, k)
-                out[r, ks] = (self.eigvec[r, reg[i]] @ (coef[i, :, :1] * wave)).real[:d].T
-                done[r] += passed[i]
+            some = np.flatnonzero(passed > 0)
+            if some.size:  # every passed sample of every row at once: (m', d + 3, k) waves
+                rows_p, k = act[some], np.arange(passed[some].max())
+                index = np.minimum(done[rows_p, None] + k, samples - 1)  # (m', k)
+                valid = k < passed[some, None]
+                wave = np.exp(
+                    lam[some, :, None] * (targets[rows_p[:, None], index] - t[rows_p, None])[:, None]
+                )
+                states = (self.eigvec[rows_p, reg[some]] @ (coef[some, :, :1] * wave)).real[:, :d]
+                out[np.broadcast_to(rows_p[:, None], index.shape)[valid], index[valid]] = states.transpose(
+                    0, 2, 1
+                )[valid]
+                done[rows_p] += passed[some]
             t[act] = end
             z[act] = z_new
             hit_rows = act[reached]
