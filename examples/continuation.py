@@ -9,7 +9,7 @@ import argparse
 import numpy as np
 
 import vibro
-from vibro.shooting import shoot
+from vibro.orbits.shooting import shoot
 
 
 def main(argv: list[str] | None = None) -> vibro.Continuation:

@@ -7,7 +7,7 @@
 Prints:
   1. raw Batch.step on the contact model, impacting: Euler at the basins' dt and RK4 at their
      free-flight step, on the same threads;
-  2. the basin map (``vibro.basins.run_basins``, MuJoCo, worker processes): its wall time, the
+  2. the basin map (``vibro.attractors.basins.run_basins``, MuJoCo, worker processes): its wall time, the
      runs' simulated seconds, and the equivalent sim-steps/s at dt (simulated seconds / dt: what
      a uniform-dt engine would have to step; the LLE twins not counted) against raw Euler;
      (a smaller grid is extrapolated to 200 x 200 by its time per run: runs are independent and
@@ -33,12 +33,14 @@ from mujoco.batch import Batch
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_sweep import cpu_name  # noqa: E402
 
-from vibro.basins import STEPPING, BasinConfig, run_basins  # noqa: E402
-from vibro.models import ModelOptions  # noqa: E402
-from vibro.poincare import PERIOD_RTOL  # noqa: E402
-from vibro.simulate import RunConfig  # noqa: E402
-from vibro.sweep import SweepConfig  # noqa: E402
-from vibro.systems import ImpactOscillator, load_system  # noqa: E402
+from vibro.attractors.basins import STEPPING, BasinConfig, run_basins  # noqa: E402
+from vibro.dynamics.poincare import PERIOD_RTOL  # noqa: E402
+from vibro.dynamics.simulate import RunConfig  # noqa: E402
+from vibro.engines.mujoco.mjcf import build_model
+from vibro.engines.mujoco.options import ModelOptions  # noqa: E402
+from vibro.sweeps.run import SweepConfig  # noqa: E402
+from vibro.systems.oscillator import ImpactOscillator  # noqa: E402
+from vibro.systems.registry import load_system  # noqa: E402
 
 # runs stop early once their last 4k points repeat to the label tolerance (1e-6 m), as ``vibro
 # basins`` does, not to the sweeps' vibro.sweep.EARLY_STOP_RTOL (1e-9 m)
@@ -50,7 +52,7 @@ def raw_batch(
 ) -> float:
     """sim-steps/s of Batch.step on the contact model: the masses moving into the wall (impacting),
     or swinging clear of it (free flight, where the basin runs use RK4)."""
-    model = ImpactOscillator(load_system("vibro-impact")).build_model(ModelOptions(timestep=timestep))
+    model = build_model(ImpactOscillator(load_system("vibro-impact")), ModelOptions(timestep=timestep))
     model.opt.integrator = integrator
     batch = Batch(model, nsim=nsim, nthread=nthread)
     batch.qvel[:, 1] = np.linspace(0.1, 0.5, nsim) if impacting else np.linspace(-0.1, 0.1, nsim)

@@ -4,7 +4,7 @@ memory against the grid size.
     python scripts/bench_cluster.py             # both parts (about 10 min on 2 cores)
     python scripts/bench_cluster.py --memory    # the memory part only
 
-1. The example map's sweep (``vibro.figures.map_sweep("reference")``, every other omega: 33 x 11
+1. The example map's sweep (``vibro.studies.figures.map_sweep("reference")``, every other omega: 33 x 11
    points) in-process on 1 and on 2 cores (worker processes), and on a LocalCluster of 1 and of
    2 workers; the results must be bit-identical.
 2. omega x B grids of 10^3, 10^4 and 10^5 tiny runs (exact engine, 1 s transient, 1 point kept,
@@ -29,9 +29,9 @@ def one(points: int, out: str) -> None:
 
     import numpy as np
 
-    from vibro.cluster import connect
-    from vibro.simulate import RunConfig
-    from vibro.sweep import SweepConfig, run_sweep
+    from vibro.dynamics.simulate import RunConfig
+    from vibro.jobs.cluster import connect
+    from vibro.sweeps.run import SweepConfig, run_sweep
 
     columns = 1000 if points >= 1000 else points
     rows = points // columns
@@ -63,9 +63,9 @@ def map_times() -> None:
 
     import numpy as np
 
-    from vibro.cluster import connect
-    from vibro.figures import map_sweep
-    from vibro.sweep import run_sweep
+    from vibro.jobs.cluster import connect
+    from vibro.studies.figures import map_sweep
+    from vibro.sweeps.run import run_sweep
 
     config = map_sweep("reference")
     config = dataclasses.replace(config, omega=config.omega[::2])

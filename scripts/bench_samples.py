@@ -18,10 +18,10 @@ import time
 
 import numpy as np
 
-from vibro.engines import ReferenceEngine
+from vibro.dynamics.poincare import first_section
+from vibro.dynamics.simulate import RunConfig
 from vibro.engines.base import period
-from vibro.poincare import first_section
-from vibro.simulate import RunConfig
+from vibro.engines.reference import ReferenceEngine
 from vibro.systems.scales import state_scale
 
 

@@ -28,13 +28,14 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
-from vibro.analysis import agreement, classify
-from vibro.engines import MujocoEngine
-from vibro.engines.mujoco import StepTally
-from vibro.figures import PAPER_OMEGA
-from vibro.models import ModelOptions
-from vibro.sweep import SweepResult, load_sweep, orbit_points
-from vibro.systems import ImpactOscillator, load_system
+from vibro.dynamics.classify import agreement, classify
+from vibro.engines.mujoco.engine import MujocoEngine, StepTally
+from vibro.engines.mujoco.mjcf import build_model, system_stepping
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.studies.figures import PAPER_OMEGA
+from vibro.sweeps.run import SweepResult, load_sweep, orbit_points
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.registry import load_system
 
 
 def oscillator() -> ImpactOscillator:
@@ -62,7 +63,7 @@ def raw_engine(
     timestep=1e-4,
 ) -> float:
     """sim-steps/s of Batch.step on the contact model, impacting (Euler, dt = 1e-4 by default)."""
-    model = oscillator().build_model(ModelOptions(timestep=timestep))
+    model = build_model(oscillator(), ModelOptions(timestep=timestep))
     model.opt.integrator = integrator
     batch = Batch(model, nsim=nsim, nthread=nthread)
     batch.qvel[:, 1] = np.linspace(0.1, 1.0, nsim)  # m2 towards the wall: impacts in the run
@@ -75,7 +76,7 @@ def raw_engine(
 
 def naive_loop(omega: np.ndarray, *, seconds: float = 5.0) -> float:
     """sim-steps/s of a Python mj_step loop, one omega after another."""
-    model = oscillator().build_model(ModelOptions(timestep=1e-4))
+    model = build_model(oscillator(), ModelOptions(timestep=1e-4))
     data = mujoco.MjData(model)
     steps = int(seconds / model.opt.timestep)
     start = time.perf_counter()
@@ -143,7 +144,7 @@ def main() -> None:
         if t == 1:
             single = wall
     print(f"   driver thread speed-up: {single / wall:.2f}x")
-    fine_dt, coarse_dt = oscillator().mujoco_stepping
+    fine_dt, coarse_dt = system_stepping(oscillator())
     wall, rate, tally = sweep_driver(omega, nthread=0, coarse_dt=coarse_dt, dt=fine_dt)
     rk4 = raw_engine(2, integrator=mujoco.mjtIntegrator.mjINT_RK4, timestep=coarse_dt)
     stepping = tally.fine_seconds + tally.coarse_seconds

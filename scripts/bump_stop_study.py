@@ -28,11 +28,12 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from vibro.engines import ReferenceEngine
+from vibro.dynamics.poincare import detect_period, stroboscopic
+from vibro.engines.reference import ReferenceEngine
 from vibro.plots.quarter_car import plot_bump_stop_map, speed_sweep
-from vibro.poincare import detect_period, stroboscopic
-from vibro.systems import ImpactOscillator, Parameters, load_system
-from vibro.systems.oscillator import speed_to_omega
+from vibro.systems.description import Parameters
+from vibro.systems.oscillator import ImpactOscillator, speed_to_omega
+from vibro.systems.registry import load_system
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
 SYSTEM = "quarter-car"

@@ -32,14 +32,16 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).parent))
 from doc_sections import markers, write_section  # noqa: E402
 
-from vibro import compare as cv  # noqa: E402
-from vibro.continuation import TESTS, Family, continue_orbits  # noqa: E402
-from vibro.engines.mujoco import MujocoEngine  # noqa: E402
+from vibro.engines.mujoco.engine import MujocoEngine  # noqa: E402
+from vibro.engines.mujoco.mjcf import system_stepping
 from vibro.engines.reference import ReferenceEngine  # noqa: E402
 from vibro.errors import VibroError  # noqa: E402
-from vibro.locate import ORBIT_ITER, ORBIT_TOL, locate  # noqa: E402
-from vibro.shooting import FD_STEP, fd_monodromy, orbit_gaps, shoot, sorted_eigenvalues  # noqa: E402
-from vibro.systems import ImpactOscillator, load_system  # noqa: E402
+from vibro.orbits.continuation import TESTS, Family, continue_orbits  # noqa: E402
+from vibro.orbits.locate import ORBIT_ITER, ORBIT_TOL, locate  # noqa: E402
+from vibro.orbits.shooting import FD_STEP, fd_monodromy, orbit_gaps, shoot, sorted_eigenvalues  # noqa: E402
+from vibro.studies import contact as cv  # noqa: E402
+from vibro.systems.oscillator import ImpactOscillator  # noqa: E402
+from vibro.systems.registry import load_system  # noqa: E402
 from vibro.systems.scales import state_scale  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,7 +53,7 @@ NEAR_GRAZING = 1e-3  # rad/s: a bifurcation this close to a grazing is non-smoot
 # m: an orbit that penetrates less barely touches, and the differences' copies (5.9e-5 m in x2 at the
 # section) lose or gain its impact: skipped (1.4311 rad/s: 1.4e-6 m; the fold at 2.4352: 4.3e-6 m)
 MIN_PENETRATION = 5e-6
-FINE_DT = SYSTEM.mujoco_stepping[0]  # s, the system's fine step: 2.5e-5
+FINE_DT = system_stepping(SYSTEM)[0]  # s, the system's fine step: 2.5e-5
 VARIANTS = {  # name -> (variant of vibro.compare, dt s)
     "contact": ("contact", FINE_DT),
     "contact-1e-4": ("contact", 1e-4),

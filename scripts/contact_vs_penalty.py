@@ -32,21 +32,23 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from doc_sections import write_page  # noqa: E402
 
-from vibro import compare as cv  # noqa: E402
-from vibro.analysis import category, claims_report, classify, windows  # noqa: E402
-from vibro.lyapunov import benettin  # noqa: E402
-from vibro.models import ModelOptions  # noqa: E402
+from vibro.dynamics.classify import category, claims_report, classify, windows  # noqa: E402
+from vibro.dynamics.lyapunov import benettin  # noqa: E402
+from vibro.dynamics.poincare import stroboscopic  # noqa: E402
+from vibro.dynamics.simulate import RunConfig, make_engine, simulate  # noqa: E402
+from vibro.engines.mujoco.options import ModelOptions  # noqa: E402
 from vibro.plots.compare import plot_convergence, plot_lle_dt, plot_single_impacts, plot_sweeps  # noqa: E402
-from vibro.poincare import stroboscopic  # noqa: E402
-from vibro.simulate import RunConfig, make_engine, simulate  # noqa: E402
-from vibro.sweep import SweepConfig, load_sweep, run_sweep  # noqa: E402
-from vibro.systems import ImpactOscillator, Parameters, load_system  # noqa: E402
+from vibro.studies import contact as cv  # noqa: E402
+from vibro.sweeps.run import SweepConfig, load_sweep, run_sweep  # noqa: E402
+from vibro.systems.description import Parameters  # noqa: E402
+from vibro.systems.oscillator import ImpactOscillator  # noqa: E402
+from vibro.systems.registry import load_system  # noqa: E402
 from vibro.systems.scales import default_transient, lle_tolerance  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 FIGURES = DOCS / "figures" / "contact-vs-penalty"
-SYSTEM = "vibro-impact"  # the seed's oscillator (``vibro.compare.SYSTEM``)
+SYSTEM = "vibro-impact"  # the seed's oscillator (``vibro.studies.contact.SYSTEM``)
 TRANSIENT = default_transient(ImpactOscillator(load_system(SYSTEM)))  # s, the system's default: 150
 CHAOS = lle_tolerance(ImpactOscillator(load_system(SYSTEM)))  # 1/s, the chaos threshold: 0.02
 OMEGAS = (1.3, 3.64, 4.64, 6.0)

@@ -2,7 +2,9 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from vibro.systems import ImpactOscillator, Parameters, load_system
+from vibro.systems.description import Parameters
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.registry import load_system
 
 
 @pytest.fixture

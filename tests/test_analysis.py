@@ -3,10 +3,10 @@ tolerance is not a disagreement."""
 
 import numpy as np
 
-from vibro.analysis import agreement, coarsened_period
-from vibro.models import ModelOptions
-from vibro.simulate import RunConfig
-from vibro.sweep import SweepConfig, SweepResult
+from vibro.dynamics.classify import agreement, coarsened_period
+from vibro.dynamics.simulate import RunConfig
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.sweeps.run import SweepConfig, SweepResult
 
 
 def orbit_sweep(engine: str, splits: list[float], period: int) -> SweepResult:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import vibro
-from vibro.cli import main
+from vibro.cli.main import main
 
 
 def test_import_vibro_leaves_matplotlib_rerun_and_distributed_unimported():
@@ -132,7 +132,7 @@ def test_resume_refuses_a_file_of_another_mujoco(tmp_path, capsys, monkeypatch):
     argv = ["sweep", "--omega", "3.6:3.7:0.05", "--engine", "reference", "--transient", "5", "--periods", "4"]
     assert main([*argv, "--out", str(out), "--quiet"]) == 0
     real = vibro._version.made_by
-    module = importlib.import_module("vibro.sweep")  # the module: ``vibro.sweep`` is the function
+    module = importlib.import_module("vibro.sweeps.run")  # the module: ``vibro.sweeps.run`` is the function
     monkeypatch.setattr(module, "made_by", lambda: {**real(), "mujoco": "9.9.9"})
     assert main([*argv, "--out", str(out), "--quiet", "--resume"]) == 2
     err = capsys.readouterr().err

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from conftest import vibro_impact
 
-from vibro.attractors import DIVERGED, UNSETTLED, Attractor, continue_attractors, identify
-from vibro.poincare import detect_period
+from vibro.attractors.identify import DIVERGED, UNSETTLED, Attractor, continue_attractors, identify
+from vibro.dynamics.poincare import detect_period
 from vibro.systems.scales import lle_tolerance
 
 SCALE = np.array([0.03, 1.0, 0.03, 1.0])  # m, m/s
@@ -194,11 +194,11 @@ def test_continuation_matches_attractors_across_omega():
 
 # --- real runs (the exact reference engine: fast, and the truth MuJoCo is checked against) ---
 
-from vibro.basins import BasinConfig, load_basins, run_basins  # noqa: E402
-from vibro.cli import main  # noqa: E402
-from vibro.cli_basins import EARLY_STOP_RTOL as BASINS_RTOL  # noqa: E402
-from vibro.simulate import RunConfig  # noqa: E402
-from vibro.sweep import EARLY_STOP_RTOL, SweepConfig  # noqa: E402
+from vibro.attractors.basins import BasinConfig, load_basins, run_basins  # noqa: E402
+from vibro.cli.basins import EARLY_STOP_RTOL as BASINS_RTOL  # noqa: E402
+from vibro.cli.main import main  # noqa: E402
+from vibro.dynamics.simulate import RunConfig  # noqa: E402
+from vibro.sweeps.run import EARLY_STOP_RTOL, SweepConfig  # noqa: E402
 
 PERIOD1_446 = (0.01594, -0.01722)  # x2, x2' of the period-1 orbit at omega = 4.46 (reference)
 PERIOD1_276 = (0.0292318842, -0.0175311307)  # ... at 2.76, by shooting (vibro.shooting)

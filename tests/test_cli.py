@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from vibro.cli import main
-from vibro.simulate import load_run, simulate
+from vibro.cli.main import main
+from vibro.dynamics.simulate import load_run, simulate
 
 
 def run_cli(capsys, *argv):

@@ -7,9 +7,13 @@ import pytest
 from conftest import vibro_impact
 from rerun.chunk import RrdReader
 
-from vibro import compare
-from vibro.cli import main
-from vibro.compare import (
+from vibro.cli.main import main
+from vibro.dynamics.simulate import RunConfig, simulate
+from vibro.engines.mujoco.mjcf import build_model
+from vibro.engines.mujoco.options import DEFAULT_SOLIMP, MIN_SOLIMP, ModelOptions
+from vibro.errors import VibroError
+from vibro.studies import contact as compare
+from vibro.studies.contact import (
     Variant,
     contact_time,
     damped_restitution,
@@ -21,14 +25,11 @@ from vibro.compare import (
     single_impact,
     variants,
 )
-from vibro.errors import VibroError
-from vibro.models import DEFAULT_SOLIMP, MIN_SOLIMP, ModelOptions
-from vibro.simulate import RunConfig, simulate
 
 
 def obstacle_solver(options: ModelOptions) -> tuple[np.ndarray, np.ndarray]:
     """(solref, solimp) MuJoCo compiled for the obstacle: the wall geom's, or x2's limit."""
-    model = vibro_impact().build_model(options)
+    model = build_model(vibro_impact(), options)
     if options.obstacle == "limit":
         x2 = model.joint("x2").id
         return model.jnt_solref[x2], model.jnt_solimp[x2]

@@ -7,10 +7,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from vibro.cli import main
-from vibro.compare import select, variants
+from vibro.cli.main import main
+from vibro.dynamics.simulate import RunConfig
+from vibro.engines.mujoco.mjcf import build_model
 from vibro.errors import VibroError
-from vibro.simulate import RunConfig
+from vibro.studies.contact import select, variants
 
 SHORT = ["--omega", "3.64", "--transient", "1", "--periods", "1"]
 
@@ -62,7 +63,7 @@ def test_contact_settings_are_stored_and_applied(capsys, tmp_path):
     assert main([*argv, "--integrator", "implicitfast"]) == 0
     config = RunConfig.from_dict(json.loads(capsys.readouterr().out)["config"])
     assert config.model.solref == (0.004, 0.5) and config.model.solimp == (0.8, 0.9, 0.002, 0.5, 2.0)
-    model = config.make_system().build_model(config.model)
+    model = build_model(config.make_system(), config.model)
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     contact = [
         model.geom_solref[i] for i in range(model.ngeom) if model.geom_contype[i] or model.geom_conaffinity[i]
@@ -70,7 +71,7 @@ def test_contact_settings_are_stored_and_applied(capsys, tmp_path):
     assert any(np.allclose(s, (0.004, 0.5)) for s in contact) or np.allclose(model.pair_solref, (0.004, 0.5))
     out = tmp_path / "s.npz"
     assert main(["sweep", *SHORT, "--solref", "0.004,0.5", "--out", str(out), "--quiet"]) == 0
-    from vibro.sweep import load_sweep
+    from vibro.sweeps.run import load_sweep
 
     assert load_sweep(out).config.run.model.solref == (0.004, 0.5)
 

@@ -4,10 +4,10 @@ the same run as its setting given one point at a time, bit for bit, and the map 
 import numpy as np
 import pytest
 
-from vibro.cli import main
-from vibro.models import ModelOptions
-from vibro.simulate import RunConfig
-from vibro.sweep import SweepConfig, load_sweep, run_sweep
+from vibro.cli.main import main
+from vibro.dynamics.simulate import RunConfig
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.sweeps.run import SweepConfig, load_sweep, run_sweep
 
 OMEGA = (3.64, 6.0)
 TIMECONST = (0.002, 0.005)

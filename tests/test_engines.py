@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 from conftest import steady_state, vibro_impact, vibro_impact_params
 
-from vibro.engines import MujocoEngine, ReferenceEngine
-from vibro.models import ModelOptions
-from vibro.poincare import detect_period, stroboscopic
+from vibro.dynamics.poincare import detect_period, stroboscopic
+from vibro.engines.mujoco.engine import MujocoEngine
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.reference import ReferenceEngine
 
 NO_IMPACT = dict(B=1.0)  # the wall is far beyond the ~0.03 m amplitude
 DT_1E4 = ModelOptions(timestep=1e-4)  # the step these accuracy bounds were measured at

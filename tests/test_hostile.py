@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vibro.cli import main
+from vibro.cli.main import main
 from vibro.errors import VibroError
 from vibro.systems.description import _evaluate
 

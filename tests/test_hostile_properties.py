@@ -7,7 +7,7 @@ import time
 import hypothesis.strategies as st
 from hypothesis import HealthCheck, given, settings
 
-from vibro.cli import main
+from vibro.cli.main import main
 from vibro.errors import VibroError
 from vibro.systems.description import parse_system
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from conftest import vibro_impact
 
-from vibro import hysteresis
-from vibro.analysis import classify
-from vibro.cli import main
-from vibro.engines import ReferenceEngine
-from vibro.simulate import RunConfig
-from vibro.sweep import SweepConfig, load_sweep, orbit_points, run_sweep
+from vibro.cli.main import main
+from vibro.dynamics.classify import classify
+from vibro.dynamics.simulate import RunConfig
+from vibro.engines.reference import ReferenceEngine
+from vibro.sweeps import hysteresis
+from vibro.sweeps.run import SweepConfig, load_sweep, orbit_points, run_sweep
 
 OMEGA = (4.40, 4.42, 4.44, 4.46, 4.48, 4.50, 4.52)
 

@@ -1,6 +1,8 @@
 """The package's layout: no import cycle among vibro's modules, counting imports inside functions.
 
 Imports under ``if TYPE_CHECKING:`` are annotations only, never run, and are not counted.
+Importing ``vibro.a.b`` runs the package ``vibro.a`` first, so that counts as an import of it
+too (all but ``vibro`` itself, which a caller has always imported before any of its modules).
 """
 
 import ast
@@ -29,7 +31,13 @@ def _imports(path: Path, modules: set[str]) -> set[str]:
                 base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + [base])
             # ``from pkg import name`` imports pkg.name when that is a module, else pkg
             found |= {f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names}
-    return {m for m in found if m in modules}
+    return {p for m in found if m in modules for p in _with_packages(m) if p in modules}
+
+
+def _with_packages(module: str) -> list[str]:
+    """``module`` and the packages importing it runs: vibro.a.b -> [vibro.a.b, vibro.a]."""
+    parts = module.split(".")
+    return [".".join(parts[:k]) for k in range(len(parts), 1, -1)]
 
 
 def _runtime_nodes(tree: ast.AST):
@@ -88,3 +96,21 @@ def test_no_import_cycles():
     graph = import_graph()
     assert len(graph) > 30  # every module was read
     assert cycles(graph) == []
+
+
+def test_a_module_import_counts_its_packages():
+    assert _with_packages("vibro.engines.mujoco.options") == [
+        "vibro.engines.mujoco.options",
+        "vibro.engines.mujoco",
+        "vibro.engines",
+    ]
+
+
+def test_subpackages_import_nothing():
+    """A subpackage's ``__init__`` is its docstring: importing any of its modules runs nothing else
+    (the public API is ``vibro/__init__.py`` alone)."""
+    inits = [p for p in ROOT.rglob("__init__.py") if p.parent != ROOT]
+    assert len(inits) >= 8
+    for init in inits:
+        body = ast.parse(init.read_text()).body
+        assert all(isinstance(node, ast.Expr) for node in body), init

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 from conftest import free_generator, vibro_impact, vibro_impact_params
 
-from vibro import lyapunov
-from vibro.engines import MujocoEngine, ReferenceEngine
-from vibro.models import ModelOptions
-from vibro.poincare import stroboscopic
-from vibro.systems import Parameters
+from vibro.dynamics import lyapunov
+from vibro.dynamics.poincare import stroboscopic
+from vibro.engines.mujoco.engine import MujocoEngine
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.reference import ReferenceEngine
+from vibro.systems.description import Parameters
 
 
 def linear_lle(p: Parameters) -> float:

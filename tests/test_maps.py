@@ -9,12 +9,12 @@ from conftest import vibro_impact
 from matplotlib.image import imread
 from rerun.chunk import RrdReader
 
-from vibro.analysis import classify, uncertain
-from vibro.cli import main
+from vibro.cli.main import main
+from vibro.dynamics.classify import classify, uncertain
+from vibro.dynamics.simulate import RunConfig
 from vibro.plots.maps import cell_edges, map_grid, plot_map
-from vibro.simulate import RunConfig
-from vibro.sweep import SweepConfig, SweepResult, load_sweep, save_sweep
-from vibro.systems import SYSTEM_FILES, load_system
+from vibro.sweeps.run import SweepConfig, SweepResult, load_sweep, save_sweep
+from vibro.systems.registry import SYSTEM_FILES, load_system
 from vibro.systems.scales import lle_tolerance
 
 # a tiny real 2-D sweep: 3 obstacle positions x 6 omegas, short runs (seconds with the reference)
@@ -216,7 +216,7 @@ def test_map_errors_are_one_line(case, message, sweep, tmp_path, capsys):
 
 
 def test_the_example_map_is_written_and_its_sweep_reused(tmp_path):
-    from vibro.figures import example_map, map_sweep
+    from vibro.studies.figures import example_map, map_sweep
 
     png = example_map(tmp_path, engine="reference", quick=True, progress=False)
     assert png.name == "map_reference.png" and imread(png).shape[1] > 1000

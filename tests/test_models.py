@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from conftest import quarter_car, quarter_car_params, vibro_impact
 
+from vibro.engines.mujoco.mjcf import build_model, forcing_actuators, required_names, system_stepping
+from vibro.engines.mujoco.options import OBSTACLES, ModelOptions, load_spec
 from vibro.errors import VibroError
-from vibro.models import OBSTACLES, ModelOptions, load_spec
-from vibro.systems import SYSTEM_FILES, ImpactOscillator, load_system
-from vibro.systems.mjcf import required_names
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.registry import SYSTEM_FILES, load_system
 
 
 def step_one_second(model: mujoco.MjModel, system: ImpactOscillator | None = None) -> mujoco.MjData:
@@ -24,7 +25,7 @@ def step_one_second(model: mujoco.MjModel, system: ImpactOscillator | None = Non
         for stop in system.stops:
             for i, sign in stop.link.ends:
                 data.qvel[i] = 0.5 * sign
-        forcing = [model.actuator(name).id for name, _, _ in system.forcing]
+        forcing = [model.actuator(name).id for name, _, _ in forcing_actuators(system)]
     for _ in range(round(1.0 / model.opt.timestep)):
         data.ctrl[forcing] = np.sin(4.0 * data.time)
         mujoco.mj_step(model, data)
@@ -46,7 +47,7 @@ SHIPPED = shipped_systems()
 @pytest.mark.parametrize("obstacle", OBSTACLES)
 @pytest.mark.parametrize("system", [s for _, s in SHIPPED], ids=[name for name, _ in SHIPPED])
 def test_shipped_system_model_steps_without_warnings(system, obstacle):
-    model = system.build_model(ModelOptions(obstacle=obstacle, timestep=system.mujoco_stepping[0]))
+    model = build_model(system, ModelOptions(obstacle=obstacle, timestep=system_stepping(system)[0]))
     data = step_one_second(model, system)
     assert not data.warning.number.any(), data.warning.number
     assert np.isfinite(data.qpos).all()
@@ -57,7 +58,7 @@ def test_shipped_stops_engage_in_the_one_second_run():
     for name, system in SHIPPED:
         if not system.stops:
             continue
-        model = system.build_model(ModelOptions(obstacle="limit", timestep=system.mujoco_stepping[0]))
+        model = build_model(system, ModelOptions(obstacle="limit", timestep=system_stepping(system)[0]))
         data = mujoco.MjData(model)
         for stop in system.stops:
             for i, sign in stop.link.ends:
@@ -73,7 +74,7 @@ def test_shipped_stops_engage_in_the_one_second_run():
 @pytest.mark.parametrize("obstacle", OBSTACLES)
 @pytest.mark.parametrize("integrator", ["Euler", "implicitfast", "RK4"])
 def test_variants_step_without_warnings(obstacle, integrator):
-    model = vibro_impact().build_model(ModelOptions(obstacle=obstacle, timestep=1e-4, integrator=integrator))
+    model = build_model(vibro_impact(), ModelOptions(obstacle=obstacle, timestep=1e-4, integrator=integrator))
     data = step_one_second(model)
     assert not data.warning.number.any()
 
@@ -82,7 +83,7 @@ def test_overrides_reach_the_compiled_model(paper):
     p = paper.replace(
         m1=80, m2=40, c1=20000, c2=3000, b1=100, b2=5, a1=10, a2=50, B=0.02, stiffness_factor=100
     )
-    m = vibro_impact(p).build_model(ModelOptions(timestep=2e-4, integrator="RK4"))
+    m = build_model(vibro_impact(p), ModelOptions(timestep=2e-4, integrator="RK4"))
     assert m.body("x1").mass[0] == 80 and m.body("x2").mass[0] == 40
     assert m.jnt_stiffness[m.joint("x1").id] == 20000
     assert m.dof_damping[m.joint("x1").dofadr[0]] == 100
@@ -102,7 +103,7 @@ def test_overrides_reach_the_compiled_model(paper):
 def test_limit_and_spring_match_contact_force(paper):
     forces = {}
     for obstacle in ("contact", "limit", "spring"):
-        m = vibro_impact(paper).build_model(ModelOptions(obstacle=obstacle, timestep=1e-4))
+        m = build_model(vibro_impact(paper), ModelOptions(obstacle=obstacle, timestep=1e-4))
         d = mujoco.MjData(m)
         d.qpos[1], d.qvel[1] = paper["B"] + 1e-3, 0.3
         mujoco.mj_forward(m, d)

@@ -1,16 +1,17 @@
 """Shooting on MuJoCo's map: the monodromy matrix by central differences (``fd_monodromy``),
-Newton on it, and bifurcations located on any engine's map (``vibro.locate``)."""
+Newton on it, and bifurcations located on any engine's map (``vibro.orbits.locate``)."""
 
 import numpy as np
 import pytest
 
-from vibro.engines.mujoco import MujocoEngine
+from vibro.engines.mujoco.engine import MujocoEngine
+from vibro.engines.mujoco.options import ModelOptions
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.locate import locate
-from vibro.models import ModelOptions
-from vibro.shooting import NEWTON_TOL, fd_monodromy, monodromy, shoot
-from vibro.systems import ImpactOscillator, load_system
+from vibro.orbits.locate import locate
+from vibro.orbits.shooting import NEWTON_TOL, fd_monodromy, monodromy, shoot
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.registry import load_system
 from vibro.systems.scales import free_rate, state_scale
 
 SYSTEM = ImpactOscillator(load_system("vibro-impact"))

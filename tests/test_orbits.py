@@ -1,17 +1,17 @@
-"""Periodic orbits: shooting, Floquet multipliers, continuation and bifurcations (``vibro.shooting``,
-``vibro.continuation``), cross-checked against the sweeps and a closed form."""
+"""Periodic orbits: shooting, Floquet multipliers, continuation and bifurcations (``vibro.orbits.shooting``,
+``vibro.orbits.continuation``), cross-checked against the sweeps and a closed form."""
 
 import numpy as np
 import pytest
 from conftest import vibro_impact, vibro_impact_params
 
-from vibro.cli import main
-from vibro.continuation import Family, continue_orbits, follow, save_continuation
+from vibro.cli.main import main
 from vibro.engines.base import period
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.shooting import shoot
-from vibro.sweep import orbit_points
+from vibro.orbits.continuation import Family, continue_orbits, follow, save_continuation
+from vibro.orbits.shooting import shoot
+from vibro.sweeps.run import orbit_points
 from vibro.systems.scales import state_scale
 
 SYSTEM = vibro_impact()
@@ -390,7 +390,7 @@ def test_every_period_2_branch_of_the_paper_range():
 def test_vibro_continue_in_a_parameter_from_the_cli(tmp_path):
     # a1 (the force on m1) from its default 0 through both signs, at a fixed omega = 3.64: the
     # branch's point at a1 = 0 is the orbit that shooting finds there
-    from vibro.cli import main
+    from vibro.cli.main import main
 
     argv = ["continue", "--param-range", "a1=-50:50", "--omega", "3.64", "--max-period", "1"]
     assert main([*argv, "--out", str(tmp_path)]) == 0
@@ -413,7 +413,7 @@ def test_vibro_continue_in_a_parameter_from_the_cli(tmp_path):
     ],
 )
 def test_vibro_continue_in_a_parameter_bad_input(argv, field, capsys, tmp_path):
-    from vibro.cli import main
+    from vibro.cli.main import main
 
     assert main(["continue", *argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err

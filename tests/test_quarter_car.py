@@ -7,15 +7,16 @@ import numpy as np
 import pytest
 from conftest import quarter_car, quarter_car_params
 
-from vibro import lyapunov
-from vibro.cli import main
-from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.cli.main import main
+from vibro.dynamics import lyapunov
+from vibro.dynamics.poincare import detect_period, stroboscopic
+from vibro.dynamics.simulate import load_run, simulate
+from vibro.engines.mujoco.engine import MujocoEngine
+from vibro.engines.mujoco.mjcf import build_model, build_spec, forcing_actuators
+from vibro.engines.mujoco.options import ModelOptions, compile_spec
+from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.models import ModelOptions, compile_spec
-from vibro.poincare import detect_period, stroboscopic
-from vibro.simulate import load_run, simulate
-from vibro.systems import Parameters
-from vibro.systems.mjcf import build_spec
+from vibro.systems.description import Parameters
 from vibro.systems.oscillator import omega_to_speed, speed_to_omega
 
 BUMP = dict(bump_stiffness=100 * 24123.21, clearance=0.005)  # the study's stop, engaged near 10 m/s
@@ -53,7 +54,7 @@ def test_damper_force_in_both_engines(rate, b, region):
     assert car.params["m2"] * accel[3] == pytest.approx(expected, rel=1e-12)
     assert car.params["m1"] * accel[1] == pytest.approx(-expected, rel=1e-12)
 
-    model = car.build_model(ModelOptions())
+    model = build_model(car, ModelOptions())
     data = mujoco.MjData(model)
     data.qvel[:] = state[1::2]
     mujoco.mj_forward(model, data)
@@ -105,8 +106,8 @@ def test_road_force_is_the_moving_tyre_base():
     car = quarter_car(quarter_car_params(a=0.02))
     p, omega, dt = car.params, speed_to_omega(15.0, 5.0), 1e-4
     options = ModelOptions(timestep=dt)
-    force_form = car.build_model(options)
-    assert [name for name, _, _ in car.forcing] == ["base_spring_z1"]
+    force_form = build_model(car, options)
+    assert [name for name, _, _ in forcing_actuators(car)] == ["base_spring_z1"]
 
     spec = build_spec(car, options)
     spec.joint("z1").stiffness[0] = 0.0
@@ -189,7 +190,7 @@ def test_bump_stop_engages_at_the_clearance():
     states = np.array([[c - 1e-6, 0, 0, 0], [c + 1e-3, 0, 0, 0]])
     np.testing.assert_allclose(car.impact_force(states), [0.0, car.params["bump_stiffness"] * 1e-3])
     assert ReferenceEngine(car, [10.0]).region_of(states).tolist() == [0, 2]
-    model = car.build_model(ModelOptions())
+    model = build_model(car, ModelOptions())
     data = mujoco.MjData(model)
     forces = {}
     for z1, ncon in ((c - 1e-6, 0), (c + 1e-3, 1)):
@@ -201,7 +202,7 @@ def test_bump_stop_engages_at_the_clearance():
     assert forces[1] == pytest.approx(car.params["bump_stiffness"] * 1e-3, rel=1e-3)
     # without a bump stop nothing collides
     assert len(quarter_car().stops) == 0
-    plain = quarter_car().build_model(ModelOptions())
+    plain = build_model(quarter_car(), ModelOptions())
     assert (plain.geom_contype == 0).all()
 
 
@@ -228,8 +229,8 @@ def test_bump_stop_mujoco_against_reference(obstacle):
 @pytest.mark.parametrize("obstacle", ["contact", "limit", "spring", "mujoco-default"])
 @pytest.mark.parametrize("integrator", ["Euler", "implicitfast", "RK4"])
 def test_variants_step_without_warnings(obstacle, integrator):
-    model = quarter_car(quarter_car_params(**BUMP)).build_model(
-        ModelOptions(obstacle=obstacle, integrator=integrator)
+    model = build_model(
+        quarter_car(quarter_car_params(**BUMP)), ModelOptions(obstacle=obstacle, integrator=integrator)
     )
     data = mujoco.MjData(model)
     data.qvel[:] = [1.0, -1.0]  # drive the suspension into the stop

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from conftest import quarter_car, quarter_car_params, steady_state, vibro_impact, vibro_impact_params
 
-from vibro.engines import ReferenceEngine, reference
+from vibro.engines import reference
 from vibro.engines.base import period
+from vibro.engines.reference import ReferenceEngine
 
 PLAIN = dict(skip_clear=False, resolution=0.02)
 BUMP = dict(bump_stiffness=100 * 24123.21, clearance=0.005)  # the study's stop

@@ -12,8 +12,8 @@ import rerun as rr
 from conftest import temporal
 from rerun.chunk import RrdReader
 
-from vibro.cli import main
-from vibro.simulate import load_run
+from vibro.cli.main import main
+from vibro.dynamics.simulate import load_run
 from vibro.viz.rerun import REPLAY_RATE, replay_indices, scene_geometry
 
 OMEGA, TRANSIENT, PERIODS = 4.64, 10.0, 3  # impacts every period: about 4 s of replay
@@ -290,7 +290,8 @@ def test_simulate_rrd_single_run(capsys, tmp_path):
 
 
 def test_import_vibro_does_not_import_rerun():
-    code = "import sys, vibro, vibro.cli, vibro.simulate, vibro.viz.rerun; print('rerun' in sys.modules)"
+    modules = "vibro, vibro.cli.main, vibro.dynamics.simulate, vibro.viz.rerun"
+    code = f"import sys, {modules}; print('rerun' in sys.modules)"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "False"
 

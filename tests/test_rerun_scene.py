@@ -11,9 +11,10 @@ import rerun as rr
 from conftest import temporal
 from rerun.chunk import RrdReader
 
-from vibro.models import ModelOptions
-from vibro.simulate import RunConfig, simulate
-from vibro.systems import load_system
+from vibro.dynamics.simulate import RunConfig, simulate
+from vibro.engines.mujoco.mjcf import build_model
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.systems.registry import load_system
 from vibro.viz.rerun import replay_indices, scene_geometry, write_runs
 
 CHAIN = """
@@ -78,7 +79,7 @@ def runs(tmp_path_factory):
         result = simulate(RunConfig(engine="reference", transient=1.0, periods=2, sample_dt=2e-3, **kw))
         assert not result.failed and (result.force > 0).any()
         write_runs({"run": result}, tmp / f"{case}.rrd")
-        model = result.config.make_system().build_model(ModelOptions())
+        model = build_model(result.config.make_system(), ModelOptions())
         out[case] = result, model, RrdReader(tmp / f"{case}.rrd").stream().to_chunks()
     return out
 
@@ -249,7 +250,7 @@ def test_eye_frames_the_whole_model(runs, case):
 
 
 def test_a_system_without_stops_has_a_scene():
-    from vibro.systems import ImpactOscillator
+    from vibro.systems.oscillator import ImpactOscillator
 
     scene = scene_geometry(ImpactOscillator(load_system("quarter-car")))  # bump_stiffness = 0: no stop
     assert [s.path for s in scene.shapes] == ["z1", "z2", "ground/z1"]
@@ -258,7 +259,7 @@ def test_a_system_without_stops_has_a_scene():
 
 
 def test_springs_that_would_cross_a_mass_go_beside_the_chain(tmp_path):
-    from vibro.systems import ImpactOscillator
+    from vibro.systems.oscillator import ImpactOscillator
 
     extra = '[[spring]]\nbetween = ["x3", "ground"]\nstiffness = 1.0\n'
     extra += '[[spring]]\nbetween = ["x1", "x3"]\nstiffness = 1.0\n'

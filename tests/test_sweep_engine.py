@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 from conftest import vibro_impact, vibro_impact_params
 
-from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.dynamics.poincare import detect_period, label_tolerance
+from vibro.dynamics.simulate import RunConfig
 from vibro.engines.base import Segment, period
-from vibro.models import ModelOptions
-from vibro.poincare import detect_period, label_tolerance
-from vibro.simulate import RunConfig
-from vibro.sweep import SweepConfig, orbit_points, run_sweep
+from vibro.engines.mujoco.engine import MujocoEngine
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.reference import ReferenceEngine
+from vibro.sweeps.run import SweepConfig, orbit_points, run_sweep
 from vibro.systems.scales import lle_tolerance
 
 FINE_DT, COARSE_DT = 2.5e-5, 3e-3  # the sweeps' impact-refined stepping
@@ -209,7 +210,7 @@ def test_simulate_defaults_to_the_sweeps_stepping(capsys):
     # Euler 2.5e-5 s (sampled part) with RK4 3e-3 s free flight (transient and LLE)
     import json
 
-    from vibro.cli import main
+    from vibro.cli.main import main
 
     assert main(["simulate", "--omega", "6", "--transient", "1", "--periods", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -220,7 +221,7 @@ def test_simulate_defaults_to_the_sweeps_stepping(capsys):
 @pytest.mark.slow
 def test_simulate_default_lle_at_omega_6_is_negative():
     # measured -0.175 1/s over 200 s (exact: -0.15)
-    from vibro.simulate import simulate
+    from vibro.dynamics.simulate import simulate
 
     cfg = RunConfig(omega=6.0, model=ModelOptions(timestep=FINE_DT), coarse_dt=COARSE_DT, lyapunov_time=200.0)
     assert simulate(cfg).lle < -0.05

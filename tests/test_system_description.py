@@ -12,15 +12,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vibro.cli import main
-from vibro.engines import MujocoEngine, ReferenceEngine
+from vibro.cli.main import main
+from vibro.dynamics.poincare import detect_period, label_tolerance, stroboscopic
+from vibro.dynamics.simulate import RunConfig, simulate
+from vibro.engines.mujoco.engine import MujocoEngine
+from vibro.engines.mujoco.mjcf import build_model, system_stepping
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.models import ModelOptions
-from vibro.poincare import detect_period, label_tolerance, stroboscopic
-from vibro.simulate import RunConfig, simulate
-from vibro.sweep import SweepConfig, run_sweep
-from vibro.systems import ImpactOscillator, load_system
+from vibro.sweeps.run import SweepConfig, run_sweep
 from vibro.systems.description import parse_system
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.registry import load_system
 from vibro.systems.scales import default_transient, lle_tolerance, state_scale
 
 DOCS_SYSTEMS = sorted((Path(__file__).parent.parent / "docs" / "systems").glob("*.toml"))
@@ -141,7 +144,7 @@ def test_the_documented_systems_load_and_their_models_step_without_warnings(path
 
     system = ImpactOscillator(load_system(path))
     for obstacle in ("contact", "limit", "spring"):
-        model = system.build_model(ModelOptions(obstacle=obstacle, timestep=system.mujoco_stepping[0]))
+        model = build_model(system, ModelOptions(obstacle=obstacle, timestep=system_stepping(system)[0]))
         data = mujoco.MjData(model)
         data.qpos[:] = 0.5 * state_scale(system)[0]
         for _ in range(2000):
@@ -153,7 +156,7 @@ def test_a_three_dof_system_with_two_stops_matches_the_exact_engine(tmp_path):
     system = ImpactOscillator(load_system(_write(tmp_path, THREE_DOF)))
     assert system.dim == 6 and [s.single for s in system.stops] == [2, None]
     omega = [26.0]
-    fine, _ = system.mujoco_stepping
+    fine, _ = system_stepping(system)
     ref = stroboscopic(ReferenceEngine(system, omega), np.zeros(6), transient=30.0, periods=8)
     mj = stroboscopic(
         MujocoEngine(system, omega, options=ModelOptions(timestep=fine)),
@@ -191,7 +194,7 @@ def test_the_same_system_in_other_units_gives_the_same_labels_and_scaled_points(
     results = {}
     for name, description, factor in (("si", si, 1.0), ("scaled", scaled, 1e3)):
         system = ImpactOscillator(description)
-        dt, coarse = system.mujoco_stepping
+        dt, coarse = system_stepping(system)
         run = RunConfig(
             system=name,
             description=description,
@@ -270,7 +273,7 @@ def test_a_damped_stop_pushes_and_never_pulls(tmp_path, engine):
     """One impact at 1 m/s on a stop of damping ratio 0.2: the rebound speed is the no-tension
     spring-damper's (the contact ends when its force reaches 0, as MuJoCo's does), not the
     Kelvin-Voigt one's (ending at zero penetration, pulling before it)."""
-    from vibro.compare import damped_restitution
+    from vibro.studies.contact import damped_restitution
 
     system = ImpactOscillator(load_system(_write(tmp_path, DAMPED_STOP)))
     zeta = 400.0 / (2 * np.sqrt(1e6 * 1.0))

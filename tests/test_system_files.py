@@ -7,7 +7,7 @@ files use: a change of <= 1.3e-14 m). Each config is run again from the shipped 
 
 Re-recorded since, on purpose: ``lle_running`` of the runs with an LLE, when the perturbations
 became scale-free (Benettin's d0 and separations, and the tangent vectors, in units of the state
-scale, ``vibro.lyapunov``). Over their short averaging (4 to 25 periods) the LLE moved by up to
+scale, ``vibro.dynamics.lyapunov``). Over their short averaging (4 to 25 periods) the LLE moved by up to
 0.1 1/s (vi_mj_contact_refined -0.453 -> -0.555, vi_ref_1.3 -0.399 -> -0.433): the initial
 direction still weighs over so few periods. On the paper's 326-point exact sweep (100 periods)
 no label changed (median |change| 0.018 1/s, 0.0036 among the chaotic points). Trajectories,
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vibro.simulate import RunConfig, simulate
+from vibro.dynamics.simulate import RunConfig, simulate
 from vibro.systems.scales import state_scale
 
 GOLDEN = Path(__file__).parent / "data" / "builtin_runs.npz"

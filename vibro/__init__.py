@@ -13,13 +13,14 @@ The public API is this module: a system, a function, keyword options, with the C
 
 from vibro._api import load, simulate, sweep
 from vibro._version import __version__
-from vibro.basins import BasinConfig, BasinResult, run_basins
-from vibro.continuation import Continuation, Family, continue_orbits
+from vibro.attractors.basins import BasinConfig, BasinResult, run_basins
+from vibro.dynamics.simulate import RunConfig, RunResult
+from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError
-from vibro.models import ModelOptions
-from vibro.simulate import RunConfig, RunResult
-from vibro.sweep import SweepConfig, SweepResult
-from vibro.systems import Parameters, SystemDescription, load_system
+from vibro.orbits.continuation import Continuation, Family, continue_orbits
+from vibro.sweeps.run import SweepConfig, SweepResult
+from vibro.systems.description import Parameters, SystemDescription
+from vibro.systems.registry import load_system
 
 basins = run_basins
 

@@ -1,3 +1,3 @@
-from vibro.cli import main
+from vibro.cli.main import main
 
 raise SystemExit(main())

@@ -1,7 +1,7 @@
 """vibro's Python entry points: a system, a function, keyword options (``vibro.__init__``).
 
 Each function builds the same config types the CLI builds, from the same defaults, so that
-``vibro.simulate(omega=6)`` is ``vibro simulate --omega 6`` bit for bit.
+``vibro.dynamics.simulate(omega=6)`` is ``vibro simulate --omega 6`` bit for bit.
 """
 
 from __future__ import annotations
@@ -13,12 +13,13 @@ from typing import Any
 import numpy as np
 
 from vibro._files import read_npz
+from vibro.dynamics.simulate import DEFAULT_LYAPUNOV_TIME, RunConfig, RunResult, load_run
+from vibro.dynamics.simulate import simulate as _simulate
+from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError
-from vibro.models import ModelOptions
-from vibro.simulate import DEFAULT_LYAPUNOV_TIME, RunConfig, RunResult, load_run
-from vibro.simulate import simulate as _simulate
-from vibro.sweep import SWEEP_PERIODS, SweepConfig, SweepResult, load_sweep, parse_range, run_sweep
-from vibro.systems import Parameters, load_system
+from vibro.sweeps.run import SWEEP_PERIODS, SweepConfig, SweepResult, load_sweep, parse_range, run_sweep
+from vibro.systems.description import Parameters
+from vibro.systems.registry import load_system
 
 _MODEL_OPTIONS = ("obstacle", "dt", "integrator", "solref", "solimp")
 
@@ -81,7 +82,7 @@ def sweep(
         **swept,
     )
     if config.follow is not None:
-        from vibro.hysteresis import follow_sweeps
+        from vibro.sweeps.hysteresis import follow_sweeps
 
         if client is not None:
             raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
@@ -92,7 +93,7 @@ def sweep(
 def load(path: Path | str) -> RunResult | SweepResult | Any:
     """Any vibro result file as its typed result: a run (``simulate``), a sweep (``sweep``), or
     basins (``vibro basins``)."""
-    from vibro.basins import load_basins
+    from vibro.attractors.basins import load_basins
 
     kind = _kind(Path(path))
     if kind == "run":

@@ -1,6 +1,6 @@
 """Result files: outputs checked before any work, and .npz files read with one-line errors.
 
-Every command's outputs go through ``check_output`` before a simulation starts (``vibro.cli``
+Every command's outputs go through ``check_output`` before a simulation starts (``vibro.cli.main``
 checks them all in one place), and every loader reads through ``read_npz``.
 """
 

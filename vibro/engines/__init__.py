@@ -1,14 +1,7 @@
-"""Engines: a small stepping interface (``Engine``) with two implementations.
+"""Engines: a small stepping interface (``vibro.engines.base.Engine``) with two implementations.
 
-``MujocoEngine`` steps the MJCF model in batches on all cores; ``ReferenceEngine``
-solves the penalty-spring ODE exactly, region by region. The analyses in
-``vibro.poincare`` and ``vibro.lyapunov`` run on either. ``ENGINE_KINDS`` declares,
-by name, what callers need to know about each (``vibro.engines.registry``).
+``vibro.engines.mujoco`` steps the MJCF model in batches on all cores, and holds every piece of
+MuJoCo knowledge (options, MJCF, forces); ``vibro.engines.reference`` solves the penalty-spring
+ODE exactly, region by region. ``vibro.engines.registry`` declares, by name, what callers need
+to know about each.
 """
-
-from vibro.engines.base import Engine, Segment
-from vibro.engines.mujoco import MujocoEngine
-from vibro.engines.reference import ReferenceEngine
-from vibro.engines.registry import ENGINE_KINDS, ENGINES, EngineKind
-
-__all__ = ["ENGINES", "ENGINE_KINDS", "Engine", "EngineKind", "MujocoEngine", "ReferenceEngine", "Segment"]

@@ -48,13 +48,13 @@ class Engine(Protocol):
     system: the simulated system.
     omega: (n,) rad/s.
     dt: (n,) timestep of each simulation, s; NaN for an exact engine.
-    lyapunov_methods: the LLE methods it supports (``vibro.lyapunov``), the default first.
+    lyapunov_methods: the LLE methods it supports (``vibro.dynamics.lyapunov``), the default first.
     section_tolerance: (n, d) the engine's own error bound on a section point, per state
       component (m, m/s): two points closer than this are one state as far as this engine can
       tell, so a period or a bifurcation below it is not reported as dynamics.
     uniform_steps: every simulation at one frequency takes the same steps from any state (an
       exact engine has none), so copies of a state differ by the dynamics alone: what finite
-      differences across copies need (``vibro.shooting.fd_monodromy``).
+      differences across copies need (``vibro.orbits.shooting.fd_monodromy``).
     """
 
     name: str

@@ -13,12 +13,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vibro.engines.base import Engine
-from vibro.engines.mujoco import MujocoEngine
+from vibro.engines.mujoco.engine import MujocoEngine
 from vibro.engines.reference import ReferenceEngine
 from vibro.systems.base import System
 
 if TYPE_CHECKING:
-    from vibro.simulate import RunConfig
+    from vibro.dynamics.simulate import RunConfig
 
 
 @dataclass(frozen=True, kw_only=True)

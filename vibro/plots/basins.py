@@ -1,6 +1,6 @@
 """Basin figures, matplotlib, PNG: a basin map coloured by attractor, and basin fractions
 against omega as a stacked area. Attractors keep one colour across omega (their global id,
-``vibro.basins.global_ids``); unsettled runs are grey, diverged runs black."""
+``vibro.attractors.basins.global_ids``); unsettled runs are grey, diverged runs black."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from matplotlib.colors import ListedColormap, to_rgb
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from vibro.attractors import UNSETTLED, Attractor
-from vibro.basins import BasinResult, component, component_unit, global_ids
-from vibro.engines import ENGINE_KINDS
+from vibro.attractors.basins import BasinResult, component, component_unit, global_ids
+from vibro.attractors.identify import UNSETTLED, Attractor
+from vibro.engines.registry import ENGINE_KINDS
 
 UNSETTLED_COLOR, DIVERGED_COLOR = "0.8", "black"
 

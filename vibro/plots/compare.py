@@ -1,4 +1,4 @@
-"""Figures of the contact-vs-penalty study (``vibro.compare``, ``scripts/contact_vs_penalty.py``).
+"""Figures of the contact-vs-penalty study (``vibro.studies.contact``, ``scripts/contact_vs_penalty.py``).
 
 Units on every axis: m, m/s, N, s, rad/s, 1/s.
 """
@@ -14,10 +14,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from vibro.analysis import category, classify  # noqa: E402
-from vibro.compare import REFERENCE, Impacts, stop_impacts  # noqa: E402
-from vibro.simulate import RunResult  # noqa: E402
-from vibro.sweep import SweepResult  # noqa: E402
+from vibro.dynamics.classify import category, classify  # noqa: E402
+from vibro.dynamics.simulate import RunResult  # noqa: E402
+from vibro.studies.contact import REFERENCE, Impacts, stop_impacts  # noqa: E402
+from vibro.sweeps.run import SweepResult  # noqa: E402
 
 WINDOW = 0.03  # s of force history drawn after each variant's first kept impact begins
 
@@ -67,7 +67,7 @@ def plot_runs(runs: Mapping[str, RunResult], path: Path | str) -> None:
 def plot_single_impacts(shots: Mapping[str, tuple], path: Path | str, *, speed: float, B: float) -> None:
     """The single-impact experiment: penetration and force against time since contact, per variant.
 
-    shots: name -> (Impacts, t (S,), state (S, 4), force (S,)) from ``vibro.compare.single_impact``.
+    shots: name -> (Impacts, t (S,), state (S, 4), force (S,)) from ``vibro.studies.contact.single_impact``.
     """
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5))
     for name, (hit, t, state, force) in shots.items():
@@ -159,7 +159,7 @@ def write_comparison(rows, runs, out: Path, chosen, params) -> list[Path]:
     """``vibro compare --out``'s files into out: compare.csv, a figure per omega of runs
     (omega -> variant -> RunResult), and the single-impact experiment of the chosen variants
     (CSV and figure); returns their paths."""
-    from vibro import compare
+    from vibro.studies import contact as compare
 
     out.mkdir(exist_ok=True)
     files = [out / "compare.csv"]

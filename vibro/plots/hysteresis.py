@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from vibro.hysteresis import multistable_windows
 from vibro.plots.results import sweep_label
-from vibro.sweep import SweepResult
+from vibro.sweeps.hysteresis import multistable_windows
+from vibro.sweeps.run import SweepResult
 
 COLORS = {"up": "tab:blue", "down": "tab:orange"}
 

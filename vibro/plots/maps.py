@@ -1,9 +1,9 @@
 """Two-parameter maps of a 2-D sweep (omega x one parameter), matplotlib, PNG.
 
 Panel (a): the LLE (1/s) as a diverging colour map centred at 0, NaN (failed or not computed)
-grey. Panel (b): the label of ``vibro.analysis.classify`` as categories (period 1, 2, ..., the
+grey. Panel (b): the label of ``vibro.dynamics.classify.classify`` as categories (period 1, 2, ..., the
 higher periods grouped when there are many; periodic-slow, quasi-periodic, chaotic, aperiodic,
-diverged / failed, not computed), with the uncertain points (``vibro.analysis.uncertain``)
+diverged / failed, not computed), with the uncertain points (``vibro.dynamics.classify.uncertain``)
 hatched. Each grid cell is one point, drawn between the midpoints to its neighbours.
 """
 
@@ -21,10 +21,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from vibro.analysis import UNCERTAIN_RULE, chaos_threshold, classify, uncertain
+from vibro.dynamics.classify import UNCERTAIN_RULE, chaos_threshold, classify, uncertain
 from vibro.errors import VibroError
 from vibro.plots.results import sweep_label
-from vibro.sweep import SweepResult
+from vibro.sweeps.run import SweepResult
 
 # period 1, 2, 3, ... in order of the periods found; the last colour is "period >= k" when more occur
 PERIOD_COLORS = ("tab:blue", "tab:green", "tab:purple", "tab:cyan", "tab:olive", "tab:pink", "tab:brown")
@@ -48,7 +48,7 @@ class MapGrid:
 
     omega: (n,) rad/s; values: (m,) in ``unit``; lle: G, 1/s (NaN: failed or not computed);
     period: G, the detected period (0: none); index: G, the category of each point in
-    ``names`` / ``colors`` (RGB, 0-1); uncertain: G bool (``vibro.analysis.uncertain``).
+    ``names`` / ``colors`` (RGB, 0-1); uncertain: G bool (``vibro.dynamics.classify.uncertain``).
     title: the engine, obstacle, dt, transient and periods; lyapunov: whether the LLE was computed.
     unit: the parameter's; lle_tol: the system's chaos threshold, 1/s.
     """
@@ -113,7 +113,7 @@ def map_grid(result: SweepResult) -> MapGrid:
         if k != cfg.param and v != defaults[k]
     ]
     notes = ["periodic runs stop early"] if cfg.early_stop else []
-    if cfg.early_stop and cfg.lyapunov and cfg.extend > 1:  # the extension of ``vibro.sweep``
+    if cfg.early_stop and cfg.lyapunov and cfg.extend > 1:  # the extension of ``vibro.sweeps.run``
         notes.append(f"undecided ones go on to {cfg.extend * run.periods} periods")
     title = (
         f"{run.system}: LLE and label over omega x {cfg.param}, {result.values.size} x "

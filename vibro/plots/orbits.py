@@ -1,4 +1,4 @@
-"""Branches of periodic orbits (``vibro.continuation``) over the bifurcation diagram, and the
+"""Branches of periodic orbits (``vibro.orbits.continuation``) over the bifurcation diagram, and the
 leading Floquet multiplier along them (matplotlib, PNG)."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from vibro.continuation import Continuation
+from vibro.orbits.continuation import Continuation
 from vibro.plots.results import sweep_label
-from vibro.sweep import SweepResult
+from vibro.sweeps.run import SweepResult
 
 # bifurcation kind -> (marker, colour)
 MARKERS = {

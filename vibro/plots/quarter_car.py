@@ -16,14 +16,15 @@ import numpy as np
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
-from vibro import lyapunov
-from vibro.engines import ENGINE_KINDS
+from vibro.dynamics import lyapunov
+from vibro.dynamics.poincare import stroboscopic
+from vibro.dynamics.simulate import RunConfig, make_engine
 from vibro.engines.base import Engine, period
-from vibro.models import ModelOptions
-from vibro.poincare import stroboscopic
-from vibro.simulate import RunConfig, make_engine
-from vibro.systems import Parameters, load_system
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.registry import ENGINE_KINDS
+from vibro.systems.description import Parameters
 from vibro.systems.oscillator import speed_to_omega
+from vibro.systems.registry import load_system
 
 SYSTEM = "quarter-car"
 TRANSIENT = 20.0  # s: the slowest free mode decays at ~2 1/s, so e^-40 is left

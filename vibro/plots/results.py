@@ -12,12 +12,12 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from vibro.engines import ENGINE_KINDS
+from vibro.engines.registry import ENGINE_KINDS
 from vibro.systems.scales import lle_tolerance
 
 if TYPE_CHECKING:
-    from vibro.simulate import RunConfig, RunResult
-    from vibro.sweep import SweepResult
+    from vibro.dynamics.simulate import RunConfig, RunResult
+    from vibro.sweeps.run import SweepResult
 
 EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the reference), the others
 

@@ -4,20 +4,16 @@ A system is an N-DOF mechanism with state s = (q1, q1', ..., qN, qN') (SI units)
 harmonically forced at omega, and piecewise linear: switching surfaces
 n . s = offset split the state space into regions, each with its own linear
 vector field. The reference engine solves it exactly from ``generators``; the
-MuJoCo engine steps the MJCF model from ``build_model``. vibro's one implementation
-is ``vibro.systems.oscillator.ImpactOscillator``, built from a system file.
+MuJoCo engine steps the MJCF model ``vibro.engines.mujoco.mjcf`` builds of it. vibro's one
+implementation is ``vibro.systems.oscillator.ImpactOscillator``, built from a system file.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Protocol
 
-import mujoco
 import numpy as np
-
-from vibro.models import ModelOptions
 
 
 @dataclass(frozen=True)
@@ -30,7 +26,7 @@ class Surface:
 
 
 class System(Protocol):
-    """A piecewise-linear, harmonically forced N-DOF system, with its MJCF model.
+    """A piecewise-linear, harmonically forced N-DOF system.
 
     dim: the state dimension 2N; state_labels: (2N,) names; plotted: the state index the
     bifurcation diagrams draw; coordinates: (N,) the masses' coordinate names.
@@ -45,10 +41,6 @@ class System(Protocol):
     # the index in surfaces of each stop's contact, a surface over the positions: its gap is
     # offset - normal . s, m, and impact_gap the least of them
     stop_surfaces: tuple[int, ...]
-    # MuJoCo's default (dt, coarse dt or None) for this system, s: the stepping its sweeps trust
-    mujoco_stepping: tuple[float, float | None]
-    # (actuator, phase rad, power of omega): the control omega**power sin(wt + phase) of each
-    forcing: tuple[tuple[str, float, int], ...]
     # base wavelength, m, for speeds v = omega L / (2 pi); None without one
     wavelength: float | None
 
@@ -61,21 +53,6 @@ class System(Protocol):
 
     def impact_force(self, state: np.ndarray) -> np.ndarray:
         """Total force of the stops for states (..., dim), N, >= 0 unless a stop is damped."""
-        ...
-
-    def build_model(self, options: ModelOptions, path: Path | str | None = None) -> mujoco.MjModel:
-        """The MJCF model with this system's parameters and ``options`` written into it.
-
-        Its qpos and qvel are (q1, ..., qN) and (q1', ..., qN'); the actuators named in
-        ``forcing`` apply gear * omega**power * sin(wt + phase).
-        """
-        ...
-
-    def mujoco_impact_force(
-        self, options: ModelOptions, step_start: np.ndarray, qfrc_constraint: np.ndarray
-    ) -> np.ndarray:
-        """(m, s) stop force of s MuJoCo steps, from the states at their starts (m, s, dim) and
-        their qfrc_constraint (m, s, N), which mj_step computes at the step's start."""
         ...
 
     def impact_gap(self, state: np.ndarray) -> np.ndarray:

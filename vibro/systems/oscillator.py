@@ -2,7 +2,7 @@
 
 From a ``SystemDescription`` and its parameters it assembles, in the file's order,
 the linear force rows of every region (springs, dampers, engaged stops, forcing)
-that the exact engine solves, and the MuJoCo model (``vibro.systems.mjcf``) with the
+that the exact engine solves, and the MuJoCo model (``vibro.engines.mujoco.mjcf``) with the
 same elements. State s = (q1, q1', ..., qN, qN'), m and m/s; region bit j is set
 beyond switching surface j: first the asymmetric dampers (relative velocity > 0),
 then the stops (engaged).
@@ -12,13 +12,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from vibro.errors import VibroError
-from vibro.models import ModelOptions
 from vibro.systems.base import Surface
 from vibro.systems.description import BASE, GROUND, Element, Parameters, SystemDescription
 
@@ -26,13 +23,6 @@ from vibro.systems.description import BASE, GROUND, Element, Parameters, SystemD
 OBSTACLE_FORCES = ("offset", "literal")
 # runaway limits, in units of the state scale: far beyond any bounded orbit
 RUNAWAY = 1e4
-# MuJoCo's default stepping, in units of the fastest rate (1/s) of any region (module docstring
-# of ``vibro.engines.mujoco``): the fine step resolves a contact in ~180 steps, and RK4 at the
-# coarse step stays stable through a contact (|lambda| h < 2.8)
-FINE_STEP = 0.0175
-COARSE_STEP = 2.1
-# a stop this many times faster than the free flight is worth impact-refined stepping
-STIFF_STOP = 10.0
 
 
 def speed_to_omega(speed: float | np.ndarray, wavelength: float) -> float | np.ndarray:
@@ -328,68 +318,6 @@ class ImpactOscillator:
         for j, other in rest:
             d = d + positions[..., j] if other > 0 else d - positions[..., j]
         return d
-
-    # -- MuJoCo ----------------------------------------------------------------------
-    @property
-    def mujoco_stepping(self) -> tuple[float, float | None]:
-        """MuJoCo's default (dt, coarse dt or None), s: the [mujoco] table's, else from the rates.
-
-        Without the table: impact-refined stepping (a coarse dt) when a stop is STIFF_STOP times
-        faster than free flight. With it: its dt, and its coarse_dt if it gives one (else none).
-        """
-        from vibro.systems.scales import fastest_rate, free_rate
-
-        table = self.description.mujoco
-        fastest = fastest_rate(self)
-        fine = FINE_STEP / fastest
-        if table is not None:
-            coarse = self.value(table, "coarse_dt") if table.get("coarse_dt") is not None else None
-            return self.value(table, "dt", fine), coarse
-        return fine, (COARSE_STEP / fastest if fastest > STIFF_STOP * free_rate(self) else None)
-
-    @property
-    def forcing(self) -> tuple[tuple[str, float, int], ...]:
-        """(actuator, phase rad, power of omega) of each forcing actuator: its control is
-        omega**power * sin(wt + phase), its gear the amplitude (``vibro.systems.mjcf``)."""
-        from vibro.systems.mjcf import forcing_actuators
-
-        return forcing_actuators(self)
-
-    def build_model(self, options: ModelOptions, path: Path | str | None = None) -> mujoco.MjModel:
-        """The MuJoCo model of this system (``vibro.systems.mjcf``), or the MJCF file at ``path``
-        (one ``vibro model`` wrote) with only ``options`` written into it."""
-        from vibro.models import compile_spec, load_spec
-        from vibro.systems.mjcf import build_spec, required_names
-
-        if self.obstacle_force != "offset":
-            raise VibroError(
-                "obstacle-force: MuJoCo's stops push with stiffness (d - gap); "
-                "'literal' needs --engine reference"
-            )
-        spec = build_spec(self, options) if path is None else load_spec(path, required_names(self))
-        return compile_spec(spec, options)
-
-    def mujoco_impact_force(
-        self, options: ModelOptions, step_start: np.ndarray, qfrc_constraint: np.ndarray
-    ) -> np.ndarray:
-        """(m, s) total stop force of s MuJoCo steps from their starting states (m, s, 2N) and
-        qfrc_constraint (m, s, N): the constraint force resolved onto the stops' directions."""
-        if options.obstacle == "spring" or not self.stops:  # the tendon springs' own law, at the step's start
-            return self.impact_force(step_start)
-        if len(self.stops) == 1:  # the force on any end e of the stop is -sign_e F
-            i, sign = self.stops[0].link.ends[-1]
-            return qfrc_constraint[..., i] if sign < 0 else -qfrc_constraint[..., i]
-        # several stops: resolve the constraint force onto the stops engaged at the step's start
-        directions = np.stack([stop.link.positions(self.dof) for stop in self.stops], axis=1)  # (N, J)
-        positions = step_start[..., 0::2]
-        engaged = np.stack([self.distance(s, positions) > s.gap for s in self.stops], axis=-1)
-        code = engaged @ (1 << np.arange(len(self.stops)))  # (m, s) the engaged set, as bits
-        total = np.zeros(code.shape)
-        for pattern in np.unique(code[code > 0]):
-            active = (pattern >> np.arange(len(self.stops))) & 1 == 1
-            here = code == pattern
-            total[here] = -(qfrc_constraint[here] @ np.linalg.pinv(directions[:, active]).T).sum(axis=-1)
-        return total
 
     # -- evaluation ------------------------------------------------------------------
     def value(self, element: Element, key: str, default: float | None = None) -> float:

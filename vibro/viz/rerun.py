@@ -37,7 +37,7 @@ Public functions (``rec`` is a ``rerun.RecordingStream``)::
 Entities of one run (prefix ``p``), on the ``sim_time`` duration timeline. The
 series are named after the system's state labels (x1, x1', x2, x2' for the
 vibro-impact oscillator, z1 ... for the quarter car, with ' written _dot). The 3D
-scene is drawn from the system's MuJoCo model (``vibro.systems.mjcf``; ``scene_geometry``)::
+scene is drawn from the system's MuJoCo model (``vibro.engines.mujoco.mjcf``; ``scene_geometry``)::
 
     /p/scene                 3D, z up, the drawing axis x or z
     /p/scene/{mass}          the mass's box (the model's size and colour), posed by Transform3D
@@ -90,19 +90,20 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vibro.engines.mujoco.mjcf import build_model
 from vibro.errors import VibroError
 
 if TYPE_CHECKING:
     import rerun as rr
 
+    from vibro.dynamics.simulate import RunResult
     from vibro.plots.maps import MapGrid
-    from vibro.simulate import RunResult
 
 TIMELINE = "sim_time"
 REPLAY_RATE = 100.0  # Hz, poses and scalars between impacts
 FLASH_TIME = 0.1  # s, how long the contact marker stays on after an impact begins
 
-# Scene sizes, in the model's length unit u (``vibro.systems.mjcf.length_unit``)
+# Scene sizes, in the model's length unit u (``vibro.engines.mujoco.mjcf.length_unit``)
 SPRING_LENGTH = 25  # a spring to ground at q = 0, from its anchor to its mass
 ANCHOR_HALF = 2  # half thickness of a ground anchor along the axis
 WALL_HALF = 1  # half thickness of a stop's wall, drawn behind its plane
@@ -405,7 +406,7 @@ def write_basins(
 
 def _map_legend(grid: MapGrid) -> str:
     """Markdown: the map's title, its categories with their colours and counts, the uncertain rule."""
-    from vibro.analysis import UNCERTAIN_RULE
+    from vibro.dynamics.classify import UNCERTAIN_RULE
 
     lines = [f"**{line}**  " for line in grid.title.splitlines()]
     lines += ["", "| id | category | colour | points |", "|---|---|---|---|"]
@@ -695,7 +696,7 @@ class Scene:
 
 
 def scene_geometry(system: Any) -> Scene:
-    """The scene of an ``ImpactOscillator`` from its MuJoCo model (``vibro.systems.mjcf``) at q = 0.
+    """The scene of an ``ImpactOscillator`` from its MuJoCo model (``vibro.engines.mujoco.mjcf``) at q = 0.
 
     Shapes: each mass's box (the mass entity itself), the stops' geoms (on their mass; a wall's
     plane as a thin static box behind it) and a static anchor per spring to ground or base.
@@ -706,11 +707,11 @@ def scene_geometry(system: Any) -> Scene:
 
     import mujoco
 
-    from vibro.models import ModelOptions
-    from vibro.systems.mjcf import length_unit
+    from vibro.engines.mujoco.mjcf import length_unit
+    from vibro.engines.mujoco.options import ModelOptions
 
     system = dataclasses.replace(system, obstacle_force="offset")  # the model's only stop law
-    model = system.build_model(ModelOptions())
+    model = build_model(system, ModelOptions())
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     u, coordinates = length_unit(system), system.coordinates
@@ -855,7 +856,7 @@ def _entity(label: str) -> str:
 
 
 def _label(result: RunResult) -> str:
-    from vibro.engines import ENGINE_KINDS
+    from vibro.engines.registry import ENGINE_KINDS
 
     c = result.config
     kind = ENGINE_KINDS[c.engine]

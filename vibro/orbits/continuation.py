@@ -1,6 +1,6 @@
 """Branches of periodic orbits followed in omega or in any parameter, and their bifurcations.
 
-Pseudo-arclength continuation of the fixed points of P^k (``vibro.shooting``) in
+Pseudo-arclength continuation of the fixed points of P^k (``vibro.orbits.shooting``) in
 y = (x / state scale, p / parameter scale): a predictor along the branch's tangent, then Newton
 on [P^k(x) - x; t . (y - y_pred)] = 0, so the branch passes folds. dP^k/dp is a central
 difference (one-sided at the end of the parameter's admissible range, which the system file's
@@ -48,8 +48,10 @@ import numpy as np
 from vibro._version import made_by
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.shooting import NEWTON_TOL, monodromy, orbit_gaps, sorted_eigenvalues
-from vibro.systems import ImpactOscillator, Parameters, SystemDescription, load_system
+from vibro.orbits.shooting import NEWTON_TOL, monodromy, orbit_gaps, sorted_eigenvalues
+from vibro.systems.description import Parameters, SystemDescription
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.registry import load_system
 from vibro.systems.scales import state_scale
 
 FD_STEP = 1e-6  # central-difference step of dP/dp, in units of the parameter scale
@@ -154,7 +156,7 @@ class Branch:
     param: the continuation parameter; values (m,) its values (rad/s for omega, SI units).
     state: (m, d) section points at q = 1; points: (m, k, d) the orbit's k section points
       P^j(state), j = 1..k (the last is state); multipliers (m, d), largest |mu| first; stable (m,).
-    min_gap, peak_gap: (m,) m (``vibro.shooting.Orbit``); impacts: (m,) per orbit.
+    min_gap, peak_gap: (m,) m (``vibro.orbits.shooting.Orbit``); impacts: (m,) per orbit.
     bifurcations: located on this branch; end: why the continuation stopped.
     origin: for a period-2k branch, the period doubling of a period-k branch it was born at;
     returns: the period doubling where it returned to period k, if it did (its last point).

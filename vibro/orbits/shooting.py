@@ -1,7 +1,7 @@
 """Periodic orbits by shooting: fixed points of the k-period stroboscopic map, P^k(x) = x.
 
 P advances a state by one forcing period from a section, q = 1 + 4j quarter periods
-(``vibro.engines.base``, ``vibro.poincare``); the flow is T-periodic, so P^k is the same map
+(``vibro.engines.base``, ``vibro.dynamics.poincare``); the flow is T-periodic, so P^k is the same map
 from every section and the shooting starts at q = 1. Newton's method solves
 F(x) = P^k(x) - x with the Jacobian M - I, M = DP^k the monodromy matrix, carried by an
 engine's tangent flow (``TangentEngine``: the exact engine, saltation matrices included) as

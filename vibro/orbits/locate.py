@@ -1,8 +1,8 @@
 """Bifurcation points of any engine's map, located near known ones (the exact engine's).
 
-The orbits are fixed points of P^k shot at fixed omegas (``vibro.shooting.shoot``); an engine
+The orbits are fixed points of P^k shot at fixed omegas (``vibro.orbits.shooting.shoot``); an engine
 without a tangent flow (MuJoCo) gets its multipliers by central differences. The test functions
-are the continuation's (``vibro.continuation.TESTS``):
+are the continuation's (``vibro.orbits.continuation.TESTS``):
 
 - period doubling, prod(mu + 1), changes sign in omega: located by the secant method, Illinois
   once bracketed;
@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vibro.continuation import TESTS
 from vibro.engines.base import Engine
 from vibro.errors import VibroError
-from vibro.shooting import FD_STEP, shoot
+from vibro.orbits.continuation import TESTS
+from vibro.orbits.shooting import FD_STEP, shoot
 
 OMEGA_TOL = 1e-6  # rad/s: a period doubling's bracket, a fold's distance to its estimate
 OMEGA_START = 1e-4  # rad/s, the secant's second point from the start (a period doubling)

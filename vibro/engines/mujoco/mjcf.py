@@ -21,14 +21,31 @@ u = 0.01 m, the layout of the hand-written models they replace.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from vibro.engines.mujoco.options import (
+    ModelOptions,
+    add_deadband_spring,
+    compile_spec,
+    direct_solref,
+    load_spec,
+    solver_params,
+    write_obstacle,
+)
 from vibro.errors import VibroError
-from vibro.models import ModelOptions, add_deadband_spring, direct_solref, solver_params, write_obstacle
-from vibro.systems.scales import state_scale
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.scales import fastest_rate, free_rate, state_scale
 
+# MuJoCo's default stepping, in units of the fastest rate (1/s) of any region (module docstring
+# of ``vibro.engines.mujoco.engine``): the fine step resolves a contact in ~180 steps, and RK4 at the
+# coarse step stays stable through a contact (|lambda| h < 2.8)
+FINE_STEP = 0.0175
+COARSE_STEP = 2.1
+# a stop this many times faster than the free flight is worth impact-refined stepping
+STIFF_STOP = 10.0
 PITCH, HEIGHT = 50, 30  # masses drawn PITCH u apart, HEIGHT u above the floor
 IMPACTOR_OFFSET, IMPACTOR_RADIUS = 9, 2  # the stop's sphere on its mass, u
 PAD_OFFSET, PAD_WIDTH, PAD_THICKNESS = 13, 4, 1  # a relative stop's pad on its mass (half sizes), u
@@ -36,6 +53,64 @@ WALL_SIZE = (30, 30, 1)  # u
 FAR = 1e5  # u: the open end of a limit or a dead band
 FORCE_BOUND = 1e30  # N: the one-sided dampers' open end
 COLORS = ((0.2, 0.4, 0.8, 1), (0.85, 0.35, 0.2, 1), (0.3, 0.65, 0.3, 1), (0.6, 0.3, 0.7, 1))
+
+
+def system_stepping(system: ImpactOscillator) -> tuple[float, float | None]:
+    """MuJoCo's default (dt, coarse dt or None) for ``system``, s: its [mujoco] table's, else from
+    the rates.
+
+    Without the table: impact-refined stepping (a coarse dt) when a stop is STIFF_STOP times
+    faster than free flight. With it: its dt, and its coarse_dt if it gives one (else none).
+    """
+    table = system.description.mujoco
+    fastest = fastest_rate(system)
+    fine = FINE_STEP / fastest
+    if table is not None:
+        coarse = system.value(table, "coarse_dt") if table.get("coarse_dt") is not None else None
+        return system.value(table, "dt", fine), coarse
+    return fine, (COARSE_STEP / fastest if fastest > STIFF_STOP * free_rate(system) else None)
+
+
+def build_model(
+    system: ImpactOscillator, options: ModelOptions, path: Path | str | None = None
+) -> mujoco.MjModel:
+    """The MuJoCo model of ``system``, or the MJCF file at ``path`` (one ``vibro model`` wrote)
+    with only ``options`` written into it.
+
+    Its qpos and qvel are (q1, ..., qN) and (q1', ..., qN'); the actuators of
+    ``forcing_actuators`` apply gear * omega**power * sin(wt + phase).
+    """
+    if system.obstacle_force != "offset":
+        raise VibroError(
+            "obstacle-force: MuJoCo's stops push with stiffness (d - gap); 'literal' needs --engine reference"
+        )
+    spec = build_spec(system, options) if path is None else load_spec(path, required_names(system))
+    return compile_spec(spec, options)
+
+
+def stop_force(
+    system: ImpactOscillator, options: ModelOptions, step_start: np.ndarray, qfrc_constraint: np.ndarray
+) -> np.ndarray:
+    """(m, s) total stop force of s MuJoCo steps from their starting states (m, s, 2N) and
+    qfrc_constraint (m, s, N), which mj_step computes at the step's start: the constraint force
+    resolved onto the stops' directions."""
+    stops = system.stops
+    if options.obstacle == "spring" or not stops:  # the tendon springs' own law, at the step's start
+        return system.impact_force(step_start)
+    if len(stops) == 1:  # the force on any end e of the stop is -sign_e F
+        i, sign = stops[0].link.ends[-1]
+        return qfrc_constraint[..., i] if sign < 0 else -qfrc_constraint[..., i]
+    # several stops: resolve the constraint force onto the stops engaged at the step's start
+    directions = np.stack([stop.link.positions(system.dof) for stop in stops], axis=1)  # (N, J)
+    positions = step_start[..., 0::2]
+    engaged = np.stack([system.distance(s, positions) > s.gap for s in stops], axis=-1)
+    code = engaged @ (1 << np.arange(len(stops)))  # (m, s) the engaged set, as bits
+    total = np.zeros(code.shape)
+    for pattern in np.unique(code[code > 0]):
+        active = (pattern >> np.arange(len(stops))) & 1 == 1
+        here = code == pattern
+        total[here] = -(qfrc_constraint[here] @ np.linalg.pinv(directions[:, active]).T).sum(axis=-1)
+    return total
 
 
 def length_unit(system) -> float:
@@ -265,11 +340,9 @@ def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: fl
 def write_model(system, options: ModelOptions, directory) -> tuple:
     """Write the model as ``<name>.xml`` and a viewing ``scene.xml`` that includes it (floor, light,
     camera framing the masses) into ``directory``; returns both paths."""
-    from pathlib import Path
-
     directory = Path(directory)
     spec = build_spec(system, options)
-    spec.option.timestep = options.timestep if options.timestep is not None else system.mujoco_stepping[0]
+    spec.option.timestep = options.timestep if options.timestep is not None else system_stepping(system)[0]
     spec.option.gravity = [0.0, 0.0, 0.0]
     model_file = directory / f"{system.name}.xml"
     model_file.write_text(spec.to_xml())

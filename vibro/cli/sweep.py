@@ -15,16 +15,16 @@ from typing import Any
 import numpy as np
 
 from vibro._files import check_output
-from vibro.analysis import category, classify, write_windows_csv
-from vibro.cli_args import add_contact_args, integer, number, state
-from vibro.config_file import load_config, range_text
-from vibro.engines import ENGINES
+from vibro.cli.args import add_contact_args, integer, number, state
+from vibro.cli.config_file import load_config, range_text
+from vibro.dynamics.classify import category, classify, write_windows_csv
+from vibro.dynamics.simulate import RunConfig
+from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES, SWEEP_PREFIX, SWEEPABLE, ModelOptions
+from vibro.engines.registry import ENGINES
 from vibro.errors import VibroError
-from vibro.models import INTEGRATORS, OBSTACLES, SWEEP_PREFIX, SWEEPABLE, ModelOptions
-from vibro.simulate import RunConfig
-from vibro.sweep import SWEEP_PERIODS, SweepConfig, parse_range, run_sweep
-from vibro.systems import SYSTEM_FILES, load_system
+from vibro.sweeps.run import SWEEP_PERIODS, SweepConfig, parse_range, run_sweep
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
+from vibro.systems.registry import SYSTEM_FILES, load_system
 
 # sweep defaults; coarse_dt "auto" = impact-refined stepping for MuJoCo vibro-impact sweeps
 _SWEEP = {f.name: f.default for f in dataclasses.fields(SweepConfig)}
@@ -161,7 +161,7 @@ def add_stepping_args(parser: argparse.ArgumentParser) -> None:
 
 def stepping(dt: Any, coarse: Any) -> tuple[float | None, float | str | None]:
     """(dt, coarse dt) for ``RunConfig`` from option values: None or "auto" is the system's
-    (``vibro.simulate.default_stepping``), "none" no coarse step."""
+    (``vibro.dynamics.simulate.default_stepping``), "none" no coarse step."""
     dt = None if dt in (None, "auto") else _float(str(dt), "dt")
     if coarse in (None, "auto"):
         coarse = "auto"
@@ -289,7 +289,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if merged["follow"] == "both":
         return _run_both_directions(config, out, args)
     if config.follow is not None:
-        from vibro.hysteresis import follow_sweeps
+        from vibro.sweeps.hysteresis import follow_sweeps
 
         result = follow_sweeps(config, {config.follow: out}, resume=args.resume, progress=progress)[
             config.follow
@@ -297,14 +297,14 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     elif args.scheduler is None and args.workers is None:
         result = run_sweep(config, out=out, resume=args.resume, progress=progress, yes=args.yes)
     else:
-        from vibro.cluster import connect
+        from vibro.jobs.cluster import connect
 
         with connect(scheduler=args.scheduler, workers=args.workers) as client:
             result = run_sweep(
                 config, out=out, resume=args.resume, progress=progress, yes=args.yes, client=client
             )
     if args.rrd is not None:
-        from vibro.figures import log_sweeps
+        from vibro.studies.figures import log_sweeps
 
         log_sweeps(args.rrd, {config.run.engine: result})
     if args.figure is not None:
@@ -324,8 +324,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
 
 def _run_both_directions(config: SweepConfig, out: Path, args: argparse.Namespace) -> int:
     """``--follow both``: the up and down sweeps, their overlay and the multistable windows."""
-    from vibro.hysteresis import follow_sweeps, multistable_windows
     from vibro.plots.hysteresis import plot_hysteresis
+    from vibro.sweeps.hysteresis import follow_sweeps, multistable_windows
 
     paths = {d: out.with_name(f"{out.stem}_{d}.npz") for d in ("up", "down")}
     results = follow_sweeps(config, paths, resume=args.resume, progress=not args.quiet)
@@ -339,7 +339,7 @@ def _run_both_directions(config: SweepConfig, out: Path, args: argparse.Namespac
 
 
 def run_figures(args: argparse.Namespace) -> int:
-    from vibro.figures import reproduce
+    from vibro.studies.figures import reproduce
 
     files = reproduce(args.out, quick=args.quick, progress=not args.quiet, rrd=args.rrd, maps=args.maps)
     if not args.quiet:

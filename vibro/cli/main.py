@@ -17,10 +17,14 @@ import time
 import warnings
 from pathlib import Path
 
-from vibro import cli_basins, cli_compare, cli_continue, cli_map, cli_sweep
 from vibro._files import check_output
 from vibro._version import __version__
-from vibro.cli_args import (
+from vibro.cli import basins as cli_basins
+from vibro.cli import compare as cli_compare
+from vibro.cli import continuation as cli_continue
+from vibro.cli import map as cli_map
+from vibro.cli import sweep as cli_sweep
+from vibro.cli.args import (
     add_contact_args,
     add_system_args,
     integer,
@@ -29,10 +33,11 @@ from vibro.cli_args import (
     state,
     system_params,
 )
-from vibro.engines import ENGINE_KINDS, ENGINES
+from vibro.dynamics.simulate import DEFAULT_LYAPUNOV_TIME, LYAPUNOV_METHODS, RunConfig, save_run, simulate
+from vibro.engines.mujoco.mjcf import system_stepping
+from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES, ModelOptions
+from vibro.engines.registry import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError, VibroWarning
-from vibro.models import INTEGRATORS, OBSTACLES, ModelOptions
-from vibro.simulate import DEFAULT_LYAPUNOV_TIME, LYAPUNOV_METHODS, RunConfig, save_run, simulate
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 
 
@@ -175,7 +180,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         model_path=str(args.model) if args.model else None,
     )
     if args.model is not None:  # fail on a bad file before the run
-        from vibro.models import load_spec
+        from vibro.engines.mujoco.options import load_spec
 
         load_spec(args.model)
     result = simulate(config)
@@ -326,13 +331,13 @@ def _display_available() -> bool:
 
 
 def run_model(args: argparse.Namespace) -> int:
-    from vibro.systems.mjcf import write_model
+    from vibro.engines.mujoco.mjcf import write_model
 
     system, description, params = system_params(args)
     config = RunConfig(system=system, engine="reference", description=description, params=params)
     oscillator = config.make_system()
     args.out.mkdir(exist_ok=True)
-    dt, _ = oscillator.mujoco_stepping
+    dt, _ = system_stepping(oscillator)
     for path in write_model(oscillator, ModelOptions(obstacle=args.obstacle, timestep=dt), args.out):
         print(path)
     return 0

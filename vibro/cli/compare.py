@@ -3,7 +3,7 @@
     vibro compare --omega LIST [--variants A,B,...] [--out DIR] [--rrd FILE]
         [--transient S] [--periods N] [--lyapunov-time S] [--dt DT] [--param name=value ...]
 
-Prints the table of ``vibro.compare.format_table``; with --out writes DIR/compare.csv,
+Prints the table of ``vibro.studies.contact.format_table``; with --out writes DIR/compare.csv,
 DIR/single_impact.csv and the figures DIR/compare_omega<W>.png, DIR/single_impact.png;
 with --rrd, all runs in one Rerun recording (prefix <variant>, or <variant>_w<omega> for
 several omegas).
@@ -14,10 +14,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from vibro import compare
-from vibro.cli_args import add_system_args, integer, number, system_params
+from vibro.cli.args import add_system_args, integer, number, system_params
 from vibro.errors import VibroError
-from vibro.sweep import parse_range
+from vibro.studies import contact as compare
+from vibro.sweeps.run import parse_range
 
 
 def _names(text: str) -> tuple[str, ...]:

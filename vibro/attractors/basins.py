@@ -7,12 +7,12 @@ Two modes of one ``BasinConfig``:
 - fractions: at each of several omegas, the same ``samples`` initial states drawn uniformly from
   a box (seeded: ``seed``), ``vibro basins --omega 4.3:4.7:0.02 --samples 64 --box ...``.
 
-Every run is ``vibro.sweep.orbit_points`` from its own state at t = 0 (transient, kept periods,
+Every run is ``vibro.sweeps.run.orbit_points`` from its own state at t = 0 (transient, kept periods,
 periodic early stop, LLE over the kept part), with the sweep's options (``BasinConfig.sweep``),
 in chunks of runs of one omega, one chunk per worker process, checkpointed and resumable like
-the sweeps (``vibro.sweep.checkpointed``, ``in_processes``, ``write_npz``). The runs of each omega
-are then grouped into attractors by ``vibro.attractors.identify``; across omega they are matched
-by ``vibro.attractors.continue_attractors``.
+the sweeps (``vibro.sweeps.run.checkpointed``, ``in_processes``, ``write_npz``). The runs of each omega
+are then grouped into attractors by ``vibro.attractors.identify.identify``; across omega they are matched
+by ``vibro.attractors.identify.continue_attractors``.
 
 State components are named x1, v1, x2, v2 (v = x'), in m and m/s.
 """
@@ -32,12 +32,12 @@ import numpy as np
 
 from vibro._files import read_npz
 from vibro._version import __version__, made_by
-from vibro.attractors import Identification, continue_attractors, identify
+from vibro.attractors.identify import Identification, continue_attractors, identify
+from vibro.dynamics.poincare import first_section, label_tolerance
+from vibro.dynamics.simulate import make_engine
 from vibro.engines.base import period
 from vibro.errors import VibroError
-from vibro.poincare import first_section, label_tolerance
-from vibro.simulate import make_engine
-from vibro.sweep import (
+from vibro.sweeps.run import (
     MAX_POINTS_WITHOUT_YES,
     ChunkResult,
     SweepConfig,
@@ -49,7 +49,7 @@ from vibro.sweep import (
     store_chunk,
     write_npz,
 )
-from vibro.systems import ImpactOscillator
+from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.scales import lle_tolerance, state_scale
 
 # MuJoCo stepping of basin runs, s: Euler at 1e-4 around impacts, RK4 at 1e-2 in free flight
@@ -64,7 +64,7 @@ class BasinConfig:
     """Initial states at each omega, and how each is run.
 
     sweep: the omegas (rad/s), the run (engine, parameters, stepping, transient s, periods) and
-      the orbit options (``vibro.sweep.SweepConfig``; its chunk is runs per batch, its
+      the orbit options (``vibro.sweeps.run.SweepConfig``; its chunk is runs per batch, its
       run.initial_state the fixed state components, param unused; settle=True, as ``vibro
       basins`` sets it, runs each periodic run until it is within the label tolerance of its
       limit, which ``identify`` asks of an attractor's runs).
@@ -210,7 +210,7 @@ class BasinTask:
 @dataclass(frozen=True)
 class BasinResult:
     """Every run's results, G = (omegas, runs per omega) (``BasinConfig.shape``): the arrays of
-    ``vibro.sweep.SweepResult`` (poincare G + (P, 4), count, lle 1/s, status, message, period, dt
+    ``vibro.sweeps.run.SweepResult`` (poincare G + (P, 4), count, lle 1/s, status, message, period, dt
     s, sim_time s), and wall_time s."""
 
     config: BasinConfig
@@ -225,7 +225,7 @@ class BasinResult:
     wall_time: float
 
     def identification(self, row: int) -> Identification:
-        """The attractors of omega number ``row`` and each run's label (``vibro.attractors``)."""
+        """The attractors of omega number ``row`` and each run's label (``vibro.attractors.identify``)."""
         sweep = self.config.sweep
         engine = make_engine(sweep.run, self.config.omega[row : row + 1], nthread=1)
         T = float(period(engine.omega)[0])
@@ -264,7 +264,7 @@ def run_basins(
     yes: bool = False,
 ) -> BasinResult:
     """Run (or resume) every run of ``config`` on ``config.sweep.nthread`` cores, checkpointing
-    ``out`` atomically as batches finish (like ``vibro.sweep.run_sweep``)."""
+    ``out`` atomically as batches finish (like ``vibro.sweeps.run.run_sweep``)."""
     total = int(np.prod(config.shape))
     if total > MAX_POINTS_WITHOUT_YES and not yes:
         raise VibroError(f"basins: {total} runs is more than {MAX_POINTS_WITHOUT_YES}; pass --yes to run it")
@@ -360,7 +360,7 @@ def global_ids(result: BasinResult, found: list[Identification]) -> list[np.ndar
 def save_basins(result: BasinResult, path: Path | str) -> None:
     """Write the runs, the labels and the attractors atomically (.npz, ``meta`` JSON with the
     configuration, the seed and the version). labels: G, each run's attractor index at its omega
-    (or ``vibro.attractors.DIVERGED`` / ``UNSETTLED``; -3 not run yet); for a map also
+    (or ``vibro.attractors.identify.DIVERGED`` / ``UNSETTLED``; -3 not run yet); for a map also
     label_grid (ny, nx) and the two axes."""
     cfg = result.config
     done = ~(result.status == "pending").any(axis=1)

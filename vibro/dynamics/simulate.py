@@ -18,17 +18,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vibro import lyapunov
 from vibro._files import read_npz
 from vibro._version import __version__, made_by
-from vibro.engines import ENGINE_KINDS, ENGINES, EngineKind
+from vibro.dynamics import lyapunov
+from vibro.dynamics.poincare import detect_period, label_tolerance, stroboscopic
 from vibro.engines.base import Engine, period
+from vibro.engines.mujoco.mjcf import system_stepping
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.registry import ENGINE_KINDS, ENGINES, EngineKind
 from vibro.errors import VibroError, VibroWarning
-from vibro.models import ModelOptions
-from vibro.poincare import detect_period, label_tolerance, stroboscopic
-from vibro.systems import ImpactOscillator, Parameters, SystemDescription, load_system
-from vibro.systems.description import parse_system
-from vibro.systems.oscillator import OBSTACLE_FORCES, omega_to_speed
+from vibro.systems.description import Parameters, SystemDescription, parse_system
+from vibro.systems.oscillator import OBSTACLE_FORCES, ImpactOscillator, omega_to_speed
+from vibro.systems.registry import load_system
 from vibro.systems.scales import default_transient, fastest_rate
 
 if TYPE_CHECKING:
@@ -58,7 +59,8 @@ class RunConfig:
     description: the parsed system file; None reads ``system`` (a saved run carries its own).
     params: the system's parameters (``Parameters``); None for the file's defaults.
     initial_state: (d,) state at t = 0, m and m/s; None for rest.
-    model: MuJoCo's options; its timestep None is the system's (``System.mujoco_stepping``).
+    model: MuJoCo's options; its timestep None is the system's
+      (``vibro.engines.mujoco.mjcf.system_stepping``).
     coarse_dt: MuJoCo's free-flight step for impact-refined stepping (``MujocoEngine``), s, of
       the transient and the LLE (the sweeps' stepping); the sampled kept part is stepped at
       model.timestep throughout, so that every impact is sampled densely. None: dt throughout;
@@ -162,12 +164,12 @@ class RunConfig:
         """MuJoCo's step against the system's fastest rate: refused where it cannot resolve it, or
         warned about far above the system's."""
         dt, rate = self.model.timestep, fastest_rate(system)
+        own = system_stepping(system)[0]
         if dt * rate > MAX_STEP_PHASE:
             raise VibroError(
                 f"dt: {dt:g} s cannot resolve the system's fastest rate {rate:.3g} 1/s (its stops); "
-                f"at most {MAX_STEP_PHASE / rate:.2g} s (the system's own: {system.mujoco_stepping[0]:.2g} s)"
+                f"at most {MAX_STEP_PHASE / rate:.2g} s (the system's own: {own:.2g} s)"
             )
-        own = system.mujoco_stepping[0]
         if dt > WARN_STEP_RATIO * own:
             warnings.warn(
                 f"dt = {dt:g} s is {dt / own:.0f}x the system's step {own:.2g} s: its labels may be the "
@@ -226,7 +228,7 @@ class RunResult:
     t: (S,) kept trajectory times, s; trajectory: (S, 4); force: (S,) obstacle force, N.
     section_t: (P,) section times, s; poincare: (P, d) section points (q1, q1', ..., qN, qN').
     lle: 1/s or None; lle_running: (m,) running estimate after each period, or empty.
-    period: period of the section points (``vibro.poincare.detect_period`` at the engine's label
+    period: period of the section points (``vibro.dynamics.poincare.detect_period`` at the engine's label
       tolerance), 0 for none.
     dt: timestep the engine used, s (the reference is exact: NaN).
     """
@@ -310,7 +312,7 @@ def default_stepping(
 ) -> tuple[float, float | None]:
     """(dt, coarse dt or None), s: dt None takes the system's ``mujoco_stepping``; coarse_dt
     "auto" takes the system's where it is coarser than dt (else no coarse step)."""
-    default_dt, default_coarse = system.mujoco_stepping
+    default_dt, default_coarse = system_stepping(system)
     dt = default_dt if dt is None else dt
     if coarse_dt == "auto":
         coarse_dt = default_coarse if default_coarse is not None and default_coarse > dt else None

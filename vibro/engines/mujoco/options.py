@@ -1,7 +1,7 @@
 """MjSpec -> MjModel: integration options, checks of a user's MJCF file, and the stops'
 solver parameters.
 
-The models are built through MjSpec from the system files (``vibro.systems.mjcf``);
+The models are built through MjSpec from the system files (``vibro.engines.mujoco.mjcf``);
 everything a study changes is written into the spec, never into XML.
 """
 
@@ -87,8 +87,9 @@ DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 class ModelOptions:
     """How MuJoCo integrates the model: obstacle variant, timestep (s), integrator.
 
-    timestep: MuJoCo's target step, s; None for the system's (``System.mujoco_stepping``: 2.5e-5 s
-    for the paper's oscillator), resolved by ``RunConfig`` and ``MujocoEngine``.
+    timestep: MuJoCo's target step, s; None for the system's
+    (``vibro.engines.mujoco.mjcf.system_stepping``: 2.5e-5 s for the paper's oscillator), resolved by
+    ``RunConfig`` and ``MujocoEngine``.
 
     solref, solimp: MuJoCo solver parameters of the obstacle ("contact", "limit",
     "mujoco-default"), replacing the variant's own. solref is (timeconst s, dampratio),

@@ -42,8 +42,9 @@ import numpy as np
 from mujoco.batch import Batch
 
 from vibro.engines.base import Segment, failure_mask, period
+from vibro.engines.mujoco.mjcf import build_model, forcing_actuators, stop_force, system_stepping
+from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError
-from vibro.models import ModelOptions
 from vibro.systems.base import System
 from vibro.systems.scales import free_rate, state_scale
 
@@ -125,7 +126,7 @@ class MujocoEngine:
     ) -> None:
         options = options or ModelOptions()
         if options.timestep is None:  # the system's
-            options = dataclasses.replace(options, timestep=system.mujoco_stepping[0])
+            options = dataclasses.replace(options, timestep=system_stepping(system)[0])
         self.system = system
         self.dim = system.dim
         self.options = options
@@ -143,11 +144,11 @@ class MujocoEngine:
             raise VibroError(f"ctrl-phase: must be in [0, 1] (a fraction of the step), got {ctrl_phase}")
         self.ctrl_phase = ctrl_phase
         self.omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        self.model = system.build_model(options, model_path)
+        self.model = build_model(system, options, model_path)
         # control of each actuator: omega**power * sin(wt + phase) for the forcing, 0 for the others
         self.forcing = np.zeros((len(self.omega), self.model.nu))
         self.phase = np.zeros(self.model.nu)
-        for name, phase, power in system.forcing:
+        for name, phase, power in forcing_actuators(system):
             self.forcing[:, self.model.actuator(name).id] = self.omega**power
             self.phase[self.model.actuator(name).id] = phase
         self.limits = system.runaway_limits()
@@ -403,7 +404,7 @@ class MujocoEngine:
         traj = np.empty((ids.size, nstep, self.dim))
         traj[..., 0::2], traj[..., 1::2] = rec["qpos"], rec["qvel"]
         step_start = np.concatenate([start[:, None], traj[:, :-1]], axis=1)
-        force = self.system.mujoco_impact_force(self.options, step_start, rec["qfrc_constraint"])
+        force = stop_force(self.system, self.options, step_start, rec["qfrc_constraint"])
         warned = (self.batch.warning[ids, :, 1] > warnings).any(axis=1)
         runaway = failure_mask(traj, position_limit=self.limits[0], velocity_limit=self.limits[1])
         for i in ids[(warned | runaway) & ~errored]:

@@ -4,9 +4,9 @@ Identification rule (``identify``), per run of one omega (section points in m an
 tol the system's chaos threshold, ``vibro.systems.scales.lle_tolerance``):
 
 - **diverged** (label ``DIVERGED``): the engine failed or the run ran away. Never an attractor.
-- **periodic orbit**: the run's period label k > 0 (``vibro.sweep.orbit_points``: its points
-  repeat with period k to the label tolerance, ``vibro.poincare.label_tolerance``) and it has
-  settled: its estimated distance to its limit D (``vibro.poincare.distance_to_limit``: its
+- **periodic orbit**: the run's period label k > 0 (``vibro.sweeps.run.orbit_points``: its points
+  repeat with period k to the label tolerance, ``vibro.dynamics.poincare.label_tolerance``) and it has
+  settled: its estimated distance to its limit D (``vibro.dynamics.poincare.distance_to_limit``: its
   change over j periods beyond the engine's own error, divided by 1 - exp((LLE + tol) j T), the
   smallest over the multiples j of k; T the forcing period; a linear contraction at the LLE,
   less its statistical spread) is within the label tolerance in every component. Otherwise it
@@ -70,7 +70,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vibro.poincare import distance_to_limit
+from vibro.dynamics.poincare import distance_to_limit
 
 DIVERGED = -1  # label of a run that diverged or failed
 UNSETTLED = -2  # label of a run that had not settled within its budget

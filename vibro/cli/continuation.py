@@ -1,5 +1,5 @@
 """``vibro continue``: periodic orbits followed in omega, or in any parameter of the system at a
-fixed omega, from a sweep point or a given state (``vibro.continuation``), with their
+fixed omega, from a sweep point or a given state (``vibro.orbits.continuation``), with their
 bifurcation points and figures."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.cli_args import add_system_args, integer, number, state, system_params
+from vibro.cli.args import add_system_args, integer, number, state, system_params
 from vibro.errors import VibroError
 
 
@@ -68,7 +68,7 @@ def _bounds(text: str, field: str = "omega-range", positive: bool = True) -> tup
 def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
     """(sweep, description, params, obstacle_force, omega, state) of the sweep's first period-k
     point in bounds."""
-    from vibro.sweep import load_sweep
+    from vibro.sweeps.run import load_sweep
 
     if not path.is_file():
         raise VibroError(f"from-sweep: no sweep file {str(path)!r}")
@@ -86,7 +86,7 @@ def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
 
 
 def run_continue(args: argparse.Namespace) -> int:
-    from vibro.continuation import Family, continue_orbits, save_continuation
+    from vibro.orbits.continuation import Family, continue_orbits, save_continuation
     from vibro.plots.orbits import plot_branches, plot_multipliers
     from vibro.systems.scales import default_transient
 
@@ -134,7 +134,7 @@ def run_continue(args: argparse.Namespace) -> int:
     family = Family(param=name, description=description, params=params, omega=omega, obstacle_force=force)
     value = omega if name == "omega" else params[name]
     if state is None:
-        from vibro.poincare import first_section
+        from vibro.dynamics.poincare import first_section
 
         engine = family.engine(value)
         q = first_section(engine.omega, default_transient(engine.system))

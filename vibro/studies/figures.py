@@ -13,20 +13,22 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.analysis import claims_report, classify, write_windows_csv
-from vibro.engines import ENGINE_KINDS
+from vibro.dynamics.classify import claims_report, classify, write_windows_csv
+from vibro.dynamics.simulate import RunConfig, make_engine
 from vibro.engines.base import Engine
+from vibro.engines.mujoco.mjcf import system_stepping
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
-from vibro.models import ModelOptions
 from vibro.plots.paper import ATTRACTOR_FIGURES, AttractorPanel, plot_attractors, plot_bifurcation, plot_lle
 from vibro.plots.results import engine_label
-from vibro.simulate import RunConfig, make_engine
-from vibro.sweep import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
-from vibro.systems import ImpactOscillator, load_system
+from vibro.sweeps.run import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.registry import load_system
 
 PAPER_OMEGA = "0.5:7:0.02"  # the seed's grid, 326 values
 # MuJoCo steps of the sweeps: Euler at FINE_DT around impacts, RK4 at COARSE_DT in free flight
-FINE_DT, COARSE_DT = ImpactOscillator(load_system("vibro-impact")).mujoco_stepping
+FINE_DT, COARSE_DT = system_stepping(ImpactOscillator(load_system("vibro-impact")))
 SECTION_POINTS = 200  # points of the section panels in figs. 4-7 (periodic orbits stop at 32)
 DENSE_PERIODS = 12  # periods of trajectory drawn in the attractor panels
 

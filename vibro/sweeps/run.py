@@ -21,21 +21,21 @@ forcing period per engine call, so the driver can stop it early:
   21 of 441 basin runs had an LLE of +0.024 - +0.028 1/s over 10 kept periods; kept on, all
   21 settle on the period-1 orbit by 96 s, their LLE -0.13 - -0.15 1/s;
 - settle (the basins): a periodic run stops, early or in the extension, only once its
-  estimated distance to its limit (``vibro.poincare.distance_to_limit``, contracting at its LLE
-  so far plus the chaos threshold) is within the label tolerance, which ``vibro.attractors``
+  estimated distance to its limit (``vibro.dynamics.poincare.distance_to_limit``, contracting at its LLE
+  so far plus the chaos threshold) is within the label tolerance, which ``vibro.attractors.identify``
   asks of an attractor's runs. Points that repeat to a tolerance per return bound their
   distance only through the contraction: at omega = 2.76 rad/s (multiplier -0.896), 301 of 441
   basin runs stopped as period-2 at 1e-6 m, alternating about the period-1 point, with no
   bound on how far off; settling kept them 3 % longer (168 -> 173 s simulated per run).
 
 The period label is the smallest k whose points repeat to the label tolerance
-(``vibro.poincare.label_tolerance``: never below the engine's own error), over the
+(``vibro.dynamics.poincare.label_tolerance``: never below the engine's own error), over the
 latest ``periods`` points, or, for a run that stopped early, over the points that
 stopped it (so a period found by the early stop is never lost); then the shortest
 period its latest 4k points show, if shorter. A period-1 orbit with a multiplier
 near -1 converges alternating: over a window its points repeat with period 2 well
 before they do with period 1 (measured at omega = 2.10, 2.12 rad/s: mu ~ -0.92). The LLE is the
-engine's default method (``vibro.lyapunov``) averaged over all kept periods. A run's result
+engine's default method (``vibro.dynamics.lyapunov``) averaged over all kept periods. A run's result
 depends only on its own configuration: not on the other runs of its chunk, the
 chunk size or the thread count. Results are written to the output file after
 every chunk, so an interrupted sweep keeps what it finished and ``resume``
@@ -61,13 +61,13 @@ import numpy as np
 
 from vibro._files import check_output, read_npz
 from vibro._version import RESUMABLE_WITH, __version__, made_by
-from vibro.engines import ENGINE_KINDS
+from vibro.dynamics.lyapunov import DEFAULT_D0, average, perturbations
+from vibro.dynamics.poincare import detect_period, distance_to_limit, first_section, label_tolerance
+from vibro.dynamics.simulate import RunConfig, make_engine
 from vibro.engines.base import Engine, period
+from vibro.engines.mujoco.options import SWEEP_PREFIX, SWEEPABLE, with_setting
+from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
-from vibro.lyapunov import DEFAULT_D0, average, perturbations
-from vibro.models import SWEEP_PREFIX, SWEEPABLE, with_setting
-from vibro.poincare import detect_period, distance_to_limit, first_section, label_tolerance
-from vibro.simulate import RunConfig, make_engine
 from vibro.systems.scales import default_min_time, lle_tolerance, state_scale
 
 if TYPE_CHECKING:
@@ -83,7 +83,7 @@ EARLY_STOP_REPEATS = 3  # ... once its last 4k points repeat with period k
 # ... to this fraction of the state scale (1e-9 m for the paper's oscillator)
 EARLY_STOP_RTOL = 3.4e-8
 EXTEND = 8  # undecided runs go on to this many times ``periods`` at most
-SWEEP_PERIODS = 100  # section points a sweep keeps per point at most (``vibro.sweep``, ``vibro sweep``)
+SWEEP_PERIODS = 100  # section points a sweep keeps per point at most (``vibro.sweeps.run``, ``vibro sweep``)
 CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
 CHECKPOINT_SECONDS = 5.0  # the longest a kill can lose (a grid of 10^5 points is a big file)
 STATUS = ("pending", "ok", "diverged", "error")
@@ -126,7 +126,7 @@ class SweepConfig:
       stop; extend: the longest extension of undecided runs, in multiples of ``run.periods``
       (1: none); settle: periodic runs stop only once within the label tolerance of their
       limit (module docstring).
-    follow: None, or "up" / "down": a hysteresis sweep (``vibro.hysteresis``), each omega in
+    follow: None, or "up" / "down": a hysteresis sweep (``vibro.sweeps.hysteresis``), each omega in
       that order starting from the previous one's final state.
     chunk: frequencies per batch; nthread: cores (0: all): worker processes, or the batch's
       threads when there is one chunk. Neither changes results, and neither is part of the
@@ -198,7 +198,7 @@ class SweepConfig:
 
     def run_at(self, value: float) -> RunConfig:
         """The run of one value of the second axis: a system parameter, or a MuJoCo setting
-        (``mujoco.NAME``, ``vibro.models.with_setting``); checked like any RunConfig."""
+        (``mujoco.NAME``, ``vibro.engines.mujoco.options.with_setting``); checked like any RunConfig."""
         if self.param.startswith(SWEEP_PREFIX):
             model = with_setting(self.run.model, self.param.removeprefix(SWEEP_PREFIX), value)
             return dataclasses.replace(self.run, model=model)
@@ -361,7 +361,7 @@ def orbit_points(
       state0: (d,) or (n, d) states at t = 0.
       transient, periods, early_stop, tol, min_points, min_time, extend, settle: see the module
         docstring.
-      lyapunov, method, d0: the LLE over the kept part (``vibro.lyapunov``; method None: the
+      lyapunov, method, d0: the LLE over the kept part (``vibro.dynamics.lyapunov``; method None: the
         engine's default).
       on_finish: called with the number of runs that finished after each call.
       q0: (n,) or one, where state0 is: 0 at t = 0, or 1 at the first section (phase pi / 2).
@@ -480,7 +480,7 @@ def _settled(
     engine: Engine, points: np.ndarray, k: np.ndarray, rate: np.ndarray, tol: np.ndarray, runs: np.ndarray
 ) -> np.ndarray:
     """(m,) whether the period-k points (m, H, d) of runs ``runs`` (m,), contracting at rate (m,)
-    1/s, are within tol (m, d) of their limit (``vibro.poincare.distance_to_limit``)."""
+    1/s, are within tol (m, d) of their limit (``vibro.dynamics.poincare.distance_to_limit``)."""
     T, error = period(engine.omega[runs]), engine.section_tolerance[runs]
     return (distance_to_limit(points, k, rate, T, error) <= tol).all(axis=-1)
 
@@ -529,7 +529,7 @@ def run_sweep(
     client=None,
 ) -> SweepResult:
     """Run (or resume) a sweep on ``config.nthread`` cores, or on the ``distributed.Client``
-    client's cluster (``vibro.cluster``), checkpointing ``out`` as chunks finish (atomically, at
+    client's cluster (``vibro.jobs.cluster``), checkpointing ``out`` as chunks finish (atomically, at
     most every CHECKPOINT_SECONDS, and when the sweep ends or is interrupted).
 
     The chunks run in one single-threaded worker process per core, stored as they finish, in
@@ -610,7 +610,7 @@ def sweep_chunks(config: SweepConfig, todo: np.ndarray) -> list[Chunk]:
 def _computed(config: SweepConfig, chunks: list[Chunk], bar, client):
     """Yield the chunks' results as they finish: here, in worker processes, or on a cluster."""
     if client is not None:
-        from vibro.cluster import computed_on
+        from vibro.jobs.cluster import computed_on
 
         fingerprint = config.fingerprint()
         compute = functools.partial(compute_chunk, config, nthread=1)

@@ -5,11 +5,11 @@ frequency starts from ``run.initial_state`` at t = 0. Every later one starts at 
 section (phase pi/2) from the last section point of the one before, which was taken at the
 same forcing phase. A run that failed hands on nothing: the next one starts from
 ``run.initial_state`` at t = 0 again. Where the up and down sweeps end on different attractors
-(``vibro.analysis.agreement``), the system is multistable there.
+(``vibro.dynamics.classify.agreement``), the system is multistable there.
 
 A sweep in one direction cannot be batched across omega: each run needs the one before it.
 The up and down sweeps therefore run together, as one batch of 2 simulations per step, on one
-core. Each run is one ``vibro.sweep.orbit_points`` call with the sweep's transient, early stop
+core. Each run is one ``vibro.sweeps.run.orbit_points`` call with the sweep's transient, early stop
 and extension, so it ends as soon as it has settled. Each file is checkpointed as the sweep
 goes, and ``resume`` continues both sweeps from their last finished frequency.
 """
@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.analysis import agreement, windows
-from vibro.simulate import make_engine
-from vibro.sweep import (
+from vibro.dynamics.classify import agreement, windows
+from vibro.dynamics.simulate import make_engine
+from vibro.sweeps.run import (
     CHECKPOINT_SECONDS,
     Chunk,
     SweepConfig,
@@ -118,7 +118,7 @@ def multistable_windows(up: SweepResult, down: SweepResult) -> list[tuple[float,
 def _same_points(up: SweepResult, down: SweepResult) -> np.ndarray:
     """(n,) True where two periodic runs end on the same orbit: the last point of one is among
     the other's last k points (k its period) to the label tolerance, or the runs are not periodic."""
-    from vibro.poincare import label_tolerance
+    from vibro.dynamics.poincare import label_tolerance
 
     tol = label_tolerance(make_engine(up.config.run, up.omega[:1])).max(axis=0)
     same = np.ones(len(up.omega), dtype=bool)

@@ -1,4 +1,5 @@
-"""``vibro basins``: a basin map at one omega, or basin fractions across omega (``vibro.basins``)."""
+"""``vibro basins``: a basin map at one omega, or basin fractions across omega
+(``vibro.attractors.basins``)."""
 
 from __future__ import annotations
 
@@ -6,22 +7,22 @@ import argparse
 import sys
 from pathlib import Path
 
-from vibro.basins import CHUNK, STEPPING, BasinConfig, BasinResult, component, run_basins
-from vibro.cli_args import add_contact_args, add_system_args, integer, model_options, number, system_params
-from vibro.cli_map import VIEWER_FORMATS, check_figure_path
-from vibro.engines import ENGINE_KINDS, ENGINES
+from vibro.attractors.basins import CHUNK, STEPPING, BasinConfig, BasinResult, component, run_basins
+from vibro.cli.args import add_contact_args, add_system_args, integer, model_options, number, system_params
+from vibro.cli.map import VIEWER_FORMATS, check_figure_path
+from vibro.dynamics.poincare import PERIOD_RTOL
+from vibro.dynamics.simulate import RunConfig
+from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES
+from vibro.engines.registry import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
-from vibro.models import INTEGRATORS, OBSTACLES
-from vibro.poincare import PERIOD_RTOL
-from vibro.simulate import RunConfig
-from vibro.sweep import EXTEND, SweepConfig, parse_range
-from vibro.systems import ImpactOscillator
+from vibro.sweeps.run import EXTEND, SweepConfig, parse_range
+from vibro.systems.oscillator import ImpactOscillator
 
 # s, the most discarded before the kept part: at omega = 3.4 and 6 every run of the exact engine
 # from the default box settles by 130 s (docs/basins.md)
 # runs stop early once their last 4k points repeat to 1e-6 m (the reference's label tolerance),
 # not the sweeps' 1e-9 m, and they are within the label tolerance of their limit (settle): which
-# orbit a run is on needs no more (``vibro.attractors``)
+# orbit a run is on needs no more (``vibro.attractors.identify``)
 EARLY_STOP_RTOL = PERIOD_RTOL
 PERIODS = 30  # section points kept at most
 DEFAULT_BOX = "x2=-0.05:0.03,v2=-0.5:0.5"  # m, m/s: the paper's oscillator, from below the wall
@@ -96,7 +97,7 @@ def add_parsers(sub) -> None:
 
 def _components(text: str, field: str, system: ImpactOscillator) -> list[tuple[str, str]]:
     """NAME=TEXT,NAME=TEXT as (state component, text) pairs, NAME a state component of the system
-    (``vibro.basins.component``)."""
+    (``vibro.attractors.basins.component``)."""
     out = []
     for item in filter(None, (t.strip() for t in text.split(","))):
         name, sep, value = (part.strip() for part in item.partition("="))

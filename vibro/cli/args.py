@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from vibro.models import ModelOptions
-from vibro.params import make_params, parse_overrides
-from vibro.systems import SYSTEM_FILES, Parameters, SystemDescription, load_system
+from vibro.cli.params import make_params, parse_overrides
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.systems.description import Parameters, SystemDescription
+from vibro.systems.registry import SYSTEM_FILES, load_system
 
 
 def number(text: str) -> float:
@@ -87,7 +88,8 @@ def numbers(count: int, form: str):
 
 
 def add_contact_args(parser: argparse.ArgumentParser) -> None:
-    """--solref and --solimp: MuJoCo's solver parameters of every stop (``vibro.models.ModelOptions``)."""
+    """--solref and --solimp: MuJoCo's solver parameters of every stop
+    (``vibro.engines.mujoco.options.ModelOptions``)."""
     parser.add_argument(
         "--solref",
         type=numbers(2, "TIMECONST,DAMPRATIO (> 0) or -STIFFNESS,-DAMPING (<= 0)"),

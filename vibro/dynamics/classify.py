@@ -2,7 +2,7 @@
 
 Classification rule, per frequency (section points in m and m/s, LLE in 1/s):
   - "failed" if the run diverged or errored;
-  - "period-k" if the sweep found period k (``vibro.sweep``: points that repeat to the label
+  - "period-k" if the sweep found period k (``vibro.sweeps.run``: points that repeat to the label
     tolerance, at least PERIOD_RTOL of the state scale and never below the engine's own error);
   - else "chaotic" if LLE > tol;
   - else "quasi-periodic" if |LLE| <= tol (no period, no exponential divergence);
@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.poincare import PERIOD_RTOL
-from vibro.sweep import SweepResult
+from vibro.dynamics.poincare import PERIOD_RTOL
+from vibro.sweeps.run import SweepResult
 from vibro.systems.scales import lle_tolerance
 
 CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
@@ -111,8 +111,8 @@ class Agreement:
 
 def agreement(a: SweepResult, b: SweepResult) -> Agreement:
     """Compare two sweeps of the same grid at the coarser of their label tolerances."""
-    from vibro.poincare import label_tolerance
-    from vibro.simulate import make_engine
+    from vibro.dynamics.poincare import label_tolerance
+    from vibro.dynamics.simulate import make_engine
 
     tolerances = [label_tolerance(make_engine(r.config.run, r.omega[:1])).max(axis=0) for r in (a, b)]
     tol = np.maximum(*tolerances)

@@ -7,7 +7,7 @@ that before any work is sent. A ``RunConfig.model_path`` must be readable on the
 (a point whose model a worker cannot read fails with that message, and is not lost: fix and
 ``--resume``).
 
-Each chunk is one task (``vibro.sweep.compute_chunk``, on one thread); ``computed_on`` runs any
+Each chunk is one task (``vibro.sweeps.run.compute_chunk``, on one thread); ``computed_on`` runs any
 task function, and imports nothing of the sweeps. A worker that dies
 takes its tasks with it; the scheduler runs them again elsewhere, and since a point's result
 depends on nothing but its configuration, the file comes out the same. If every worker is

@@ -32,14 +32,18 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.analysis import category, classify
-from vibro.engines import ENGINE_KINDS, MujocoEngine, ReferenceEngine
+from vibro.dynamics.classify import category, classify
+from vibro.dynamics.poincare import stroboscopic
+from vibro.dynamics.simulate import RunConfig, RunResult, make_engine, simulate
+from vibro.engines.mujoco.engine import MujocoEngine
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.reference import ReferenceEngine
+from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
-from vibro.models import ModelOptions
-from vibro.poincare import stroboscopic
-from vibro.simulate import RunConfig, RunResult, make_engine, simulate
-from vibro.sweep import SweepResult
-from vibro.systems import ImpactOscillator, Parameters, load_system
+from vibro.sweeps.run import SweepResult
+from vibro.systems.description import Parameters
+from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.registry import load_system
 from vibro.systems.scales import default_transient
 
 DEFAULT_DT = 1e-4  # s, MuJoCo timestep of the comparison
@@ -548,7 +552,7 @@ class Agreement:
 
 
 def agreement(name: str, result: SweepResult, reference: SweepResult) -> Agreement:
-    """How ``result``'s classification (``vibro.analysis``) differs from ``reference``'s."""
+    """How ``result``'s classification (``vibro.dynamics.classify``) differs from ``reference``'s."""
     if not np.allclose(result.omega, reference.omega):
         raise VibroError(f"{name}: the sweeps have different omega grids")
     mine, ref = category(classify(result)), category(classify(reference))
