@@ -38,7 +38,7 @@ from vibro.dynamics.poincare import PERIOD_RTOL  # noqa: E402
 from vibro.dynamics.simulate import RunConfig  # noqa: E402
 from vibro.engines.mujoco.mjcf import build_model
 from vibro.engines.mujoco.options import ModelOptions  # noqa: E402
-from vibro.sweeps.run import SweepConfig  # noqa: E402
+from vibro.sweeps.config import SweepConfig  # noqa: E402
 from vibro.systems.oscillator import ImpactOscillator  # noqa: E402
 from vibro.systems.registry import load_system  # noqa: E402
 

@@ -31,7 +31,8 @@ def one(points: int, out: str) -> None:
 
     from vibro.dynamics.simulate import RunConfig
     from vibro.jobs.cluster import connect
-    from vibro.sweeps.run import SweepConfig, run_sweep
+    from vibro.sweeps.config import SweepConfig
+    from vibro.sweeps.run import run_sweep
 
     columns = 1000 if points >= 1000 else points
     rows = points // columns

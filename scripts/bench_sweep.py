@@ -28,12 +28,13 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
-from vibro.dynamics.classify import agreement, classify
+from vibro.dynamics.settle import orbit_points
 from vibro.engines.mujoco.engine import MujocoEngine, StepTally
 from vibro.engines.mujoco.mjcf import build_model, system_stepping
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.studies.figures import PAPER_OMEGA
-from vibro.sweeps.run import SweepResult, load_sweep, orbit_points
+from vibro.sweeps.classify import agreement, classify
+from vibro.sweeps.result import SweepResult, load_sweep
 from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.registry import load_system
 

@@ -36,7 +36,11 @@ from vibro.engines.mujoco.engine import MujocoEngine  # noqa: E402
 from vibro.engines.mujoco.mjcf import system_stepping
 from vibro.engines.reference import ReferenceEngine  # noqa: E402
 from vibro.errors import VibroError  # noqa: E402
-from vibro.orbits.continuation import TESTS, Family, continue_orbits  # noqa: E402
+from vibro.orbits.continuation.problem import (
+    TESTS,  # noqa: E402
+    Family,  # noqa: E402
+)
+from vibro.orbits.continuation.switching import continue_orbits  # noqa: E402
 from vibro.orbits.locate import ORBIT_ITER, ORBIT_TOL, locate  # noqa: E402
 from vibro.orbits.shooting import FD_STEP, fd_monodromy, orbit_gaps, shoot, sorted_eigenvalues  # noqa: E402
 from vibro.studies import contact as cv  # noqa: E402
@@ -95,7 +99,7 @@ def annotate(out: list[dict]) -> list[dict]:
         b["near_grazing"] = bool(any(abs(b["omega"] - g) < NEAR_GRAZING for g in grazings))
         if b["kind"] in ("period-doubling", "fold") and not b["near_grazing"]:
             engine = ReferenceEngine(SYSTEM, [b["omega"]])
-            b["peak_gap"] = float(orbit_gaps(engine, np.array([b["state"]]), 1)[1][0])
+            b["peak_gap"] = float(orbit_gaps(engine, np.array([b["state"]]), 1).peak_gap[0])
             try:
                 b["side"] = _fold_side(b) if b["kind"] == "fold" else 0
                 found = locate(engine, b["kind"], b["omega"], np.array(b["state"]), side=b["side"])

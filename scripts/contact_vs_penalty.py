@@ -32,14 +32,17 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from doc_sections import write_page  # noqa: E402
 
-from vibro.dynamics.classify import category, claims_report, classify, windows  # noqa: E402
 from vibro.dynamics.lyapunov import benettin  # noqa: E402
 from vibro.dynamics.poincare import stroboscopic  # noqa: E402
 from vibro.dynamics.simulate import RunConfig, make_engine, simulate  # noqa: E402
 from vibro.engines.mujoco.options import ModelOptions  # noqa: E402
 from vibro.plots.compare import plot_convergence, plot_lle_dt, plot_single_impacts, plot_sweeps  # noqa: E402
 from vibro.studies import contact as cv  # noqa: E402
-from vibro.sweeps.run import SweepConfig, load_sweep, run_sweep  # noqa: E402
+from vibro.studies.paper import claims_report  # noqa: E402
+from vibro.sweeps.classify import category, classify, windows  # noqa: E402
+from vibro.sweeps.config import SweepConfig  # noqa: E402
+from vibro.sweeps.result import load_sweep  # noqa: E402
+from vibro.sweeps.run import run_sweep  # noqa: E402
 from vibro.systems.description import Parameters  # noqa: E402
 from vibro.systems.oscillator import ImpactOscillator  # noqa: E402
 from vibro.systems.registry import load_system  # noqa: E402

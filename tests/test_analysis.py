@@ -3,10 +3,11 @@ tolerance is not a disagreement."""
 
 import numpy as np
 
-from vibro.dynamics.classify import agreement, coarsened_period
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import ModelOptions
-from vibro.sweeps.run import SweepConfig, SweepResult
+from vibro.sweeps.classify import agreement, coarsened_period
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.result import SweepResult
 
 
 def orbit_sweep(engine: str, splits: list[float], period: int) -> SweepResult:

@@ -132,7 +132,7 @@ def test_resume_refuses_a_file_of_another_mujoco(tmp_path, capsys, monkeypatch):
     argv = ["sweep", "--omega", "3.6:3.7:0.05", "--engine", "reference", "--transient", "5", "--periods", "4"]
     assert main([*argv, "--out", str(out), "--quiet"]) == 0
     real = vibro._version.made_by
-    module = importlib.import_module("vibro.sweeps.run")  # the module: ``vibro.sweeps.run`` is the function
+    module = importlib.import_module("vibro.jobs.checkpoint")
     monkeypatch.setattr(module, "made_by", lambda: {**real(), "mujoco": "9.9.9"})
     assert main([*argv, "--out", str(out), "--quiet", "--resume"]) == 2
     err = capsys.readouterr().err

@@ -197,8 +197,9 @@ def test_continuation_matches_attractors_across_omega():
 from vibro.attractors.basins import BasinConfig, load_basins, run_basins  # noqa: E402
 from vibro.cli.basins import EARLY_STOP_RTOL as BASINS_RTOL  # noqa: E402
 from vibro.cli.main import main  # noqa: E402
+from vibro.dynamics.settle import EARLY_STOP_RTOL  # noqa: E402
 from vibro.dynamics.simulate import RunConfig  # noqa: E402
-from vibro.sweeps.run import EARLY_STOP_RTOL, SweepConfig  # noqa: E402
+from vibro.sweeps.config import SweepConfig  # noqa: E402
 
 PERIOD1_446 = (0.01594, -0.01722)  # x2, x2' of the period-1 orbit at omega = 4.46 (reference)
 PERIOD1_276 = (0.0292318842, -0.0175311307)  # ... at 2.76, by shooting (vibro.shooting)

@@ -15,7 +15,9 @@ from vibro.cli.main import main  # noqa: E402
 from vibro.dynamics.simulate import RunConfig  # noqa: E402
 from vibro.errors import VibroError  # noqa: E402
 from vibro.jobs import cluster  # noqa: E402
-from vibro.sweeps.run import SweepConfig, load_sweep, run_sweep  # noqa: E402
+from vibro.sweeps.config import SweepConfig  # noqa: E402
+from vibro.sweeps.result import load_sweep  # noqa: E402
+from vibro.sweeps.run import run_sweep  # noqa: E402
 
 FIELDS = ("poincare", "count", "lle", "period", "status", "sim_time")
 

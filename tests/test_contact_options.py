@@ -71,7 +71,7 @@ def test_contact_settings_are_stored_and_applied(capsys, tmp_path):
     assert any(np.allclose(s, (0.004, 0.5)) for s in contact) or np.allclose(model.pair_solref, (0.004, 0.5))
     out = tmp_path / "s.npz"
     assert main(["sweep", *SHORT, "--solref", "0.004,0.5", "--out", str(out), "--quiet"]) == 0
-    from vibro.sweeps.run import load_sweep
+    from vibro.sweeps.result import load_sweep
 
     assert load_sweep(out).config.run.model.solref == (0.004, 0.5)
 

@@ -7,7 +7,9 @@ import pytest
 from vibro.cli.main import main
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import ModelOptions
-from vibro.sweeps.run import SweepConfig, load_sweep, run_sweep
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.result import load_sweep
+from vibro.sweeps.run import run_sweep
 
 OMEGA = (3.64, 6.0)
 TIMECONST = (0.002, 0.005)

@@ -9,11 +9,14 @@ import pytest
 from conftest import vibro_impact
 
 from vibro.cli.main import main
-from vibro.dynamics.classify import classify
+from vibro.dynamics.settle import orbit_points
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.reference import ReferenceEngine
 from vibro.sweeps import hysteresis
-from vibro.sweeps.run import SweepConfig, load_sweep, orbit_points, run_sweep
+from vibro.sweeps.classify import classify
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.result import load_sweep
+from vibro.sweeps.run import run_sweep
 
 OMEGA = (4.40, 4.42, 4.44, 4.46, 4.48, 4.50, 4.52)
 

@@ -10,10 +10,11 @@ from matplotlib.image import imread
 from rerun.chunk import RrdReader
 
 from vibro.cli.main import main
-from vibro.dynamics.classify import classify, uncertain
 from vibro.dynamics.simulate import RunConfig
 from vibro.plots.maps import cell_edges, map_grid, plot_map
-from vibro.sweeps.run import SweepConfig, SweepResult, load_sweep, save_sweep
+from vibro.sweeps.classify import classify, uncertain
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.result import SweepResult, load_sweep, save_sweep
 from vibro.systems.registry import SYSTEM_FILES, load_system
 from vibro.systems.scales import lle_tolerance
 

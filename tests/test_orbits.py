@@ -6,12 +6,15 @@ import pytest
 from conftest import vibro_impact, vibro_impact_params
 
 from vibro.cli.main import main
+from vibro.dynamics.settle import orbit_points
 from vibro.engines.base import period
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.orbits.continuation import Family, continue_orbits, follow, save_continuation
+from vibro.orbits.continuation.follow import follow
+from vibro.orbits.continuation.io import save_continuation
+from vibro.orbits.continuation.problem import Family
+from vibro.orbits.continuation.switching import continue_orbits
 from vibro.orbits.shooting import shoot
-from vibro.sweeps.run import orbit_points
 from vibro.systems.scales import state_scale
 
 SYSTEM = vibro_impact()

@@ -14,12 +14,14 @@ import numpy as np
 import pytest
 
 from vibro.cli.main import main
-from vibro.dynamics.classify import category, classify
 from vibro.dynamics.simulate import RunConfig
 from vibro.errors import VibroError
-from vibro.sweeps.run import SweepConfig, load_sweep, parse_range, run_sweep
+from vibro.sweeps.classify import category, classify
+from vibro.sweeps.config import SweepConfig, parse_range
+from vibro.sweeps.result import load_sweep
+from vibro.sweeps.run import run_sweep
 
-sweep_module = importlib.import_module("vibro.sweeps.run")  # the module: ``vibro.sweeps.run`` is the function
+sweep_module = importlib.import_module("vibro.sweeps.run")
 
 # periodic (1.3, 2.0, 3.64, 6.0) and chaotic (4.64) frequencies of the accurate solution
 OMEGA = (1.3, 2.0, 3.64, 4.64, 6.0)

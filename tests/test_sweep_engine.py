@@ -8,12 +8,14 @@ import pytest
 from conftest import vibro_impact, vibro_impact_params
 
 from vibro.dynamics.poincare import detect_period, label_tolerance
+from vibro.dynamics.settle import orbit_points
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.base import Segment, period
 from vibro.engines.mujoco.engine import MujocoEngine
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.engines.reference import ReferenceEngine
-from vibro.sweeps.run import SweepConfig, orbit_points, run_sweep
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.run import run_sweep
 from vibro.systems.scales import lle_tolerance
 
 FINE_DT, COARSE_DT = 2.5e-5, 3e-3  # the sweeps' impact-refined stepping

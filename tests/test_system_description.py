@@ -20,7 +20,8 @@ from vibro.engines.mujoco.mjcf import build_model, system_stepping
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.engines.reference import ReferenceEngine
 from vibro.errors import VibroError
-from vibro.sweeps.run import SweepConfig, run_sweep
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.run import run_sweep
 from vibro.systems.description import parse_system
 from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.registry import load_system

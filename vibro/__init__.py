@@ -17,8 +17,10 @@ from vibro.attractors.basins import BasinConfig, BasinResult, run_basins
 from vibro.dynamics.simulate import RunConfig, RunResult
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError
-from vibro.orbits.continuation import Continuation, Family, continue_orbits
-from vibro.sweeps.run import SweepConfig, SweepResult
+from vibro.orbits.continuation.problem import Continuation, Family
+from vibro.orbits.continuation.switching import continue_orbits
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.result import SweepResult
 from vibro.systems.description import Parameters, SystemDescription
 from vibro.systems.registry import load_system
 

@@ -17,7 +17,9 @@ from vibro.dynamics.simulate import DEFAULT_LYAPUNOV_TIME, RunConfig, RunResult,
 from vibro.dynamics.simulate import simulate as _simulate
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError
-from vibro.sweeps.run import SWEEP_PERIODS, SweepConfig, SweepResult, load_sweep, parse_range, run_sweep
+from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, parse_range
+from vibro.sweeps.result import SweepResult, load_sweep
+from vibro.sweeps.run import run_sweep
 from vibro.systems.description import Parameters
 from vibro.systems.registry import load_system
 

@@ -72,3 +72,14 @@ def read_npz(path: Path | str, what: str, names: tuple[str, ...] | None = None) 
         raise VibroError(
             f"{what} {str(path)!r}: corrupt or not a vibro file ({reason.splitlines()[0]})"
         ) from None
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write an .npz atomically: to ``path.partial``, then renamed (a kill leaves the previous file)."""
+    tmp = path.with_name(path.name + ".partial")
+    try:
+        with tmp.open("wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise VibroError(f"out: cannot write {str(path)!r}: {exc.strerror}") from None

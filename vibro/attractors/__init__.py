@@ -1,1 +1,3 @@
-"""vibro.attractors."""
+"""Attractors: identified from settled runs (``identify``), and their basins over a grid of
+initial states (``basins``).
+"""

@@ -30,25 +30,18 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro._files import read_npz
+from vibro._files import read_npz, write_npz
 from vibro._version import __version__, made_by
 from vibro.attractors.identify import Identification, continue_attractors, identify
 from vibro.dynamics.poincare import first_section, label_tolerance
 from vibro.dynamics.simulate import make_engine
 from vibro.engines.base import period
 from vibro.errors import VibroError
-from vibro.sweeps.run import (
-    MAX_POINTS_WITHOUT_YES,
-    ChunkResult,
-    SweepConfig,
-    checkpointed,
-    chunk_result,
-    in_processes,
-    progress_bar,
-    resumable,
-    store_chunk,
-    write_npz,
-)
+from vibro.jobs.checkpoint import checkpointed, progress_bar, resumable
+from vibro.jobs.pool import in_processes
+from vibro.sweeps.config import MAX_POINTS_WITHOUT_YES, SweepConfig
+from vibro.sweeps.result import ChunkResult, store_chunk
+from vibro.sweeps.run import chunk_result
 from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.scales import lle_tolerance, state_scale
 

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterable
 
-from vibro.cli.params import make_params, parse_overrides
 from vibro.engines.mujoco.options import ModelOptions
+from vibro.errors import VibroError
 from vibro.systems.description import Parameters, SystemDescription
 from vibro.systems.registry import SYSTEM_FILES, load_system
 
@@ -68,7 +69,7 @@ def system_params(
     name = getattr(args, "system", None)
     name = default if name is None else name  # "" is refused by load_system, not the default
     description = load_system(name)
-    params = make_params(parse_overrides(args.param, description.parameters), description.parameters)
+    params = description.parameters.replace(**parse_overrides(args.param, description.parameters))
     return name, description, params
 
 
@@ -115,3 +116,23 @@ def model_options(args: argparse.Namespace, timestep: float | None) -> ModelOpti
         solref=args.solref,
         solimp=args.solimp,
     )
+
+
+def parse_overrides(items: Iterable[str], parameters: Parameters) -> dict[str, float]:
+    """Parse ``name=value`` strings into overrides of ``parameters``.
+
+    Raises VibroError naming the offending item for unknown names or non-numbers.
+    """
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise VibroError(f"--param {item!r}: expected name=value")
+        if name not in parameters.names:
+            raise VibroError(f"--param {name}: unknown parameter; accepted: {', '.join(parameters.names)}")
+        try:
+            out[name] = float(text)
+        except ValueError:
+            raise VibroError(f"--param {name}: expected a number, got {text!r}") from None
+    return out

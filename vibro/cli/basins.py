@@ -11,11 +11,12 @@ from vibro.attractors.basins import CHUNK, STEPPING, BasinConfig, BasinResult, c
 from vibro.cli.args import add_contact_args, add_system_args, integer, model_options, number, system_params
 from vibro.cli.map import VIEWER_FORMATS, check_figure_path
 from vibro.dynamics.poincare import PERIOD_RTOL
+from vibro.dynamics.settle import EXTEND
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES
 from vibro.engines.registry import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
-from vibro.sweeps.run import EXTEND, SweepConfig, parse_range
+from vibro.sweeps.config import SweepConfig, parse_range
 from vibro.systems.oscillator import ImpactOscillator
 
 # s, the most discarded before the kept part: at omega = 3.4 and 6 every run of the exact engine

@@ -17,7 +17,7 @@ from pathlib import Path
 from vibro.cli.args import add_system_args, integer, number, system_params
 from vibro.errors import VibroError
 from vibro.studies import contact as compare
-from vibro.sweeps.run import parse_range
+from vibro.sweeps.config import parse_range
 
 
 def _names(text: str) -> tuple[str, ...]:

@@ -68,7 +68,7 @@ def _bounds(text: str, field: str = "omega-range", positive: bool = True) -> tup
 def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
     """(sweep, description, params, obstacle_force, omega, state) of the sweep's first period-k
     point in bounds."""
-    from vibro.sweeps.run import load_sweep
+    from vibro.sweeps.result import load_sweep
 
     if not path.is_file():
         raise VibroError(f"from-sweep: no sweep file {str(path)!r}")
@@ -86,7 +86,9 @@ def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
 
 
 def run_continue(args: argparse.Namespace) -> int:
-    from vibro.orbits.continuation import Family, continue_orbits, save_continuation
+    from vibro.orbits.continuation.io import save_continuation
+    from vibro.orbits.continuation.problem import Family
+    from vibro.orbits.continuation.switching import continue_orbits
     from vibro.plots.orbits import plot_branches, plot_multipliers
     from vibro.systems.scales import default_transient
 

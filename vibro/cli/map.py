@@ -24,7 +24,7 @@ def add_parsers(sub) -> None:
 
 def run_map(args: argparse.Namespace) -> int:
     from vibro.plots.maps import map_grid, plot_map, require_2d
-    from vibro.sweeps.run import load_sweep
+    from vibro.sweeps.result import load_sweep
 
     if not args.sweep.is_file():
         raise VibroError(f"map: no sweep file {str(args.sweep)!r}")

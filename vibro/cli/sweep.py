@@ -17,12 +17,13 @@ import numpy as np
 from vibro._files import check_output
 from vibro.cli.args import add_contact_args, integer, number, state
 from vibro.cli.config_file import load_config, range_text
-from vibro.dynamics.classify import category, classify, write_windows_csv
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES, SWEEP_PREFIX, SWEEPABLE, ModelOptions
 from vibro.engines.registry import ENGINES
 from vibro.errors import VibroError
-from vibro.sweeps.run import SWEEP_PERIODS, SweepConfig, parse_range, run_sweep
+from vibro.sweeps.classify import category, classify, write_windows_csv
+from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, parse_range
+from vibro.sweeps.run import run_sweep
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 from vibro.systems.registry import SYSTEM_FILES, load_system
 

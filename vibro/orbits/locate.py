@@ -24,7 +24,7 @@ import numpy as np
 
 from vibro.engines.base import Engine
 from vibro.errors import VibroError
-from vibro.orbits.continuation import TESTS
+from vibro.orbits.continuation.problem import TESTS
 from vibro.orbits.shooting import FD_STEP, shoot
 
 OMEGA_TOL = 1e-6  # rad/s: a period doubling's bracket, a fold's distance to its estimate

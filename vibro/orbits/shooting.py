@@ -47,6 +47,30 @@ FD_STEP = 2e-3
 
 
 @dataclass(frozen=True)
+class Gaps:
+    """The distance to the stops of n orbits over k periods (``orbit_gaps``).
+
+    min_gap: (n,) m, the least gap; peak_gap: (n,) m, the signed gap of the peak nearest to a stop;
+    impacts: (n,) contacts per orbit; returns: (n, k, d) the section points P^j(state), j = 1..k.
+    """
+
+    min_gap: np.ndarray
+    peak_gap: np.ndarray
+    impacts: np.ndarray
+    returns: np.ndarray
+
+    @classmethod
+    def concatenate(cls, parts: list[Gaps]) -> Gaps:
+        """The gaps of several batches of orbits, in order."""
+        return cls(
+            *(
+                np.concatenate([getattr(g, f) for g in parts])
+                for f in ("min_gap", "peak_gap", "impacts", "returns")
+            )
+        )
+
+
+@dataclass(frozen=True)
 class Orbit:
     """Period-k orbits of the stroboscopic map at n frequencies.
 
@@ -145,12 +169,8 @@ def jacobian(
     return fd_monodromy(engine, state, k, step=fd_step)
 
 
-def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
-    """The gaps of the orbits through states (n, d) over k periods (``System.impact_gap``).
-
-    Returns min_gap (n,) m, peak_gap (n,) m (the signed gap of the peak nearest to the obstacle),
-    impacts (n,) contacts per orbit, and returns (n, k, d) P^j(state), j = 1..k.
-    """
+def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> Gaps:
+    """The gaps of the orbits through states (n, d) over k periods (``System.impact_gap``)."""
     state = np.asarray(state, dtype=float)
     if isinstance(engine, ReferenceEngine):
         return _located_gaps(engine, state, k)
@@ -163,10 +183,10 @@ def orbit_gaps(engine: Engine, state: np.ndarray, k: int) -> tuple[np.ndarray, .
         least = int(np.ceil(period(omega) / (4 * h)))
         samples = next((s for s in range(least, steps) if steps % s == 0), steps)
         parts.append(_gaps(engine.with_omega(engine.omega[i : i + 1]), state[i : i + 1], k, samples))
-    return tuple(np.concatenate(values) for values in zip(*parts, strict=True))
+    return Gaps.concatenate(parts)
 
 
-def _located_gaps(engine: ReferenceEngine, state: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
+def _located_gaps(engine: ReferenceEngine, state: np.ndarray, k: int) -> Gaps:
     """``orbit_gaps`` from the exact engine's crossings: the contacts are the entries into a stop,
     the peaks the crossings of the nearest stop's rate d' = 0 from approaching to receding."""
     n, count = len(state), len(engine.system.surfaces)
@@ -199,10 +219,10 @@ def _located_gaps(engine: ReferenceEngine, state: np.ndarray, k: int) -> tuple[n
         order = np.lexsort((np.abs(value), rows))
         first_rows, first = np.unique(rows[order], return_index=True)
         peak_gap[first_rows] = value[order][first]
-    return min_gap, peak_gap, impacts, seg.state
+    return Gaps(min_gap, peak_gap, impacts, seg.state)
 
 
-def _gaps(engine: Engine, state: np.ndarray, k: int, per_quarter: int) -> tuple[np.ndarray, ...]:
+def _gaps(engine: Engine, state: np.ndarray, k: int, per_quarter: int) -> Gaps:
     """``orbit_gaps`` from per_quarter samples of each quarter period."""
     n, quarters = len(engine.omega), 4 * k
     # the quarter periods' starts, then every quarter sampled at once: one simulation each
@@ -237,7 +257,7 @@ def _gaps(engine: Engine, state: np.ndarray, k: int, per_quarter: int) -> tuple[
     # contacts: a sample interval entering a stop, or one the interpolant dips into a stop within
     entries = (g0 >= 0) & (g1 < 0) | peak & (g0 >= 0) & (g1 >= 0) & (value < 0)
     impacts = entries.sum(axis=1)
-    return min_gap, peak_gap, impacts, states[:, per_period::per_period]
+    return Gaps(min_gap, peak_gap, impacts, states[:, per_period::per_period])
 
 
 def shoot(
@@ -293,7 +313,8 @@ def shoot(
             f"shooting: Newton diverged at omega={engine.omega[i]:g} rad/s (period {period}): "
             f"residual {residual[i]:.1e} of the state scale after {max_iter} iterations"
         )
-    min_gap, peak_gap, impacts, _ = orbit_gaps(engine, x, period)
+    gaps = orbit_gaps(engine, x, period)
+    min_gap, peak_gap, impacts = gaps.min_gap, gaps.peak_gap, gaps.impacts
     grazing = np.abs(peak_gap) < grazing_rtol * scale[0]
     if grazing.any():
         i = int(np.argmax(grazing))

@@ -14,10 +14,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from vibro.dynamics.classify import category, classify  # noqa: E402
 from vibro.dynamics.simulate import RunResult  # noqa: E402
 from vibro.studies.contact import REFERENCE, Impacts, stop_impacts  # noqa: E402
-from vibro.sweeps.run import SweepResult  # noqa: E402
+from vibro.sweeps.classify import category, classify  # noqa: E402
+from vibro.sweeps.result import SweepResult  # noqa: E402
 
 WINDOW = 0.03  # s of force history drawn after each variant's first kept impact begins
 

@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 
 from vibro.plots.results import sweep_label
 from vibro.sweeps.hysteresis import multistable_windows
-from vibro.sweeps.run import SweepResult
+from vibro.sweeps.result import SweepResult
 
 COLORS = {"up": "tab:blue", "down": "tab:orange"}
 

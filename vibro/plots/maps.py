@@ -1,9 +1,9 @@
 """Two-parameter maps of a 2-D sweep (omega x one parameter), matplotlib, PNG.
 
 Panel (a): the LLE (1/s) as a diverging colour map centred at 0, NaN (failed or not computed)
-grey. Panel (b): the label of ``vibro.dynamics.classify.classify`` as categories (period 1, 2, ..., the
+grey. Panel (b): the label of ``vibro.sweeps.classify.classify`` as categories (period 1, 2, ..., the
 higher periods grouped when there are many; periodic-slow, quasi-periodic, chaotic, aperiodic,
-diverged / failed, not computed), with the uncertain points (``vibro.dynamics.classify.uncertain``)
+diverged / failed, not computed), with the uncertain points (``vibro.sweeps.classify.uncertain``)
 hatched. Each grid cell is one point, drawn between the midpoints to its neighbours.
 """
 
@@ -21,10 +21,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from vibro.dynamics.classify import UNCERTAIN_RULE, chaos_threshold, classify, uncertain
 from vibro.errors import VibroError
 from vibro.plots.results import sweep_label
-from vibro.sweeps.run import SweepResult
+from vibro.sweeps.classify import UNCERTAIN_RULE, chaos_threshold, classify, uncertain
+from vibro.sweeps.result import SweepResult
 
 # period 1, 2, 3, ... in order of the periods found; the last colour is "period >= k" when more occur
 PERIOD_COLORS = ("tab:blue", "tab:green", "tab:purple", "tab:cyan", "tab:olive", "tab:pink", "tab:brown")
@@ -48,7 +48,7 @@ class MapGrid:
 
     omega: (n,) rad/s; values: (m,) in ``unit``; lle: G, 1/s (NaN: failed or not computed);
     period: G, the detected period (0: none); index: G, the category of each point in
-    ``names`` / ``colors`` (RGB, 0-1); uncertain: G bool (``vibro.dynamics.classify.uncertain``).
+    ``names`` / ``colors`` (RGB, 0-1); uncertain: G bool (``vibro.sweeps.classify.uncertain``).
     title: the engine, obstacle, dt, transient and periods; lyapunov: whether the LLE was computed.
     unit: the parameter's; lle_tol: the system's chaos threshold, 1/s.
     """

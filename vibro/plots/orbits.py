@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from vibro.orbits.continuation import Continuation
+from vibro.orbits.continuation.problem import Continuation
 from vibro.plots.results import sweep_label
-from vibro.sweeps.run import SweepResult
+from vibro.sweeps.result import SweepResult
 
 # bifurcation kind -> (marker, colour)
 MARKERS = {

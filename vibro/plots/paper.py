@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from vibro.dynamics.classify import chaos_threshold
 from vibro.plots.results import bifurcation_diagram, engine_color, lle_curve, sweep_label
-from vibro.sweeps.run import SweepResult
+from vibro.sweeps.classify import chaos_threshold
+from vibro.sweeps.result import SweepResult
 
 # the seed's attractor figures: figure number -> frequencies, rad/s
 ATTRACTOR_FIGURES = {4: (1.3,), 5: (3.64,), 6: (2.4, 3.14, 3.32), 7: (4.64, 5.36, 6.0)}

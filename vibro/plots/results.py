@@ -17,7 +17,7 @@ from vibro.systems.scales import lle_tolerance
 
 if TYPE_CHECKING:
     from vibro.dynamics.simulate import RunConfig, RunResult
-    from vibro.sweeps.run import SweepResult
+    from vibro.sweeps.result import SweepResult
 
 EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the reference), the others
 

@@ -32,7 +32,6 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.dynamics.classify import category, classify
 from vibro.dynamics.poincare import stroboscopic
 from vibro.dynamics.simulate import RunConfig, RunResult, make_engine, simulate
 from vibro.engines.mujoco.engine import MujocoEngine
@@ -40,7 +39,8 @@ from vibro.engines.mujoco.options import ModelOptions
 from vibro.engines.reference import ReferenceEngine
 from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
-from vibro.sweeps.run import SweepResult
+from vibro.sweeps.classify import category, classify
+from vibro.sweeps.result import SweepResult
 from vibro.systems.description import Parameters
 from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.registry import load_system
@@ -552,7 +552,7 @@ class Agreement:
 
 
 def agreement(name: str, result: SweepResult, reference: SweepResult) -> Agreement:
-    """How ``result``'s classification (``vibro.dynamics.classify``) differs from ``reference``'s."""
+    """How ``result``'s classification (``vibro.sweeps.classify``) differs from ``reference``'s."""
     if not np.allclose(result.omega, reference.omega):
         raise VibroError(f"{name}: the sweeps have different omega grids")
     mine, ref = category(classify(result)), category(classify(reference))

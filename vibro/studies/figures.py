@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.dynamics.classify import claims_report, classify, write_windows_csv
+from vibro.dynamics.settle import orbit_points
 from vibro.dynamics.simulate import RunConfig, make_engine
 from vibro.engines.base import Engine
 from vibro.engines.mujoco.mjcf import system_stepping
@@ -22,7 +22,11 @@ from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
 from vibro.plots.paper import ATTRACTOR_FIGURES, AttractorPanel, plot_attractors, plot_bifurcation, plot_lle
 from vibro.plots.results import engine_label
-from vibro.sweeps.run import SweepConfig, SweepResult, load_sweep, orbit_points, parse_range, run_sweep
+from vibro.studies.paper import claims_report
+from vibro.sweeps.classify import classify, write_windows_csv
+from vibro.sweeps.config import SweepConfig, parse_range
+from vibro.sweeps.result import SweepResult, load_sweep
+from vibro.sweeps.run import run_sweep
 from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.registry import load_system
 

@@ -5,7 +5,7 @@ frequency starts from ``run.initial_state`` at t = 0. Every later one starts at 
 section (phase pi/2) from the last section point of the one before, which was taken at the
 same forcing phase. A run that failed hands on nothing: the next one starts from
 ``run.initial_state`` at t = 0 again. Where the up and down sweeps end on different attractors
-(``vibro.dynamics.classify.agreement``), the system is multistable there.
+(``vibro.sweeps.classify.agreement``), the system is multistable there.
 
 A sweep in one direction cannot be batched across omega: each run needs the one before it.
 The up and down sweeps therefore run together, as one batch of 2 simulations per step, on one
@@ -23,21 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.dynamics.classify import agreement, windows
 from vibro.dynamics.simulate import make_engine
-from vibro.sweeps.run import (
-    CHECKPOINT_SECONDS,
-    Chunk,
-    SweepConfig,
-    SweepResult,
-    progress_bar,
-    save_sweep,
-    starting_result,
-    store_chunk,
-    sweep_orbits,
-)
-
-DIRECTIONS = ("up", "down")
+from vibro.jobs.checkpoint import CHECKPOINT_SECONDS, progress_bar
+from vibro.sweeps.classify import agreement, windows
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.result import SweepResult, save_sweep, store_chunk
+from vibro.sweeps.run import Chunk, starting_result, sweep_orbits
 
 
 def follow_sweeps(

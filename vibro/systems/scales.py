@@ -67,7 +67,7 @@ def default_min_time(system: System) -> float:
 
 def lle_tolerance(system: System) -> float:
     """The chaos threshold, 1/s: an LLE above it is exponential divergence, |LLE| below it is the
-    estimate's spread (``vibro.dynamics.classify``)."""
+    estimate's spread (``vibro.sweeps.classify``)."""
     return two_digits(LLE_RTOL * decay_rate(system))
 
 

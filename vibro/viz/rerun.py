@@ -406,7 +406,7 @@ def write_basins(
 
 def _map_legend(grid: MapGrid) -> str:
     """Markdown: the map's title, its categories with their colours and counts, the uncertain rule."""
-    from vibro.dynamics.classify import UNCERTAIN_RULE
+    from vibro.sweeps.classify import UNCERTAIN_RULE
 
     lines = [f"**{line}**  " for line in grid.title.splitlines()]
     lines += ["", "| id | category | colour | points |", "|---|---|---|---|"]

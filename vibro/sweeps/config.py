@@ -1,0 +1,180 @@
+"""A sweep's configuration (``SweepConfig``): the grid over omega (and one more parameter or
+MuJoCo setting), the run of each point, and how its orbits settle; ranges as ``start:stop:step``."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vibro.dynamics.lyapunov import DEFAULT_D0
+from vibro.dynamics.settle import EARLY_STOP_RTOL, EXTEND
+from vibro.dynamics.simulate import RunConfig
+from vibro.engines.mujoco.options import SWEEP_PREFIX, SWEEPABLE, with_setting
+from vibro.engines.registry import ENGINE_KINDS
+from vibro.errors import VibroError
+from vibro.systems.scales import default_min_time
+
+MAX_POINTS_WITHOUT_YES = 10**6
+MAX_RANGE = 10**7  # values in one start:stop:step range
+MAX_RESULT_BYTES = 2**31  # the section points a sweep may hold in memory (points x periods x state)
+SWEEP_PERIODS = 100  # section points a sweep keeps per point at most (``vibro.sweep``, ``vibro sweep``)
+
+
+def parse_range(text: str, *, name: str) -> np.ndarray:
+    """``start:stop:step`` (stop included within rounding), or one number, or a comma list."""
+    try:
+        if ":" in text:
+            start, stop, step = (float(v) for v in text.split(":"))
+            if not all(map(math.isfinite, (start, stop, step))):
+                raise VibroError(f"{name}: range {text!r} must be finite")
+            if step <= 0:
+                raise VibroError(f"{name}: step must be > 0 in start:stop:step, got {step:g}")
+            if stop < start:
+                raise VibroError(f"{name}: range {text!r} is inverted (stop < start)")
+            count = math.floor((stop - start) / step + 1e-9) + 1
+            if count > MAX_RANGE:
+                raise VibroError(f"{name}: range {text!r} has {count:.3g} values; at most {MAX_RANGE:.0e}")
+            return start + step * np.arange(count)
+        values = np.array([float(v) for v in text.split(",")])
+    except VibroError:  # a VibroError is a ValueError: its own message stands
+        raise
+    except (ValueError, OverflowError):
+        raise VibroError(f"{name}: expected start:stop:step or a list of numbers, got {text!r}") from None
+    if values.size == 0 or not np.isfinite(values).all():
+        raise VibroError(f"{name}: expected finite numbers, got {text!r}")
+    return values
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepConfig:
+    """A 1-D sweep over omega (rad/s), or 2-D over omega x ``param``.
+
+    run: everything else about each run (system, engine, parameters, model, coarse_dt,
+      transient s, periods = the most points kept); its omega is ignored.
+    lyapunov: compute the LLE at every point.
+    early_stop, tol (a fraction of the state scale), min_points, min_time (s; None: the system's,
+      ``vibro.systems.scales.default_min_time``, 30 s for the seed's oscillator): the periodic early
+      stop; extend: the longest extension of undecided runs, in multiples of ``run.periods``
+      (1: none); settle: periodic runs stop only once within the label tolerance of their
+      limit (module docstring).
+    follow: None, or "up" / "down": a hysteresis sweep (``vibro.sweeps.hysteresis``), each omega in
+      that order starting from the previous one's final state.
+    chunk: frequencies per batch; nthread: cores (0: all): worker processes, or the batch's
+      threads when there is one chunk. Neither changes results, and neither is part of the
+      ``fingerprint``.
+    """
+
+    run: RunConfig
+    omega: tuple[float, ...]
+    param: str | None = None
+    values: tuple[float, ...] = ()
+    lyapunov: bool = False
+    early_stop: bool = True
+    tol: float = EARLY_STOP_RTOL
+    min_points: int = 8
+    min_time: float | None = None
+    extend: int = EXTEND
+    settle: bool = False
+    follow: str | None = None
+    chunk: int = 64
+    nthread: int = 0
+    d0: float = DEFAULT_D0
+
+    def __post_init__(self) -> None:
+        omega = np.asarray(self.omega, dtype=float)
+        if omega.size == 0:
+            raise VibroError("omega: the range is empty")
+        if not (np.isfinite(omega).all() and (omega > 0).all()):
+            raise VibroError("omega: every value must be a finite number > 0 rad/s")
+        names = self.run.params.names
+        if self.param is not None:
+            setting = self.param.startswith(SWEEP_PREFIX)
+            if setting and not ENGINE_KINDS[self.run.engine].mujoco_model:
+                raise VibroError(f"param {self.param}: a MuJoCo setting needs --engine mujoco")
+            if not setting and self.param not in names:
+                raise VibroError(
+                    f"param {self.param}: unknown parameter; accepted: {', '.join(names)}, "
+                    f"or {', '.join(SWEEP_PREFIX + n for n in SWEEPABLE)}"
+                )
+            if len(self.values) == 0:
+                raise VibroError(f"param {self.param}: the range is empty")
+            for v in self.values:  # each value must make a valid run
+                self.run_at(float(v))
+        if not (self.tol > 0 and math.isfinite(self.tol)):
+            raise VibroError(f"tol: must be > 0, got {self.tol}")
+        if self.min_points < 1:
+            raise VibroError(f"min-points: must be >= 1, got {self.min_points}")
+        if self.min_time is None:
+            object.__setattr__(self, "min_time", default_min_time(self.run.make_system()))
+        if not (math.isfinite(self.min_time) and self.min_time >= 0):
+            raise VibroError(f"min-time: must be >= 0 s, got {self.min_time}")
+        if self.follow not in (None, "up", "down"):
+            raise VibroError(f"follow: {self.follow!r}; accepted: up, down")
+        if self.follow and self.param is not None:
+            raise VibroError("follow: a hysteresis sweep is 1-D (omega only); drop the --param range")
+        if self.extend < 1:
+            raise VibroError(f"extend: must be >= 1 (1: no extension), got {self.extend}")
+        if self.chunk < 1:
+            raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
+        if self.nthread < 0:
+            raise VibroError(f"threads: must be >= 0 (0: all cores), got {self.nthread}")
+
+        self.run.check_steps(float(omega.min()))
+        size = math.prod(self.shape) * self.run.periods * self.run.dim * 8
+        if size > MAX_RESULT_BYTES:
+            raise VibroError(
+                f"periods: {math.prod(self.shape)} points x {self.run.periods} periods is "
+                f"{size / 2**30:.3g} GiB of section points; at most {MAX_RESULT_BYTES / 2**30:g} GiB"
+            )
+
+    def run_at(self, value: float) -> RunConfig:
+        """The run of one value of the second axis: a system parameter, or a MuJoCo setting
+        (``mujoco.NAME``, ``vibro.engines.mujoco.options.with_setting``); checked like any RunConfig."""
+        if self.param.startswith(SWEEP_PREFIX):
+            model = with_setting(self.run.model, self.param.removeprefix(SWEEP_PREFIX), value)
+            return dataclasses.replace(self.run, model=model)
+        return dataclasses.replace(self.run, params=self.run.params.replace(**{self.param: value}))
+
+    @property
+    def param_unit(self) -> str:
+        """The unit of the second axis ('' if none or dimensionless)."""
+        if self.param is None:
+            return ""
+        if self.param.startswith(SWEEP_PREFIX):
+            return SWEEPABLE.get(self.param.removeprefix(SWEEP_PREFIX), "")
+        return self.run.description.unit(self.param)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """(n,) for 1-D, (m, n) for 2-D: m values of ``param`` by n omegas."""
+        n = len(self.omega)
+        return (len(self.values), n) if self.param else (n,)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["run"] = self.run.to_dict()
+        d["omega"], d["values"] = list(self.omega), list(self.values)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SweepConfig:
+        d, run = dict(d), dict(d["run"])
+        if "coarse_dt" in d:  # written before coarse_dt moved into the run config
+            run["coarse_dt"] = d.pop("coarse_dt")
+        d.setdefault("extend", 1)  # written before undecided runs were extended
+        d.setdefault("follow", None)
+        d["run"] = RunConfig.from_dict(run)
+        d["omega"], d["values"] = tuple(d["omega"]), tuple(d["values"])
+        return cls(**d)
+
+    def fingerprint(self) -> str:
+        """Hash of everything that determines the results (resume checks it)."""
+        d = self.to_dict()
+        d.pop("chunk")
+        d.pop("nthread")
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
