@@ -43,7 +43,7 @@ from vibro.systems.oscillator import ImpactOscillator  # noqa: E402
 from vibro.systems.registry import load_system  # noqa: E402
 
 # runs stop early once their last 4k points repeat to the label tolerance (1e-6 m), as ``vibro
-# basins`` does, not to the sweeps' vibro.sweep.EARLY_STOP_RTOL (1e-9 m)
+# basins`` does, not to the sweeps' vibro.dynamics.settle.EARLY_STOP_RTOL (1e-9 m)
 EARLY_STOP_RTOL = PERIOD_RTOL
 
 

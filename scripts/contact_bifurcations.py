@@ -58,7 +58,7 @@ NEAR_GRAZING = 1e-3  # rad/s: a bifurcation this close to a grazing is non-smoot
 # section) lose or gain its impact: skipped (1.4311 rad/s: 1.4e-6 m; the fold at 2.4352: 4.3e-6 m)
 MIN_PENETRATION = 5e-6
 FINE_DT = system_stepping(SYSTEM)[0]  # s, the system's fine step: 2.5e-5
-VARIANTS = {  # name -> (variant of vibro.compare, dt s)
+VARIANTS = {  # name -> (variant of vibro.studies.contact, dt s)
     "contact": ("contact", FINE_DT),
     "contact-1e-4": ("contact", 1e-4),
     "mujoco-default": ("mujoco-default", FINE_DT),
@@ -339,13 +339,13 @@ def render(numbers: dict) -> str:
         "of 4, so that every section falls on a step. Impact-refined stepping (`coarse_dt`, the sweeps' "
         "default) is refused in one line: its step choices follow each trajectory, so copies of a state "
         "would differ by their steps, not by the dynamics.",
-        f"- **Monodromy.** MuJoCo has no tangent flow: `vibro.shooting.fd_monodromy` takes central "
+        f"- **Monodromy.** MuJoCo has no tangent flow: `vibro.orbits.shooting.fd_monodromy` takes central "
         f"differences with a step h = {numbers['fd_step']:g} of the state scale (5.9e-5 m, 1.8e-3 m/s), "
         "the 2d = 8 copies and the base run in one batch. `shoot` uses it for any engine without "
         "`tangent` in its `lyapunov_methods`; the reference keeps its tangent flow, bit for bit.",
         f"- **Period doubling.** Orbits shot at fixed omegas from the exact orbit, and the sign change of "
         f"prod(mu + 1) located by the secant method, Illinois once bracketed, to {numbers['tol']:g} rad/s "
-        "(`vibro.locate.locate`). MuJoCo's orbits are shot to 5e-5 of the state scale (1.5e-6 m): "
+        "(`vibro.orbits.locate.locate`). MuJoCo's orbits are shot to 5e-5 of the state scale (1.5e-6 m): "
         "below that its map is rough (*Limits*).",
         "- **Fold.** Past it the orbit does not exist, so omega cannot cross it: prod(mu - 1)^2 is linear "
         "in omega on the side where it does, and its least-squares line through orbits 0.04, 0.02, 0.01, "

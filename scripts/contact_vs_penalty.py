@@ -392,7 +392,7 @@ def render(numbers: dict) -> str:
         "A direct-format damping b (solref (-c3/m2, -b), zeta = b / (2 sqrt(c3/m2)), Euler at dt = 1e-5 s) "
         "against the analytic restitution: Kelvin-Voigt exp(-zeta pi / sqrt(1 - zeta^2)) assumes the "
         "contact pulls until r = 0; MuJoCo's contact force is >= 0, so it ends when its force does "
-        "(no-tension value, `vibro.compare.damped_restitution`).",
+        "(no-tension value, `vibro.studies.contact.damped_restitution`).",
         "",
         "| zeta | MuJoCo | no-tension analytic | Kelvin-Voigt |",
         "|---|---|---|---|",
@@ -467,7 +467,7 @@ def render(numbers: dict) -> str:
         "",
         f"omega = 0.5:7:0.02 (326 values), transient {SWEEP_TRANSIENT:g} s, at most {SWEEP_PERIODS} kept "
         "periods (periodic early stop), LLE by Benettin in the same batch; classification by "
-        f"`vibro.analysis.classify` (period to 1e-6, LLE threshold {CHAOS:g} 1/s). "
+        f"`vibro.sweeps.classify.classify` (period to 1e-6, LLE threshold {CHAOS:g} 1/s). "
         "MuJoCo: tuned contact, Euler, no impact-refined stepping.",
         "",
         "| sweep | same category as reference | chaotic | chaotic, reference periodic | periodic, reference "

@@ -202,7 +202,7 @@ from vibro.dynamics.simulate import RunConfig  # noqa: E402
 from vibro.sweeps.config import SweepConfig  # noqa: E402
 
 PERIOD1_446 = (0.01594, -0.01722)  # x2, x2' of the period-1 orbit at omega = 4.46 (reference)
-PERIOD1_276 = (0.0292318842, -0.0175311307)  # ... at 2.76, by shooting (vibro.shooting)
+PERIOD1_276 = (0.0292318842, -0.0175311307)  # ... at 2.76, by shooting (vibro.orbits.shooting)
 PERIOD1_6 = (-0.0221846534, -0.0992119602)  # ... at 6
 LABEL_TOL = np.array([1e-6, 3.1e-5])  # the reference's label tolerance of x2, x2', m and m/s
 
@@ -235,7 +235,7 @@ def test_real_runs_at_446_are_a_period1_orbit_and_a_chaotic_set(map446):
 
 
 def test_real_runs_approaching_alternating_at_276_are_one_period1_orbit():
-    # omega = 2.76: one stable period-1 orbit, multiplier -0.896 (vibro.shooting); with the CLI's
+    # omega = 2.76: one stable period-1 orbit, multiplier -0.896 (vibro.orbits.shooting); with the CLI's
     # options (1e-6 m early stop, 150 s transient) main labelled the runs from the first two
     # states period-2 and called them a second attractor, their points alternating about it
     axes = (("x2", (-0.05, -0.046, -0.022)), ("v2", (-0.5, 0.0)))

@@ -114,3 +114,19 @@ def test_bad_follow_is_one_line(capsys, tmp_path, argv, field):
     code = main(["sweep", "--engine", "reference", *argv, "--out", str(tmp_path / "s.npz"), "--quiet"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and field in err
+
+
+def test_a_hysteresis_sweep_runs_on_any_system_file(tmp_path):
+    # the 3-DOF, two-stop system of tests/test_system_description.py: states of width 6, each
+    # omega handed the previous one's last section point, as on the seed's oscillator
+    from test_system_description import THREE_DOF, _write
+
+    system_file = _write(tmp_path, THREE_DOF)
+    run = RunConfig(system=str(system_file), engine="reference", transient=20.0, periods=8)
+    omega = (25.0, 26.0, 27.0)
+    up = hysteresis.follow_sweeps(SweepConfig(run=run, omega=omega), {"up": None}, progress=False)["up"]
+    assert up.poincare.shape == (3, 8, 6) and (up.status == "ok").all()
+    handed = up.poincare[0, up.count[0] - 1]
+    engine = ReferenceEngine(run.make_system(), [omega[1]])
+    by_hand = orbit_points(engine, handed, transient=20.0, periods=8, lyapunov=False, q0=1)
+    np.testing.assert_array_equal(by_hand.points[0, : by_hand.count[0]], up.poincare[1, : up.count[1]])

@@ -165,7 +165,7 @@ def test_a_slowly_converging_orbit_runs_until_its_period_shows():
 
 
 def test_an_alternating_convergence_is_not_a_period_doubling():
-    # omega = 2.10: a stable period-1 orbit with a multiplier ~ -0.92 (shooting, vibro.shooting):
+    # omega = 2.10: a stable period-1 orbit with a multiplier ~ -0.92 (shooting, vibro.orbits.shooting):
     # over 64 kept points the points repeat with period 2 (to 1.3e-8 m) before period 1 (1.2e-7
     # m), and it was labelled period-2. 2.80 lies between the period doublings at 2.784 and 2.830:
     # a real period-2 orbit

@@ -7,10 +7,10 @@ Two modes of one ``BasinConfig``:
 - fractions: at each of several omegas, the same ``samples`` initial states drawn uniformly from
   a box (seeded: ``seed``), ``vibro basins --omega 4.3:4.7:0.02 --samples 64 --box ...``.
 
-Every run is ``vibro.sweeps.run.orbit_points`` from its own state at t = 0 (transient, kept periods,
+Every run is ``vibro.dynamics.settle.orbit_points`` from its own state at t = 0 (transient, kept periods,
 periodic early stop, LLE over the kept part), with the sweep's options (``BasinConfig.sweep``),
 in chunks of runs of one omega, one chunk per worker process, checkpointed and resumable like
-the sweeps (``vibro.sweeps.run.checkpointed``, ``in_processes``, ``write_npz``). The runs of each omega
+the sweeps (``vibro.jobs.checkpoint.checkpointed``, ``in_processes``, ``write_npz``). The runs of each omega
 are then grouped into attractors by ``vibro.attractors.identify.identify``; across omega they are matched
 by ``vibro.attractors.identify.continue_attractors``.
 
@@ -40,7 +40,7 @@ from vibro.errors import VibroError
 from vibro.jobs.checkpoint import checkpointed, progress_bar, resumable
 from vibro.jobs.pool import in_processes
 from vibro.sweeps.config import MAX_POINTS_WITHOUT_YES, SweepConfig
-from vibro.sweeps.result import ChunkResult, store_chunk
+from vibro.sweeps.result import ARRAYS, ChunkResult, PointArrays, store_chunk
 from vibro.sweeps.run import chunk_result
 from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.scales import lle_tolerance, state_scale
@@ -57,7 +57,7 @@ class BasinConfig:
     """Initial states at each omega, and how each is run.
 
     sweep: the omegas (rad/s), the run (engine, parameters, stepping, transient s, periods) and
-      the orbit options (``vibro.sweeps.run.SweepConfig``; its chunk is runs per batch, its
+      the orbit options (``vibro.sweeps.config.SweepConfig``; its chunk is runs per batch, its
       run.initial_state the fixed state components, param unused; settle=True, as ``vibro
       basins`` sets it, runs each periodic run until it is within the label tolerance of its
       limit, which ``identify`` asks of an attractor's runs).
@@ -200,21 +200,12 @@ class BasinTask:
         return (self.row, self.runs)
 
 
-@dataclass(frozen=True)
-class BasinResult:
-    """Every run's results, G = (omegas, runs per omega) (``BasinConfig.shape``): the arrays of
-    ``vibro.sweeps.run.SweepResult`` (poincare G + (P, 4), count, lle 1/s, status, message, period, dt
-    s, sim_time s), and wall_time s."""
+@dataclass(frozen=True, kw_only=True)
+class BasinResult(PointArrays):
+    """Every run's results: the ``PointArrays`` of G = (omegas, runs per omega)
+    (``BasinConfig.shape``) with the configuration that made them; wall_time: s."""
 
     config: BasinConfig
-    poincare: np.ndarray
-    count: np.ndarray
-    lle: np.ndarray
-    status: np.ndarray
-    message: np.ndarray
-    period: np.ndarray
-    dt: np.ndarray
-    sim_time: np.ndarray
     wall_time: float
 
     def identification(self, row: int) -> Identification:
@@ -301,19 +292,8 @@ def compute_task(
 
 
 def _empty(config: BasinConfig) -> BasinResult:
-    g = config.shape
-    return BasinResult(
-        config=config,
-        poincare=np.full(g + (config.sweep.run.periods, config.sweep.run.dim), np.nan),
-        count=np.zeros(g, dtype=np.int64),
-        lle=np.full(g, np.nan),
-        status=np.full(g, "pending", dtype="<U8"),
-        message=np.full(g, "", dtype=object),
-        period=np.zeros(g, dtype=np.int64),
-        dt=np.full(g, np.nan),
-        sim_time=np.zeros(g),
-        wall_time=0.0,
-    )
+    arrays = PointArrays.pending(config.shape, config.sweep.run.periods, config.sweep.run.dim)
+    return BasinResult(config=config, wall_time=0.0, **arrays)
 
 
 def attractor_arrays(found: list[Identification], ids: list[np.ndarray], dim: int) -> dict[str, np.ndarray]:
@@ -367,14 +347,7 @@ def save_basins(result: BasinResult, path: Path | str) -> None:
         "omega": cfg.omega,
         "initial_states": cfg.initial_states(),
         "labels": labels,
-        "poincare": result.poincare,
-        "count": result.count,
-        "lle": result.lle,
-        "status": result.status.astype("<U8"),
-        "message": result.message.astype(str),
-        "period": result.period,
-        "dt": result.dt,
-        "sim_time": result.sim_time,
+        **result.arrays(),
     }
     if len(complete) == len(found):
         arrays |= attractor_arrays(complete, global_ids(result, complete), cfg.sweep.run.dim)
@@ -394,13 +367,11 @@ def save_basins(result: BasinResult, path: Path | str) -> None:
 
 def load_basins(path: Path | str) -> BasinResult:
     """Read a basins file: the runs with the configuration that made them."""
-    names = ("poincare", "count", "lle", "status", "message", "period", "dt", "sim_time")
-    a = read_npz(path, "basins file", names)
+    a = read_npz(path, "basins file", ARRAYS)
     try:
-        meta = a.pop("meta")
+        meta = a["meta"]
         config = BasinConfig.from_dict(meta["config"])
-        a["status"], a["message"] = a["status"].astype("<U8"), a["message"].astype(object)
-        result = BasinResult(config=config, wall_time=float(meta["wall_time"]), **a)
+        result = BasinResult(config=config, wall_time=float(meta["wall_time"]), **PointArrays.read(a))
         if result.status.shape != config.shape:
             raise ValueError("array shapes do not match the configuration")
         return result

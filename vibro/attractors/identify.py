@@ -4,7 +4,7 @@ Identification rule (``identify``), per run of one omega (section points in m an
 tol the system's chaos threshold, ``vibro.systems.scales.lle_tolerance``):
 
 - **diverged** (label ``DIVERGED``): the engine failed or the run ran away. Never an attractor.
-- **periodic orbit**: the run's period label k > 0 (``vibro.sweeps.run.orbit_points``: its points
+- **periodic orbit**: the run's period label k > 0 (``vibro.dynamics.settle.orbit_points``: its points
   repeat with period k to the label tolerance, ``vibro.dynamics.poincare.label_tolerance``) and it has
   settled: its estimated distance to its limit D (``vibro.dynamics.poincare.distance_to_limit``: its
   change over j periods beyond the engine's own error, divided by 1 - exp((LLE + tol) j T), the

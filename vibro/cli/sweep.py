@@ -54,7 +54,7 @@ DEFAULTS: dict[str, Any] = {
 def add_parsers(sub) -> None:
     """Register ``sweep`` and ``figures`` on the ``vibro`` subparsers."""
     sw = sub.add_parser("sweep", help="bifurcation diagram and LLE over omega (and one more parameter)")
-    sw.add_argument("--config", type=Path, help="a TOML file with the same keys (see vibro.config_file)")
+    sw.add_argument("--config", type=Path, help="a TOML file with the same keys (see vibro.cli.config_file)")
     sw.add_argument(
         "--system",
         metavar="NAME|FILE",
@@ -149,7 +149,8 @@ def add_parsers(sub) -> None:
 
 
 def add_stepping_args(parser: argparse.ArgumentParser) -> None:
-    """--dt and --coarse-dt, whose defaults are the system's ``mujoco_stepping``."""
+    """--dt and --coarse-dt, whose defaults are the system's
+    (``vibro.engines.mujoco.mjcf.system_stepping``)."""
     parser.add_argument(
         "--dt", type=number, help="MuJoCo timestep, s (default: the system's; 2.5e-5 for vibro-impact)"
     )

@@ -4,7 +4,7 @@ Each simulation advances one forcing period per engine call, so the driver can s
 
 - transient: at most ``transient`` s; it ends early once the last 4k section
   points repeat with some period k <= 8 to ``tol`` (a fraction of the system's
-  state scale, ``vibro.systems.base.state_scale``);
+  state scale, ``vibro.systems.scales.state_scale``);
 - kept part: ``periods`` points; a run whose points repeat so and that has
   kept at least ``min_points`` points and ``min_time`` seconds (so that its LLE
   is averaged over both) stops there, its remaining points NaN;

@@ -55,7 +55,7 @@ class RunConfig:
     periods: kept section points (forcing periods).
     sample_dt: spacing of the kept trajectory samples, s (rounded to T / 4m).
     lyapunov_time: seconds over which the LLE is averaged, 0 for no LLE.
-    system: a shipped system's name (``vibro.systems.SYSTEM_FILES``) or a system file's path.
+    system: a shipped system's name (``vibro.systems.registry.SYSTEM_FILES``) or a system file's path.
     description: the parsed system file; None reads ``system`` (a saved run carries its own).
     params: the system's parameters (``Parameters``); None for the file's defaults.
     initial_state: (d,) state at t = 0, m and m/s; None for rest.
@@ -310,7 +310,7 @@ class RunResult:
 def default_stepping(
     system: ImpactOscillator, dt: float | None, coarse_dt: float | str | None
 ) -> tuple[float, float | None]:
-    """(dt, coarse dt or None), s: dt None takes the system's ``mujoco_stepping``; coarse_dt
+    """(dt, coarse dt or None), s: dt None takes the system's (``system_stepping``); coarse_dt
     "auto" takes the system's where it is coarser than dt (else no coarse step)."""
     default_dt, default_coarse = system_stepping(system)
     dt = default_dt if dt is None else dt

@@ -2,7 +2,7 @@
 
 The orbits are fixed points of P^k shot at fixed omegas (``vibro.orbits.shooting.shoot``); an engine
 without a tangent flow (MuJoCo) gets its multipliers by central differences. The test functions
-are the continuation's (``vibro.orbits.continuation.TESTS``):
+are the continuation's (``vibro.orbits.continuation.problem.TESTS``):
 
 - period doubling, prod(mu + 1), changes sign in omega: located by the secant method, Illinois
   once bracketed;

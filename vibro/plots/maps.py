@@ -208,7 +208,7 @@ def plot_map(path: Path, result: SweepResult) -> Path:
     rule = f"uncertain ({int(grid.uncertain.sum())}): {UNCERTAIN_RULE}"
     handles.append(Patch(**hatch, edgecolor="0.5", label=textwrap.fill(rule, 42, break_on_hyphens=False)))
     ax_label.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
-    ax_label.set_title("(b) period / chaos label (vibro.analysis), uncertain hatched", fontsize=9)
+    ax_label.set_title("(b) period / chaos label (vibro.sweeps.classify), uncertain hatched", fontsize=9)
 
     for ax in (ax_lle, ax_label):
         ax.set_xlabel("omega (rad/s)")

@@ -48,7 +48,7 @@ class SpeedSweep:
     peak_force: (n,) largest sampled bump-stop force over the kept periods, N.
     tyre_unloading: (n,) largest sampled c1 (z1 - z0) / ((m1 + m2) g): above 1 a real tyre
       would leave the road, which this bilateral tyre spring does not model.
-    engine: its name (``vibro.engines.ENGINES``); dt: the MuJoCo target step, s (NaN: exact).
+    engine: its name (``vibro.engines.registry.ENGINES``); dt: the MuJoCo target step, s (NaN: exact).
     """
 
     speed: np.ndarray

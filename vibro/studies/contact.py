@@ -66,7 +66,7 @@ def _oscillator(params: Parameters | None) -> ImpactOscillator:
 class Variant:
     """One way of integrating the oscillator.
 
-    engine: its name (``vibro.engines.ENGINES``); model: MuJoCo's options (ignored by the
+    engine: its name (``vibro.engines.registry.ENGINES``); model: MuJoCo's options (ignored by the
     reference); obstacle_force: the reference's "offset" c3 (x2 - B) or "literal" c3 x2.
     """
 

@@ -9,7 +9,7 @@ same forcing phase. A run that failed hands on nothing: the next one starts from
 
 A sweep in one direction cannot be batched across omega: each run needs the one before it.
 The up and down sweeps therefore run together, as one batch of 2 simulations per step, on one
-core. Each run is one ``vibro.sweeps.run.orbit_points`` call with the sweep's transient, early stop
+core. Each run is one ``vibro.dynamics.settle.orbit_points`` call with the sweep's transient, early stop
 and extension, so it ends as soon as it has settled. Each file is checkpointed as the sweep
 goes, and ``resume`` continues both sweeps from their last finished frequency.
 """

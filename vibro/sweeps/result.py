@@ -3,6 +3,7 @@ written atomically and read back with one-line errors."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,18 +25,17 @@ if TYPE_CHECKING:
 STATUS = ("pending", "ok", "diverged", "error")
 
 
-@dataclass(frozen=True)
-class SweepResult:
-    """Sweep results; grid shape G = (n,) or (m, n) (``SweepConfig.shape``).
+@dataclass(frozen=True, kw_only=True)
+class PointArrays:
+    """The arrays of settled runs over a grid G: a sweep's, a basin map's or one chunk's.
 
     poincare: G + (k, d) section points (q1, q1', ..., qN, qN'), NaN-padded.
     count: G, points kept; lle: G, 1/s (NaN when not computed or failed).
     status: G, one of STATUS; message: G, why a point failed.
     period: G, detected period k (0: none found).
-    dt: G, timestep used (s; NaN for the exact reference); wall: G, s per chunk share.
+    dt: G, timestep used (s; NaN for the exact reference); sim_time: G, s simulated.
     """
 
-    config: SweepConfig
     poincare: np.ndarray
     count: np.ndarray
     lle: np.ndarray
@@ -44,6 +44,47 @@ class SweepResult:
     period: np.ndarray
     dt: np.ndarray
     sim_time: np.ndarray
+
+    @staticmethod
+    def pending(grid: tuple[int, ...], periods: int, dim: int, *, status: str = "pending") -> dict:
+        """The arrays of a grid whose every point has ``status``, by field name."""
+        return dict(
+            poincare=np.full(grid + (periods, dim), np.nan),
+            count=np.zeros(grid, dtype=np.int64),
+            lle=np.full(grid, np.nan),
+            status=np.full(grid, status, dtype="<U8"),
+            message=np.full(grid, "", dtype=object),
+            period=np.zeros(grid, dtype=np.int64),
+            dt=np.full(grid, np.nan),
+            sim_time=np.zeros(grid),
+        )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays as a result file holds them, by field name."""
+        out = {name: getattr(self, name) for name in ARRAYS}
+        return out | {"status": self.status.astype("<U8"), "message": self.message.astype(str)}
+
+    @staticmethod
+    def read(file: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The arrays of a result file (``read_npz``), by field name."""
+        out = {name: file[name] for name in ARRAYS}
+        return out | {"status": out["status"].astype("<U8"), "message": out["message"].astype(object)}
+
+    def store(self, index: tuple, done: PointArrays) -> None:
+        """Write ``done``'s arrays (a chunk's) into these at ``index``."""
+        for name in ARRAYS:
+            getattr(self, name)[index] = getattr(done, name)
+
+
+ARRAYS = tuple(f.name for f in dataclasses.fields(PointArrays))
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepResult(PointArrays):
+    """Sweep results: the ``PointArrays`` of grid G = (n,) or (m, n) (``SweepConfig.shape``) with
+    the configuration that made them; wall_time: s of the whole sweep."""
+
+    config: SweepConfig
     wall_time: float
 
     @property
@@ -77,7 +118,7 @@ class SweepResult:
         )
 
     def plot(self, *, ax: Axes | None = None) -> Figure:
-        """A 1-D sweep's bifurcation diagram (``vibro.plots.paper.bifurcation_diagram``) into ``ax``
+        """A 1-D sweep's bifurcation diagram (``vibro.plots.results.bifurcation_diagram``) into ``ax``
         (None: a new Figure); a 2-D sweep is drawn by ``vibro.plots.maps.plot_map``. Returns the Figure."""
         if self.config.param is not None:
             raise VibroError("plot: a 2-D sweep is drawn as a map: vibro.plots.maps.plot_map or `vibro map`")
@@ -94,44 +135,23 @@ class SweepResult:
         return self.status == "ok"
 
 
-@dataclass(frozen=True)
-class ChunkResult:
-    """``SweepResult``'s arrays for the k points of ``chunk``, each (k, ...); chunk: a ``Chunk``, or
-    any task with an ``index`` into the result arrays."""
+@dataclass(frozen=True, kw_only=True)
+class ChunkResult(PointArrays):
+    """The ``PointArrays`` of the k points of ``chunk``, each (k, ...); chunk: a ``Chunk``, or any
+    task with an ``index`` into a result's arrays."""
 
     chunk: Any
-    poincare: np.ndarray
-    count: np.ndarray
-    lle: np.ndarray
-    status: np.ndarray
-    message: np.ndarray
-    period: np.ndarray
-    dt: np.ndarray
-    sim_time: np.ndarray
 
 
-def store_chunk(result: Any, done: ChunkResult) -> None:
-    """Write a chunk's arrays into a result's (arrays of the same names, at ``done.chunk.index``)."""
-    index = done.chunk.index
-    for name in ("poincare", "count", "lle", "status", "message", "period", "dt", "sim_time"):
-        getattr(result, name)[index] = getattr(done, name)
+def store_chunk(result: PointArrays, done: ChunkResult) -> None:
+    """Write a chunk's arrays into a result's, at ``done.chunk.index``."""
+    result.store(done.chunk.index, done)
 
 
 def empty_result(config: SweepConfig) -> SweepResult:
     """A result with every point pending."""
-    g = config.shape
-    return SweepResult(
-        config=config,
-        poincare=np.full(g + (config.run.periods, config.run.dim), np.nan),
-        count=np.zeros(g, dtype=np.int64),
-        lle=np.full(g, np.nan),
-        status=np.full(g, "pending", dtype="<U8"),
-        message=np.full(g, "", dtype=object),
-        period=np.zeros(g, dtype=np.int64),
-        dt=np.full(g, np.nan),
-        sim_time=np.zeros(g),
-        wall_time=0.0,
-    )
+    arrays = PointArrays.pending(config.shape, config.run.periods, config.run.dim)
+    return SweepResult(config=config, wall_time=0.0, **arrays)
 
 
 def save_sweep(result: SweepResult, path: Path | str) -> None:
@@ -155,18 +175,7 @@ def save_sweep(result: SweepResult, path: Path | str) -> None:
         "seed": None,  # nothing is random: the twin starts at d0 along (1, ..., 1) / sqrt(d)
         "wall_time": result.wall_time,
     }
-    arrays = dict(
-        omega=np.asarray(cfg.omega),
-        poincare=result.poincare,
-        count=result.count,
-        lle=result.lle,
-        status=result.status.astype("<U8"),
-        message=result.message.astype(str),
-        period=result.period,
-        dt=result.dt,
-        sim_time=result.sim_time,
-        meta=np.array(json.dumps(meta)),
-    )
+    arrays = dict(omega=np.asarray(cfg.omega), **result.arrays(), meta=np.array(json.dumps(meta)))
     if cfg.param:
         arrays[cfg.param] = np.asarray(cfg.values)
         arrays["values"] = np.asarray(cfg.values)
@@ -179,18 +188,7 @@ def load_sweep(path: Path | str) -> SweepResult:
     try:
         meta = a["meta"]
         config = SweepConfig.from_dict(meta["config"])
-        result = SweepResult(
-            config=config,
-            poincare=a["poincare"],
-            count=a["count"],
-            lle=a["lle"],
-            status=a["status"].astype("<U8"),
-            message=a["message"].astype(object),
-            period=a["period"],
-            dt=a["dt"],
-            sim_time=a["sim_time"],
-            wall_time=float(meta["wall_time"]),
-        )
+        result = SweepResult(config=config, wall_time=float(meta["wall_time"]), **PointArrays.read(a))
         if result.status.shape != config.shape or result.poincare.shape[:-2] != config.shape:
             raise ValueError("array shapes do not match the configuration")
         return result

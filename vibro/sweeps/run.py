@@ -27,7 +27,15 @@ from vibro.errors import VibroError
 from vibro.jobs.checkpoint import checkpointed, progress_bar, resumable
 from vibro.jobs.pool import in_processes
 from vibro.sweeps.config import MAX_POINTS_WITHOUT_YES, SweepConfig
-from vibro.sweeps.result import ChunkResult, SweepResult, empty_result, load_sweep, save_sweep, store_chunk
+from vibro.sweeps.result import (
+    ChunkResult,
+    PointArrays,
+    SweepResult,
+    empty_result,
+    load_sweep,
+    save_sweep,
+    store_chunk,
+)
 
 CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
 
@@ -67,7 +75,7 @@ def run_sweep(
     """
     if config.follow is not None:  # each omega needs the one before: not chunks
         raise VibroError(
-            f"follow: a hysteresis sweep ({config.follow}) runs with vibro.hysteresis.follow_sweeps"
+            f"follow: a hysteresis sweep ({config.follow}) runs with vibro.sweeps.hysteresis.follow_sweeps"
         )
     total = int(np.prod(config.shape))
     if total > MAX_POINTS_WITHOUT_YES and not yes:
@@ -163,17 +171,8 @@ def chunk_result(
     except VibroError as exc:
         if on_finish is not None:
             on_finish(k)
-        return ChunkResult(
-            chunk=chunk,
-            poincare=np.full((k, periods, run.dim), np.nan),
-            count=np.zeros(k, dtype=np.int64),
-            lle=np.full(k, np.nan),
-            status=np.full(k, "error"),
-            message=np.full(k, str(exc)),
-            period=np.zeros(k, dtype=np.int64),
-            dt=np.full(k, np.nan),
-            sim_time=np.zeros(k),
-        )
+        arrays = PointArrays.pending((k,), periods, run.dim, status="error")
+        return ChunkResult(chunk=chunk, **arrays | {"message": np.full(k, str(exc), dtype=object)})
     return sweep_orbits(config, run, engine, chunk, state0, on_finish=on_finish)
 
 

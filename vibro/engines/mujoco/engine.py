@@ -4,9 +4,9 @@ Each simulation has its own excitation frequency and its own timestep
 dt = T / N, with N a multiple of 4 (and of the samples per period), so that the
 stroboscopic section t_k = (1 + 4k) T / 4 falls exactly on a step. The forcing
 a w**p sin(wt + phase) enters as ctrl = w**p sin(w t_j + phase) of the system's forcing
-actuators (``System.forcing``; their gears are the amplitudes) at the start of step j,
-held over the step, and is
-passed to ``Batch.rollout`` in chunks, so that no Python code runs per step.
+actuators (``vibro.engines.mujoco.mjcf.forcing_actuators``; their gears are the amplitudes) at
+the start of step j, held over the step, and is passed to ``Batch.rollout`` in chunks, so that
+no Python code runs per step.
 
 Impact-refined stepping (``coarse_dt``): free flight is stepped with RK4 at a
 coarse step K dt, every contact at dt. Time is cut into windows of COARSE_STEPS
