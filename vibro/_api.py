@@ -17,13 +17,13 @@ from vibro.dynamics.simulate import DEFAULT_LYAPUNOV_TIME, RunConfig, RunResult,
 from vibro.dynamics.simulate import simulate as _simulate
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError
-from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, parse_range
+from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, axis_values, parse_range
 from vibro.sweeps.result import SweepResult, load_sweep
 from vibro.sweeps.run import run_sweep
 from vibro.systems.description import Parameters
 from vibro.systems.registry import load_system
 
-_MODEL_OPTIONS = ("obstacle", "dt", "integrator", "solref", "solimp")
+_MODEL_OPTIONS = ("obstacle", "dt", "integrator", "solref", "solimp", "stop_solref", "stop_solimp")
 
 
 def simulate(
@@ -41,8 +41,9 @@ def simulate(
 
     system: a shipped system's name or a system file's path; params: overrides of its
     parameters (SI). options: MuJoCo's ``obstacle``, ``dt`` (s), ``integrator``, ``solref``,
-    ``solimp``, and any other ``RunConfig`` field (transient s, periods, coarse_dt s, sample_dt s,
-    obstacle_force, initial_state, lyapunov_method). Omitted, each is the CLI's default.
+    ``solimp``, ``stop_solref`` and ``stop_solimp`` (stop name -> values), and any other
+    ``RunConfig`` field (transient s, periods, coarse_dt s, sample_dt s, obstacle_force,
+    initial_state, lyapunov_method). Omitted, each is the CLI's default.
     """
     lle_time = lyapunov_time if lyapunov else 0.0
     run = _run_config(system, engine, params, options, omega=omega, lyapunov_time=lle_time)
@@ -66,21 +67,23 @@ def sweep(
 ) -> SweepResult:
     """Section points, period labels and (with ``lyapunov=True``) LLEs over ``omega`` (rad/s:
     "start:stop:step" or values), and over ``values`` of the parameter ``param`` for a 2-D sweep
-    (``vibro sweep``).
+    (``vibro sweep``; a MuJoCo setting ``mujoco.NAME``, the integrator's by names: "Euler,RK4").
 
     periods: the most section points kept per point; out: checkpointed there as chunks finish,
     and resumed with ``resume``; client: a ``distributed.Client`` to run the chunks on.
     options: the ``SweepConfig`` fields (lyapunov, early_stop, tol, min_points, min_time s,
     extend, follow, chunk, nthread) and the per-run options of ``simulate``.
     """
-    sweep_fields = set(SweepConfig.__dataclass_fields__) - {"run", "omega", "param", "values"}
+    sweep_fields = set(SweepConfig.__dataclass_fields__) - {"run", "omega", "param", "values", "categories"}
     swept = {k: options.pop(k) for k in list(options) if k in sweep_fields}
     run = _run_config(system, engine, params, {"periods": periods, **options}, omega=1.0)
+    axis = axis_values(param, values) if param is not None else ((), ())
     config = SweepConfig(
         run=run,
         omega=tuple(_values(omega, "omega")),
         param=param,
-        values=tuple(_values(values, f"param {param}")) if param is not None else (),
+        values=axis[0],
+        categories=axis[1],
         **swept,
     )
     if config.follow is not None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Iterable
+from typing import Any
 
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError
@@ -88,34 +89,66 @@ def numbers(count: int, form: str):
     return parse
 
 
+def stop_numbers(count: int, form: str):
+    """An option ``VALUES`` or ``STOP=VALUES`` of ``count`` comma-separated numbers (``form`` names
+    them in the error): (the stop's name or None for every stop, the numbers)."""
+    values = numbers(count, form)
+
+    def parse(text: str) -> tuple[str | None, tuple[float, ...]]:
+        stop, sep, rest = text.rpartition("=")
+        try:
+            if sep and not stop.strip():
+                raise argparse.ArgumentTypeError
+            return (stop.strip() if sep else None), values(rest)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(f"expected [STOP=]{form}, got {text!r}") from None
+
+    return parse
+
+
 def add_contact_args(parser: argparse.ArgumentParser) -> None:
-    """--solref and --solimp: MuJoCo's solver parameters of every stop
-    (``vibro.engines.mujoco.options.ModelOptions``)."""
+    """--solref and --solimp: MuJoCo's solver parameters of every stop, or of one stop
+    (``STOP=VALUES``, repeatable; ``vibro.engines.mujoco.options.ModelOptions``)."""
     parser.add_argument(
         "--solref",
-        type=numbers(2, "TIMECONST,DAMPRATIO (> 0) or -STIFFNESS,-DAMPING (<= 0)"),
-        metavar="TIMECONST,DAMPRATIO",
-        help="MuJoCo solref of every stop (standard: timeconst s, dampratio; or -stiffness,-damping); "
+        action="append",
+        type=stop_numbers(2, "TIMECONST,DAMPRATIO (> 0) or -STIFFNESS,-DAMPING (< 0, <= 0)"),
+        metavar="[STOP=]TIMECONST,DAMPRATIO",
+        help="MuJoCo solref of every stop, or of the stop STOP (as the system file names it; "
+        "repeatable): standard timeconst s,dampratio, or direct -stiffness,-damping; "
         "default: the stop variant's own (contact and limit: tuned to the penalty spring)",
     )
     parser.add_argument(
         "--solimp",
-        type=numbers(5, "DMIN,DMAX,WIDTH,MID,POWER"),
-        metavar="DMIN,DMAX,WIDTH,MID,POWER",
-        help="MuJoCo solimp of every stop (default: the stop variant's own)",
+        action="append",
+        type=stop_numbers(5, "DMIN,DMAX,WIDTH,MID,POWER"),
+        metavar="[STOP=]DMIN,DMAX,WIDTH,MID,POWER",
+        help="MuJoCo solimp of every stop, or of the stop STOP (repeatable; default: the stop variant's own)",
     )
+
+
+def contact_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``ModelOptions`` fields solref, solimp, stop_solref and stop_solimp from --solref and
+    --solimp (None where not given); one line for a setting given twice."""
+    out: dict[str, Any] = {}
+    for field in ("solref", "solimp"):
+        every, stops = None, {}
+        for stop, values in getattr(args, field, None) or ():
+            if (every if stop is None else stops.get(stop)) is not None:
+                raise VibroError(f"{field}: given twice for {'every stop' if stop is None else stop}")
+            if stop is None:
+                every = values
+            else:
+                stops[stop] = values
+        out[field], out[f"stop_{field}"] = every, stops or None
+    return out
 
 
 def model_options(args: argparse.Namespace, timestep: float | None) -> ModelOptions:
     """MuJoCo's options from --obstacle, --integrator, --solref and --solimp, at ``timestep`` s
     (None: the system's)."""
-    return ModelOptions(
-        obstacle=args.obstacle,
-        timestep=timestep,
-        integrator=args.integrator,
-        solref=args.solref,
-        solimp=args.solimp,
-    )
+    given = {k: v for k, v in contact_settings(args).items() if v is not None}
+    return ModelOptions(obstacle=args.obstacle, timestep=timestep, integrator=args.integrator, **given)
 
 
 def parse_overrides(items: Iterable[str], parameters: Parameters) -> dict[str, float]:

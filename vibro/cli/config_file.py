@@ -5,6 +5,9 @@
     omega = "0.5:7:0.02"             # start:stop:step, a list, or a number
     lyapunov = true
     periods = 100
+    solref = [0.005, 1.0]            # MuJoCo's solref of every stop ...
+    [stop_solref]
+    obstacle = [0.002, 1.0]          # ... or of one stop, by the system file's name (stop_solimp too)
     [params]
     a2 = 100.0                       # a number overrides a parameter ...
     B = "0.02:0.04:0.001"            # ... a range makes it the second sweep axis
@@ -37,6 +40,8 @@ KEYS: dict[str, tuple[type, ...]] = {
     "integrator": (str,),
     "solref": (list,),
     "solimp": (list,),
+    "stop_solref": (dict,),
+    "stop_solimp": (dict,),
     "lyapunov": (bool,),
     "early_stop": (bool,),
     "tol": NUMBER,

@@ -15,14 +15,21 @@ from typing import Any
 import numpy as np
 
 from vibro._files import check_output
-from vibro.cli.args import add_contact_args, integer, number, state
+from vibro.cli.args import add_contact_args, contact_settings, integer, number, state
 from vibro.cli.config_file import load_config, range_text
 from vibro.dynamics.simulate import RunConfig
-from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES, SWEEP_PREFIX, SWEEPABLE, ModelOptions
+from vibro.engines.mujoco.options import (
+    CATEGORICAL,
+    INTEGRATORS,
+    OBSTACLES,
+    SWEEP_PREFIX,
+    SWEEPABLE,
+    ModelOptions,
+)
 from vibro.engines.registry import ENGINES
 from vibro.errors import VibroError
 from vibro.sweeps.classify import category, classify, write_windows_csv
-from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, parse_range
+from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, axis_values, parse_range
 from vibro.sweeps.run import run_sweep
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 from vibro.systems.registry import SYSTEM_FILES, load_system
@@ -42,6 +49,8 @@ DEFAULTS: dict[str, Any] = {
     "integrator": "Euler",
     "solref": None,  # the stop variant's own
     "solimp": None,
+    "stop_solref": None,  # stop name -> solref, over solref
+    "stop_solimp": None,
     **{key: _SWEEP[key] for key in ("lyapunov", "early_stop", "tol", "min_points", "min_time", "extend")},
     "follow": None,
     "chunk": _SWEEP["chunk"],
@@ -73,7 +82,9 @@ def add_parsers(sub) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE|NAME=START:STOP:STEP",
-        help="override a parameter; a range makes it the second sweep axis (one at most)",
+        help="override a parameter; a range makes it the second sweep axis (one at most): a parameter "
+        f"or a MuJoCo setting {', '.join(SWEEP_PREFIX + n for n in SWEEPABLE)}, or "
+        f"{SWEEP_PREFIX}integrator=A,B,... (names: {', '.join(INTEGRATORS)})",
     )
     sw.add_argument(
         "--transient",
@@ -180,8 +191,9 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         data = load_config(args.config)
         params.update(data.pop("params", {}))
         merged.update(data)
+    given = {**vars(args), **contact_settings(args)}
     for key in DEFAULTS:
-        value = getattr(args, key, None)
+        value = given.get(key)
         if value is not None:
             merged[key] = list(value) if key == "initial_state" else value
     for key in ("omega", "speed"):
@@ -206,16 +218,18 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         if not setting and name not in names:
             raise VibroError(
                 f"param {name}: unknown parameter for {system}; accepted: {', '.join(names)}, "
-                f"or {', '.join(SWEEP_PREFIX + n for n in SWEEPABLE)} as a sweep axis"
+                f"or {', '.join(SWEEP_PREFIX + n for n in [*SWEEPABLE, *CATEGORICAL])} as a sweep axis"
             )
         text = range_text(value)
         if setting and not (":" in text or "," in text):
-            raise VibroError(f"param {name}: a MuJoCo setting is a sweep axis (START:STOP:STEP); give one "
-                             "value with --solref, --solimp or --dt")  # fmt: skip
+            raise VibroError(
+                f"param {name}: a MuJoCo setting is a sweep axis (START:STOP:STEP, or names A,B); "
+                "give one value with --solref, --solimp, --dt or --integrator"
+            )
         if ":" in text or "," in text:
             if axis is not None:
                 raise VibroError(f"param {name}: only one parameter can be swept (already {axis[0]})")
-            axis = (name, tuple(parse_range(text, name=f"param {name}")))
+            axis = (name, *axis_values(name, text))
         else:
             fixed[name] = _float(text, f"param {name}")
     base = description.parameters.replace(**fixed)
@@ -256,6 +270,8 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
             integrator=merged["integrator"],
             solref=merged["solref"],
             solimp=merged["solimp"],
+            stop_solref=merged["stop_solref"] or (),
+            stop_solimp=merged["stop_solimp"] or (),
         ),
         coarse_dt=coarse,
         obstacle_force=merged["obstacle_force"],
@@ -268,6 +284,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         omega=tuple(float(w) for w in omega),
         param=axis[0] if axis else None,
         values=axis[1] if axis else (),
+        categories=axis[2] if axis else (),
         lyapunov=bool(merged["lyapunov"]),
         early_stop=bool(merged["early_stop"]),
         tol=float(merged["tol"]),

@@ -24,7 +24,7 @@ from vibro.dynamics import lyapunov
 from vibro.dynamics.poincare import detect_period, label_tolerance, stroboscopic
 from vibro.engines.base import Engine, period
 from vibro.engines.mujoco.mjcf import system_stepping
-from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.mujoco.options import ModelOptions, check_stops
 from vibro.engines.registry import ENGINE_KINDS, ENGINES, EngineKind
 from vibro.errors import VibroError, VibroWarning
 from vibro.systems.description import Parameters, SystemDescription, parse_system
@@ -135,6 +135,7 @@ class RunConfig:
         kind = ENGINE_KINDS[self.engine]
         if kind.mujoco_model:
             self._check_step(system)
+            check_stops(self.model, self.description.stop_names)
         if kind.mujoco_model and self.obstacle_force != "offset":
             others = _engines(lambda k: not k.mujoco_model)
             raise VibroError(

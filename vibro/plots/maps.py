@@ -51,6 +51,7 @@ class MapGrid:
     ``names`` / ``colors`` (RGB, 0-1); uncertain: G bool (``vibro.sweeps.classify.uncertain``).
     title: the engine, obstacle, dt, transient and periods; lyapunov: whether the LLE was computed.
     unit: the parameter's; lle_tol: the system's chaos threshold, 1/s.
+    categories: a categorical axis's names (``SweepConfig.categories``), values their indices.
     """
 
     param: str
@@ -66,6 +67,7 @@ class MapGrid:
     colors: tuple[tuple[float, float, float], ...]
     title: str
     lyapunov: bool
+    categories: tuple[str, ...] = ()
 
     @property
     def param_title(self) -> str:
@@ -136,6 +138,7 @@ def map_grid(result: SweepResult) -> MapGrid:
         colors=tuple(to_rgb(c) for c in colors),
         title=title,
         lyapunov=cfg.lyapunov,
+        categories=cfg.categories,
     )
 
 
@@ -213,6 +216,8 @@ def plot_map(path: Path, result: SweepResult) -> Path:
     for ax in (ax_lle, ax_label):
         ax.set_xlabel("omega (rad/s)")
     ax_lle.set_ylabel(grid.param_title)
+    if grid.categories:  # a categorical axis: one row per name
+        ax_lle.set_yticks(grid.values, labels=[grid.categories[int(v)] for v in grid.values])
     ax_label.tick_params(labelleft=True)
     fig.suptitle(grid.title, fontsize=10)
     fig.savefig(path, dpi=150)

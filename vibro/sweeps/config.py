@@ -7,6 +7,7 @@ import dataclasses
 import hashlib
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,7 @@ import numpy as np
 from vibro.dynamics.lyapunov import DEFAULT_D0
 from vibro.dynamics.settle import EARLY_STOP_RTOL, EXTEND
 from vibro.dynamics.simulate import RunConfig
-from vibro.engines.mujoco.options import SWEEP_PREFIX, SWEEPABLE, with_setting
+from vibro.engines.mujoco.options import CATEGORICAL, SWEEP_PREFIX, SWEEPABLE, with_setting
 from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
 from vibro.systems.scales import default_min_time
@@ -50,6 +51,28 @@ def parse_range(text: str, *, name: str) -> np.ndarray:
     return values
 
 
+def axis_values(param: str, values: str | Sequence) -> tuple[tuple[float, ...], tuple[str, ...]]:
+    """(values, categories) of the second sweep axis ``param`` from a text or a sequence: for a
+    categorical MuJoCo setting (``mujoco.integrator``), its names ("Euler,RK4") as categories and
+    their indices as values; else numbers (``parse_range`` of a text) and no categories."""
+    setting = param.removeprefix(SWEEP_PREFIX)
+    if param.startswith(SWEEP_PREFIX) and setting in CATEGORICAL:
+        names = values.split(",") if isinstance(values, str) else values
+        names = tuple(str(n).strip() for n in names)
+        accepted = CATEGORICAL[setting]
+        for name in names:
+            if name not in accepted:
+                raise VibroError(
+                    f"param {param}: unknown {name!r}; accepted: a comma list of {', '.join(accepted)}"
+                )
+            if names.count(name) > 1:
+                raise VibroError(f"param {param}: {name} is given twice")
+        return tuple(float(i) for i in range(len(names))), names
+    if isinstance(values, str):
+        return tuple(parse_range(values, name=f"param {param}").tolist()), ()
+    return tuple(np.atleast_1d(np.asarray(values, dtype=float)).tolist()), ()
+
+
 @dataclass(frozen=True, kw_only=True)
 class SweepConfig:
     """A 1-D sweep over omega (rad/s), or 2-D over omega x ``param``.
@@ -62,6 +85,9 @@ class SweepConfig:
       stop; extend: the longest extension of undecided runs, in multiples of ``run.periods``
       (1: none); settle: periodic runs stop only once within the label tolerance of their
       limit (module docstring).
+    categories: the names of a categorical second axis (``mujoco.integrator``,
+      ``vibro.engines.mujoco.options.CATEGORICAL``), in the sweep's order; its values are then the
+      indices 0, 1, ... into them (``axis_values``).
     follow: None, or "up" / "down": a hysteresis sweep (``vibro.sweeps.hysteresis``), each omega in
       that order starting from the previous one's final state.
     chunk: frequencies per batch; nthread: cores (0: all): worker processes, or the batch's
@@ -73,6 +99,7 @@ class SweepConfig:
     omega: tuple[float, ...]
     param: str | None = None
     values: tuple[float, ...] = ()
+    categories: tuple[str, ...] = ()
     lyapunov: bool = False
     early_stop: bool = True
     tol: float = EARLY_STOP_RTOL
@@ -99,12 +126,23 @@ class SweepConfig:
             if not setting and self.param not in names:
                 raise VibroError(
                     f"param {self.param}: unknown parameter; accepted: {', '.join(names)}, "
-                    f"or {', '.join(SWEEP_PREFIX + n for n in SWEEPABLE)}"
+                    f"or {', '.join(SWEEP_PREFIX + n for n in [*SWEEPABLE, *CATEGORICAL])}"
                 )
             if len(self.values) == 0:
                 raise VibroError(f"param {self.param}: the range is empty")
+            object.__setattr__(self, "categories", tuple(self.categories))
+            categorical = self.param.removeprefix(SWEEP_PREFIX) in CATEGORICAL and setting
+            if categorical and tuple(self.values) != tuple(range(len(self.categories))):
+                raise VibroError(
+                    f"param {self.param}: a categorical axis: its values are the indices 0, 1, ... of its "
+                    f"categories {self.categories} (vibro.sweeps.config.axis_values), got {self.values}"
+                )
+            if self.categories and not categorical:
+                raise VibroError(f"param {self.param}: takes numbers, not categories {self.categories}")
             for v in self.values:  # each value must make a valid run
                 self.run_at(float(v))
+        elif self.categories:
+            raise VibroError("categories: a 1-D sweep has no second axis to name")
         if not (self.tol > 0 and math.isfinite(self.tol)):
             raise VibroError(f"tol: must be > 0, got {self.tol}")
         if self.min_points < 1:
@@ -134,9 +172,11 @@ class SweepConfig:
 
     def run_at(self, value: float) -> RunConfig:
         """The run of one value of the second axis: a system parameter, or a MuJoCo setting
-        (``mujoco.NAME``, ``vibro.engines.mujoco.options.with_setting``); checked like any RunConfig."""
+        (``mujoco.NAME``, ``vibro.engines.mujoco.options.with_setting``; of a categorical one, the index
+        of its category); checked like any RunConfig."""
         if self.param.startswith(SWEEP_PREFIX):
-            model = with_setting(self.run.model, self.param.removeprefix(SWEEP_PREFIX), value)
+            setting = self.categories[int(value)] if self.categories else value
+            model = with_setting(self.run.model, self.param.removeprefix(SWEEP_PREFIX), setting)
             return dataclasses.replace(self.run, model=model)
         return dataclasses.replace(self.run, params=self.run.params.replace(**{self.param: value}))
 
@@ -158,7 +198,7 @@ class SweepConfig:
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["run"] = self.run.to_dict()
-        d["omega"], d["values"] = list(self.omega), list(self.values)
+        d["omega"], d["values"], d["categories"] = list(self.omega), list(self.values), list(self.categories)
         return d
 
     @classmethod
@@ -170,6 +210,7 @@ class SweepConfig:
         d.setdefault("follow", None)
         d["run"] = RunConfig.from_dict(run)
         d["omega"], d["values"] = tuple(d["omega"]), tuple(d["values"])
+        d["categories"] = tuple(d.get("categories", ()))  # written before categorical axes
         return cls(**d)
 
     def fingerprint(self) -> str:

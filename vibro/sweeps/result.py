@@ -104,7 +104,13 @@ class SweepResult(PointArrays):
         grid = (self.config.param, "omega") if self.config.param else ("omega",)
         coords = {"omega": ("omega", self.omega, {"units": "rad/s"}), "state": labels}
         if self.config.param:
-            coords[self.config.param] = (self.config.param, self.values, {"units": self.config.param_unit})
+            names = (
+                np.asarray(self.config.categories)[self.values.astype(int)]
+                if self.config.categories
+                else None
+            )
+            values = self.values if names is None else names
+            coords[self.config.param] = (self.config.param, values, {"units": self.config.param_unit})
         return xarray.Dataset(
             {
                 "poincare": ((*grid, "point", "state"), self.poincare),

@@ -151,6 +151,11 @@ class SystemDescription:
         """The masses' coordinate names, in file order: state (q1, q1', ..., qN, qN')."""
         return tuple(m.get("name") for m in self.masses)
 
+    @property
+    def stop_names(self) -> tuple[str, ...]:
+        """The stops' names, in file order: each [[stop]]'s name, else stop1, stop2, ... by position."""
+        return tuple(e.get("name") or f"stop{i + 1}" for i, e in enumerate(self.stops))
+
     def to_dict(self) -> dict[str, Any]:
         """The file's data again (TOML-shaped), for saving with results."""
         out: dict[str, Any] = {"name": self.name, "title": self.title, "plotted": self.plotted}

@@ -148,7 +148,7 @@ class ImpactOscillator:
     def stops(self) -> tuple[Stop, ...]:
         """The stops with a stiffness > 0 (a stop of stiffness 0 is off: no switching surface)."""
         out = []
-        for i, element in enumerate(self.description.stops):
+        for name, element in zip(self.description.stop_names, self.description.stops, strict=True):
             if self.value(element, "stiffness") == 0:
                 continue
             link = self.link(element)
@@ -156,7 +156,7 @@ class ImpactOscillator:
                 link = Link(tuple((c, -s) for c, s in link.ends))
             out.append(
                 Stop(
-                    name=element.get("name") or f"stop{i + 1}",
+                    name=name,
                     link=link,
                     gap=self.value(element, "gap"),
                     stiffness=self.value(element, "stiffness"),

@@ -29,6 +29,7 @@ import numpy as np
 from vibro.engines.mujoco.options import (
     ModelOptions,
     add_deadband_spring,
+    check_stops,
     compile_spec,
     direct_solref,
     load_spec,
@@ -136,7 +137,9 @@ def required_names(system) -> dict[str, tuple[str, ...]]:
 
 
 def build_spec(system, options: ModelOptions) -> mujoco.MjSpec:
-    """The MjSpec of ``system`` with the stop variant and solver parameters of ``options``."""
+    """The MjSpec of ``system`` with the stop variant and solver parameters of ``options`` (each
+    stop's own, ``ModelOptions.stop_solref`` / ``stop_solimp``, written into its geoms or limit)."""
+    check_stops(options, system.description.stop_names)
     u = length_unit(system)
     axis = np.array((1.0, 0.0, 0.0) if system.description.axis == "x" else (0.0, 0.0, 1.0))
     spec = mujoco.MjSpec()
@@ -305,7 +308,7 @@ def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: fl
         bumper.size = [IMPACTOR_RADIUS * u, 0, 0]
         bumper.pos[along] = pad_top + stop.gap + bumper.size[0] - bodies[b].pos[along]
         geoms = (pad.name, bumper.name)
-    write_obstacle(spec, geoms, options, solref)
+    write_obstacle(spec, geoms, options, solref, stop=name)
     for geom in geoms:  # each stop's pair collides only with itself
         spec.geom(geom).contype = spec.geom(geom).conaffinity = (1 << k) if spec.geom(geom).contype else 0
         spec.geom(geom).rgba = [0.6, 0.6, 0.6, 1]
@@ -331,7 +334,7 @@ def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: fl
                 target.wrap_joint(coordinate, coef)
         target.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         target.range = list(free)
-        target.solref_limit, target.solimp_limit = solver_params(options, solref)
+        target.solref_limit, target.solimp_limit = solver_params(options, solref, name)
         target.margin = 0.0
     elif options.obstacle == "spring":
         add_deadband_spring(spec, f"{name}_spring", coefs, stop.stiffness, free)

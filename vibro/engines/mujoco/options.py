@@ -18,7 +18,7 @@ import mujoco
 
 from vibro.errors import VibroError
 
-# MuJoCo settings a sweep can vary (``--param mujoco.NAME=START:STOP:STEP``): name -> unit
+# MuJoCo settings a sweep can vary by number (``--param mujoco.NAME=START:STOP:STEP``): name -> unit
 SWEEPABLE = {
     "timeconst": "s",
     "dampratio": "",
@@ -32,11 +32,14 @@ SWEEPABLE = {
 SWEEP_PREFIX = "mujoco."
 
 
-def with_setting(options: ModelOptions, name: str, value: float) -> ModelOptions:
-    """``options`` with one MuJoCo setting (``SWEEPABLE``) at ``value``: timeconst and dampratio
-    are the standard-format solref's (the other from the options' solref, else MuJoCo's default
-    (0.02 s, 1)), dmin ... power the solimp's (the others from the options' solimp, else MuJoCo's
-    default), dt the timestep."""
+def with_setting(options: ModelOptions, name: str, value: float | str) -> ModelOptions:
+    """``options`` with one MuJoCo setting (``SWEEPABLE``, or a ``CATEGORICAL`` one by name) at
+    ``value``: timeconst and dampratio are the standard-format solref's of every stop (the other
+    from the options' solref, else MuJoCo's default (0.02 s, 1)), dmin ... power the solimp's (the
+    others from the options' solimp, else MuJoCo's default), dt the timestep, integrator its name.
+    Per-stop settings (``stop_solref``, ``stop_solimp``) still override the swept one."""
+    if name in CATEGORICAL:
+        return dataclasses.replace(options, **{name: value})
     if name == "dt":
         return dataclasses.replace(options, timestep=value)
     if name in ("timeconst", "dampratio"):
@@ -47,7 +50,8 @@ def with_setting(options: ModelOptions, name: str, value: float) -> ModelOptions
         solimp = list(options.solimp if options.solimp is not None else DEFAULT_SOLIMP)
         solimp[("dmin", "dmax", "width", "midpoint", "power").index(name)] = value
         return dataclasses.replace(options, solimp=tuple(solimp))
-    raise VibroError(f"param {SWEEP_PREFIX}{name}: not a MuJoCo setting; accepted: {', '.join(SWEEPABLE)}")
+    accepted = ", ".join([*SWEEPABLE, *CATEGORICAL])
+    raise VibroError(f"param {SWEEP_PREFIX}{name}: not a MuJoCo setting; accepted: {accepted}")
 
 
 def contain_mujoco_log() -> Path:
@@ -76,6 +80,8 @@ INTEGRATORS = {
     "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,
 }
+# MuJoCo settings a sweep can vary by name (``--param mujoco.integrator=Euler,RK4``): name -> names
+CATEGORICAL = {"integrator": tuple(INTEGRATORS)}
 
 # impedance pinned at mjMINIMP: the constraint becomes the direct-format spring
 MIN_SOLIMP = (1e-4, 1e-4, 1e-3, 0.5, 2.0)
@@ -91,10 +97,13 @@ class ModelOptions:
     (``vibro.engines.mujoco.mjcf.system_stepping``: 2.5e-5 s for the paper's oscillator), resolved by
     ``RunConfig`` and ``MujocoEngine``.
 
-    solref, solimp: MuJoCo solver parameters of the obstacle ("contact", "limit",
+    solref, solimp: MuJoCo solver parameters of every stop ("contact", "limit",
     "mujoco-default"), replacing the variant's own. solref is (timeconst s, dampratio),
-    both > 0 (standard format), or (-stiffness 1/s^2, -damping 1/s), both <= 0 (direct
+    both > 0 (standard format), or (-stiffness 1/s^2 < 0, -damping 1/s <= 0) (direct
     format); solimp is (dmin, dmax, width m, midpoint, power). None keeps the variant's.
+    stop_solref, stop_solimp: the same for single stops, by the name the system file gives
+    them (``SystemDescription.stop_names``), overriding solref / solimp there: a mapping
+    name -> values, kept as ((name, values), ...) sorted by name.
     """
 
     obstacle: str = "contact"
@@ -103,6 +112,8 @@ class ModelOptions:
     contact_damping: float = 0.0  # direct-format solref damping, 1/s
     solref: tuple[float, float] | None = None
     solimp: tuple[float, float, float, float, float] | None = None
+    stop_solref: tuple[tuple[str, tuple[float, float]], ...] = ()
+    stop_solimp: tuple[tuple[str, tuple[float, float, float, float, float]], ...] = ()
 
     def __post_init__(self) -> None:
         if self.obstacle not in OBSTACLES:
@@ -116,28 +127,58 @@ class ModelOptions:
         if not (math.isfinite(self.contact_damping) and self.contact_damping >= 0):
             raise VibroError(f"contact_damping: must be >= 0, got {self.contact_damping}")
         if self.solref is not None:
-            solref = _numbers("solref", self.solref, 2)
-            if not (all(v > 0 for v in solref) or (solref[0] < 0 and solref[1] <= 0)):
-                raise VibroError(
-                    f"solref: expected timeconst,dampratio > 0 or -stiffness,-damping <= 0, got {self.solref}"
-                )
-            object.__setattr__(self, "solref", solref)
+            object.__setattr__(self, "solref", _solref("solref", self.solref, self.timestep))
         if self.solimp is not None:
-            solimp = _numbers("solimp", self.solimp, 5)
-            dmin, dmax, width, midpoint, power = solimp
-            if not (0 < dmin < 1 and 0 < dmax < 1 and width > 0 and 0 < midpoint < 1 and power >= 1):
-                raise VibroError(
-                    "solimp: expected dmin, dmax in (0, 1), width > 0, midpoint in (0, 1), power >= 1, "
-                    f"got {self.solimp}"
-                )
-            object.__setattr__(self, "solimp", solimp)
-        if self.timestep is not None and self.solref is not None and 0 < self.solref[0] < 2 * self.timestep:
-            raise VibroError(
-                f"solref: timeconst {self.solref[0]:g} s is below 2 dt = {2 * self.timestep:g} s, "
-                "which MuJoCo would silently clamp it to; a larger timeconst or a smaller dt"
-            )
-        if self.obstacle == "spring" and (self.solref is not None or self.solimp is not None):
+            object.__setattr__(self, "solimp", _solimp("solimp", self.solimp))
+        checks = (("stop_solref", lambda f, v: _solref(f, v, self.timestep)), ("stop_solimp", _solimp))
+        for name, check in checks:
+            given = getattr(self, name)
+            pairs = given.items() if isinstance(given, Mapping) else given
+            try:
+                pairs = {str(stop): values for stop, values in pairs}
+            except (TypeError, ValueError):
+                raise VibroError(f"{name}: expected stop name -> values, got {given!r}") from None
+            field = name.removeprefix("stop_")
+            checked = tuple((stop, check(f"{field} {stop}", pairs[stop])) for stop in sorted(pairs))
+            object.__setattr__(self, name, checked)
+        given = self.solref is not None or self.solimp is not None or self.stop_solref or self.stop_solimp
+        if self.obstacle == "spring" and given:
             raise VibroError("solref/solimp: the 'spring' obstacle (a tendon spring) has no solver options")
+
+
+def check_stops(options: ModelOptions, names: Sequence[str]) -> None:
+    """A one-line VibroError if ``options`` sets a stop that is not one of ``names`` (the system's)."""
+    for field in ("stop_solref", "stop_solimp"):
+        for stop, _ in getattr(options, field):
+            if stop not in names:
+                accepted = ", ".join(names) or "none (the system has no stops)"
+                raise VibroError(f"{field.removeprefix('stop_')} {stop}: no such stop; accepted: {accepted}")
+
+
+def _solref(name: str, values, timestep: float | None = None) -> tuple[float, float]:
+    """A checked solref (``ModelOptions``), refused below 2 ``timestep`` (s) if given."""
+    solref = _numbers(name, values, 2)
+    if not (all(v > 0 for v in solref) or (solref[0] < 0 and solref[1] <= 0)):
+        raise VibroError(
+            f"{name}: expected timeconst,dampratio > 0 or -stiffness < 0,-damping <= 0, got {values}"
+        )
+    if timestep is not None and 0 < solref[0] < 2 * timestep:
+        raise VibroError(
+            f"{name}: timeconst {solref[0]:g} s is below 2 dt = {2 * timestep:g} s, "
+            "which MuJoCo would silently clamp it to; a larger timeconst or a smaller dt"
+        )
+    return solref
+
+
+def _solimp(name: str, values) -> tuple[float, float, float, float, float]:
+    """A checked solimp (``ModelOptions``)."""
+    solimp = _numbers(name, values, 5)
+    dmin, dmax, width, midpoint, power = solimp
+    if not (0 < dmin < 1 and 0 < dmax < 1 and width > 0 and 0 < midpoint < 1 and power >= 1):
+        raise VibroError(
+            f"{name}: expected dmin, dmax in (0, 1), width > 0, midpoint in (0, 1), power >= 1, got {values}"
+        )
+    return solimp
 
 
 def _numbers(name: str, values, count: int) -> tuple[float, ...]:
@@ -200,14 +241,18 @@ def direct_solref(
     return (-stiffness * inverse_mass, -(damping * inverse_mass + options.contact_damping))
 
 
-def solver_params(options: ModelOptions, solref: tuple[float, float]) -> tuple[tuple, tuple]:
-    """The obstacle's (solref, solimp): the override in ``options``, else the variant's own.
+def solver_params(options: ModelOptions, solref: tuple[float, float], stop: str = "") -> tuple[tuple, tuple]:
+    """The (solref, solimp) of the stop named ``stop``: its own override in ``options``
+    (``stop_solref``, ``stop_solimp``), else the one of every stop, else the variant's own.
 
     The variant's own are MuJoCo's defaults for "mujoco-default", else the tuned
     direct-format ``solref`` at minimal impedance.
     """
     own = (DEFAULT_SOLREF, DEFAULT_SOLIMP) if options.obstacle == "mujoco-default" else (solref, MIN_SOLIMP)
-    return options.solref or own[0], options.solimp or own[1]
+    return (
+        dict(options.stop_solref).get(stop) or options.solref or own[0],
+        dict(options.stop_solimp).get(stop) or options.solimp or own[1],
+    )
 
 
 def write_obstacle(
@@ -216,12 +261,13 @@ def write_obstacle(
     options: ModelOptions,
     solref: tuple[float, float],
     *,
+    stop: str = "",
     enabled: bool = True,
 ) -> None:
     """Make ``geoms`` the normal-only contact pair of the obstacle variant in ``options``.
 
     They collide for "contact" and "mujoco-default", and only when ``enabled``; their
-    solver parameters are ``solver_params(options, solref)``.
+    solver parameters are ``solver_params(options, solref, stop)``.
     """
     collide = enabled and options.obstacle in ("contact", "mujoco-default")
     for name in geoms:
@@ -229,7 +275,7 @@ def write_obstacle(
         geom.contype = geom.conaffinity = int(collide)
         geom.condim = 1
         geom.margin = geom.gap = 0.0
-        geom.solref, geom.solimp = solver_params(options, solref)
+        geom.solref, geom.solimp = solver_params(options, solref, stop)
 
 
 def add_deadband_spring(
