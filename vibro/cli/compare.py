@@ -1,7 +1,7 @@
 """``vibro compare``: MuJoCo's obstacle variants, solver settings and integrators against the reference.
 
-    vibro compare --omega LIST [--variants A,B,...] [--out DIR] [--rrd FILE]
-        [--transient S] [--periods N] [--lyapunov-time S] [--dt DT] [--param name=value ...]
+    vibro compare --omega LIST [--variants A,B,...] [--stop NAME] [--out DIR] [--rrd FILE]
+        [--transient S] [--periods N] [--lyapunov-time S] [--dt DT] [--system S] [--param name=value ...]
 
 Prints the table of ``vibro.studies.contact.format_table``; with --out writes DIR/compare.csv,
 DIR/single_impact.csv and the figures DIR/compare_omega<W>.png, DIR/single_impact.png;
@@ -35,7 +35,14 @@ def add_parsers(sub) -> None:
         "--variants",
         type=_names,
         metavar="A,B",
-        help=f"variants to run (default: all): {', '.join(compare.variants())}",
+        help=f"variants to run (default: all): {', '.join(compare.variants())}; or MuJoCo's default "
+        "contact with std-TIMECONST-DAMPRATIO (solref), imp-DMIN-DMAX-WIDTH[-MID-POWER] (solimp), or "
+        "both joined by + (std-0.005-1+imp-0.9-0.95-1e-3)",
+    )
+    cmp.add_argument(
+        "--stop",
+        metavar="NAME",
+        help="the stop whose contacts are measured, as the system file names it (default: its first)",
     )
     cmp.add_argument("--out", type=Path, metavar="DIR", help="write compare.csv and the figures into DIR")
     cmp.add_argument("--rrd", type=Path, metavar="FILE", help="write all runs to one Rerun recording (.rrd)")
@@ -63,7 +70,7 @@ def run_compare(args: argparse.Namespace) -> int:
         raise VibroError(f"dt: must be a finite number > 0 s, got {args.dt}")
     available = compare.variants(dt=args.dt)
     chosen = compare.select(args.variants or [n for n in available if n != compare.REFERENCE], available)
-    system, _, params = system_params(args, compare.SYSTEM)
+    system, description, params = system_params(args, compare.SYSTEM)
     rows, runs = compare.compare(
         omegas,
         chosen,
@@ -72,8 +79,9 @@ def run_compare(args: argparse.Namespace) -> int:
         transient=args.transient,
         periods=args.periods,
         lyapunov_time=args.lyapunov_time,
+        stop=args.stop,
     )
-    print(compare.format_table(rows))
+    print(compare.format_table(rows, plotted=description.plotted))
     if args.out is not None:
         from vibro.plots.compare import write_comparison
 

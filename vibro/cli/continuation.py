@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from vibro.cli.args import add_system_args, integer, number, state, system_params
+from vibro.engines.registry import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 
 
@@ -49,6 +50,13 @@ def add_parsers(sub) -> None:
         help="follow period-doubled branches up to this period (default: 4)",
     )
     co.add_argument("--max-step", type=number, default=0.05, help="longest arclength step (default: 0.05)")
+    co.add_argument(
+        "--engine",
+        default="reference",
+        choices=ENGINES,
+        help="the map continued: the exact engine's only (default: reference; mujoco is refused, "
+        "see docs/orbits.md: locate MuJoCo's bifurcations with vibro.orbits.locate)",
+    )
     add_system_args(co)
     co.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory (created)")
 
@@ -92,6 +100,12 @@ def run_continue(args: argparse.Namespace) -> int:
     from vibro.plots.orbits import plot_branches, plot_multipliers
     from vibro.systems.scales import default_transient
 
+    if not ENGINE_KINDS[args.engine].exact:
+        raise VibroError(
+            f"engine: no continuation on {ENGINE_KINDS[args.engine].title}'s map: it is piecewise affine (a "
+            "kink wherever a contact gains or loses a step) and Newton converges only to ~5e-5 of the state "
+            "scale; find its period doublings and folds with vibro.orbits.locate (docs/orbits.md)"
+        )
     name = "omega"
     if args.param_range is not None:
         name, sep, text = args.param_range.partition("=")

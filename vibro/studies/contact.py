@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,7 @@ import numpy as np
 from vibro.dynamics.poincare import stroboscopic
 from vibro.dynamics.simulate import RunConfig, RunResult, make_engine, simulate
 from vibro.engines.mujoco.engine import MujocoEngine
-from vibro.engines.mujoco.options import ModelOptions
+from vibro.engines.mujoco.options import DEFAULT_SOLIMP, ModelOptions
 from vibro.engines.reference import ReferenceEngine
 from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
@@ -95,7 +96,7 @@ def variants(*, dt: float = DEFAULT_DT) -> dict[str, Variant]:
     reference (exact penalty spring); contact, limit, spring (tuned to the penalty
     spring; Euler), contact with implicitfast and RK4; mujoco-default (MuJoCo's default
     solref and solimp); std-<timeconst>-<dampratio>: standard-format solref with
-    MuJoCo's default solimp, what a user writes by hand.
+    MuJoCo's default solimp, what a user writes by hand (any other: ``solver_variant``).
     """
     out = {REFERENCE: Variant(name=REFERENCE, engine="reference")}
     for obstacle in ("contact", "limit", "spring", "mujoco-default"):
@@ -110,30 +111,47 @@ def variants(*, dt: float = DEFAULT_DT) -> dict[str, Variant]:
     return out
 
 
+SOLVER_PARTS = {"std": ("solref", (2,)), "imp": ("solimp", (3, 5))}  # variant part -> (field, counts)
+
+
 def select(names: Sequence[str], available: Mapping[str, Variant]) -> dict[str, Variant]:
-    """The named variants, in order: the study's, or any std-<timeconst>-<dampratio> (standard-
-    format solref, MuJoCo's default solimp, at the others' dt); a one-line error for others."""
+    """The named variants, in order: the study's, or a solver variant (``solver_variant``) at the
+    others' dt; a one-line error for others."""
     out = {}
     dt = next((v.model.timestep for v in available.values() if v.model.timestep is not None), DEFAULT_DT)
     for name in names:
-        if name in available:
-            out[name] = available[name]
-            continue
-        kind, _, numbers = name.partition("-")
-        parts = numbers.split("-")
-        if kind != "std" or len(parts) != 2:
-            raise VibroError(
-                f"variants: unknown {name!r}; accepted: {', '.join(available)}, or std-TIMECONST-DAMPRATIO"
-            )
-        try:
-            solref = (float(parts[0]), float(parts[1]))
-        except ValueError:
-            raise VibroError(f"variants: {name!r}: expected std-TIMECONST-DAMPRATIO, two numbers") from None
-        if not all(v > 0 for v in solref):
-            raise VibroError(f"variants: {name!r}: timeconst and dampratio must be > 0 (standard format)")
-        model = ModelOptions(obstacle="mujoco-default", timestep=dt, solref=solref)
-        out[name] = Variant(name=name, model=model)
+        out[name] = available[name] if name in available else solver_variant(name, dt, available)
     return out
+
+
+def solver_variant(name: str, dt: float, available: Mapping[str, Variant] = {}) -> Variant:
+    """The variant ``name`` = one or more parts joined by '+': std-TIMECONST-DAMPRATIO (a standard-
+    format solref) and imp-DMIN-DMAX-WIDTH[-MID-POWER] (a solimp; MID 0.5, POWER 2 when left out),
+    on MuJoCo's default contact ("mujoco-default": its solref (0.02 s, 1) and solimp where not
+    given), at dt s: e.g. std-0.01-1, imp-0.95-0.99-1e-3, std-0.005-0.5+imp-0.9-0.95-0.001.
+    Numbers may be written with exponents (1e-3); a one-line error naming the variant."""
+    accepted = ", ".join([*available, "std-TIMECONST-DAMPRATIO", "imp-DMIN-DMAX-WIDTH[-MID-POWER]", "A+B"])
+    settings: dict[str, tuple[float, ...]] = {}
+    for part in name.split("+"):
+        kind, *numbers = re.split(r"(?<![eE])-", part)  # 1e-3 is one number
+        if kind not in SOLVER_PARTS:
+            raise VibroError(f"variants: unknown {name!r}; accepted: {accepted}")
+        field, counts = SOLVER_PARTS[kind]
+        try:
+            values = tuple(float(v) for v in numbers)
+        except ValueError:
+            values = ()
+        if len(values) not in counts or field in settings:
+            form = "std-TIMECONST-DAMPRATIO" if kind == "std" else "imp-DMIN-DMAX-WIDTH[-MID-POWER]"
+            raise VibroError(f"variants: {name!r}: expected {form} (numbers), once")
+        settings[field] = values if len(values) != 3 else (*values, *DEFAULT_SOLIMP[3:])
+    if not all(v > 0 for v in settings.get("solref", (1, 1))):
+        raise VibroError(f"variants: {name!r}: timeconst and dampratio must be > 0 (standard format)")
+    try:
+        model = ModelOptions(obstacle="mujoco-default", timestep=dt, **settings)
+    except VibroError as exc:
+        raise VibroError(f"variants: {name!r}: {exc}") from None
+    return Variant(name=name, model=model)
 
 
 # -- per-impact measures ------------------------------------------------------------------
@@ -172,14 +190,26 @@ def impacts(t: np.ndarray, state: np.ndarray, force: np.ndarray, B: float) -> Im
     return contacts(t, state[:, 2] - B, state[:, 3], force)
 
 
-def stop_impacts(system: ImpactOscillator, t: np.ndarray, state: np.ndarray, force: np.ndarray) -> Impacts:
-    """The complete contacts on a system's first stop in a trajectory sampled at times t (S,),
-    states (S, d), force (S,) N (``contacts``); none for a system without stops."""
+def stop_impacts(
+    system: ImpactOscillator, t: np.ndarray, state: np.ndarray, force: np.ndarray, stop: str | None = None
+) -> Impacts:
+    """The complete contacts on the stop named ``stop`` (None: the system's first) in a trajectory
+    sampled at times t (S,), states (S, d), force (S,) N (``contacts``: the force is the total of
+    every stop's); none for a system without stops."""
     if not system.stops:
         return contacts(t, np.full(len(t), -1.0), np.zeros(len(t)), force)
-    stop = system.stops[0]
-    d, rate = (stop.link.positions(system.dof) @ state[:, j::2].T for j in (0, 1))
-    return contacts(t, d - stop.gap, rate, force)
+    chosen = system.stops[0] if stop is None else next(s for s in system.stops if s.name == stop)
+    d, rate = (chosen.link.positions(system.dof) @ state[:, j::2].T for j in (0, 1))
+    return contacts(t, d - chosen.gap, rate, force)
+
+
+def measured_stop(system: ImpactOscillator, stop: str | None) -> str:
+    """The name of the stop ``compare`` measures: ``stop`` (checked against the system's), else the
+    first; "" for a system without stops."""
+    names = tuple(s.name for s in system.stops)
+    if stop is not None and stop not in names:
+        raise VibroError(f"stop: no stop {stop!r} in {system.name}; accepted: {', '.join(names) or 'none'}")
+    return stop if stop is not None else (names[0] if names else "")
 
 
 def contacts(t: np.ndarray, x: np.ndarray, v: np.ndarray, force: np.ndarray) -> Impacts:
@@ -320,7 +350,8 @@ class Row:
     period: detected period of the kept section points (0: none); lle_diff: lle minus the
     reference's, 1/s; section_err_x2_m: largest |x2 - x2_ref| over the kept section points (x2:
     the system's plotted coordinate);
-    restitution, duration, peak force, penetration: over the complete contacts of the kept
+    stop: the stop whose contacts are measured (``stop_impacts``);
+    restitution, duration, peak force, penetration: over its complete contacts of the kept
     part; energy_residual_*: the period with the largest |residual| (``EnergyBalance``), in J
     and over that period's forcing work. NaN where not defined (no contact, no LLE, failed).
     """
@@ -345,14 +376,17 @@ class Row:
     energy_residual_J: float
     energy_residual_rel: float
     wall_time_s: float
+    stop: str = ""  # last: files written before it was measured read back
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
 
-def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
-    """The ``Row`` of the finished run of variant ``name``; reference: the reference run at its omega."""
+def measure(name: str, result: RunResult, reference: RunResult | None, stop: str | None = None) -> Row:
+    """The ``Row`` of the finished run of variant ``name``; reference: the reference run at its omega;
+    stop: whose contacts are measured (None: the system's first)."""
     c = result.config
+    stop = measured_stop(c.make_system(), stop)
     j = c.make_system().plotted
     mujoco_model = ENGINE_KINDS[c.engine].mujoco_model
     nan = math.nan
@@ -360,7 +394,7 @@ def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
         hits, balance = Impacts(*([np.zeros(0)] * 6)), EnergyBalance(*([np.zeros(0)] * 3))
     else:
         system = c.make_system()
-        hits = stop_impacts(system, result.t, result.trajectory, result.force)
+        hits = stop_impacts(system, result.t, result.trajectory, result.force, stop or None)
         spp = len(result.t) // len(result.poincare)
         balance = energy_balance(system, c.omega, result.t, result.trajectory, spp)
     ref_ok = reference is not None and not reference.failed and not result.failed
@@ -389,6 +423,7 @@ def measure(name: str, result: RunResult, reference: RunResult | None) -> Row:
         energy_residual_J=float(residual[worst]) if residual.size else nan,
         energy_residual_rel=float(residual[worst] / balance.work[worst]) if residual.size else nan,
         wall_time_s=result.wall_time,
+        stop=stop,
     )
 
 
@@ -402,12 +437,13 @@ def compare(
     periods: int = 5,
     lyapunov_time: float = 100.0,
     initial_state: tuple[float, ...] | None = None,
+    stop: str | None = None,
     on_run: Callable[[Row], None] | None = None,
 ) -> tuple[list[Row], dict[float, dict[str, RunResult]]]:
     """Run every variant at every omega (rad/s) from ``initial_state`` (None: rest) and measure it.
 
     system: a shipped system's name or a system file (default: the seed's oscillator); params:
-    its parameters (None: the file's).
+    its parameters (None: the file's); stop: the stop whose contacts are measured (None: the first).
 
     Trajectories are sampled at every MuJoCo step (every REFERENCE_SAMPLE_DT s for
     the reference); ``lyapunov_time`` s of LLE averaging, 0 for none. The reference
@@ -415,6 +451,7 @@ def compare(
     each run. Returns the rows and the runs, by omega then variant name.
     """
     params = params or load_system(system).parameters
+    measured_stop(ImpactOscillator(load_system(system), params), stop)  # before any run
     everything = {REFERENCE: variants()[REFERENCE], **chosen}
     rows, runs = [], {}
     for omega in omegas:
@@ -435,7 +472,7 @@ def compare(
             runs[omega][name] = result = simulate(config)
             if name not in chosen:
                 continue
-            row = measure(name, result, runs[omega][REFERENCE])
+            row = measure(name, result, runs[omega][REFERENCE], stop)
             rows.append(row)
             if on_run is not None:
                 on_run(row)
@@ -568,13 +605,14 @@ def agreement(name: str, result: SweepResult, reference: SweepResult) -> Agreeme
 
 
 # -- output -------------------------------------------------------------------------------
-TABLE_COLUMNS = (  # (field, header, format)
+TABLE_COLUMNS = (  # (field, header, format); "{x}" is the system's plotted coordinate
     ("omega", "omega", "{:.2f}"),
     ("variant", "variant", "{}"),
     ("period", "per", "{}"),
     ("lle", "LLE", "{:+.3f}"),
     ("lle_diff", "dLLE", "{:+.3f}"),
-    ("section_err_x2_m", "|dx2| m", "{:.1e}"),
+    ("section_err_x2_m", "|d{x}| m", "{:.1e}"),
+    ("stop", "stop", "{}"),
     ("impacts_per_period", "imp/T", "{:.1f}"),
     ("restitution_mean", "e", "{:.4f}"),
     ("duration_mean_ms", "dur ms", "{:.2f}"),
@@ -585,10 +623,12 @@ TABLE_COLUMNS = (  # (field, header, format)
 )
 
 
-def format_table(rows: Sequence[Row], *, markdown: bool = False) -> str:
-    """The rows as an aligned text table (or a markdown table); NaN as '-'. A row whose run did
-    not finish says so in its variant cell ("spring DIVERGED"), never reads like a measured one."""
-    cells = [[h for _, h, _ in TABLE_COLUMNS]]
+def format_table(rows: Sequence[Row], *, markdown: bool = False, plotted: str = "x2") -> str:
+    """The rows as an aligned text table (or a markdown table); NaN as '-'. The section error is
+    headed by the system's ``plotted`` coordinate (``SystemDescription.plotted``), the contact
+    measures by the stop they are of (the "stop" column). A row whose run did not finish says so in
+    its variant cell ("spring DIVERGED"), never reads like a measured one."""
+    cells = [[h.format(x=plotted) for _, h, _ in TABLE_COLUMNS]]
     for row in rows:
         d = row.to_dict()
         if row.status != "ok":
