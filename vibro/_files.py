@@ -11,6 +11,7 @@ import os
 import tempfile
 import zipfile
 import zlib
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,18 @@ def check_output(path: Path | str | None, field: str, kind: str) -> None:
             writable = False
     if not writable:
         raise VibroError(f"{field}: cannot write {str(path)!r}: its folder is not writable")
+
+
+def check_new(paths: Iterable[Path], field: str, args: Any, *, resumable: bool = False) -> None:
+    """Refuse, in one line naming ``field`` and the path, the first of ``paths`` that exists, unless
+    ``args.force`` or ``args.resume`` (a resumed run writes its outputs again); ``resumable``: the
+    file is one --resume continues, and the line says so."""
+    if getattr(args, "force", False) or getattr(args, "resume", False):
+        return
+    for path in paths:
+        if Path(path).exists():
+            how = "--resume to continue it or --force" if resumable else "--force"
+            raise VibroError(f"{field}: {str(path)!r} exists; give {how} to write over it")
 
 
 def read_npz(path: Path | str, what: str, names: tuple[str, ...] | None = None) -> dict[str, Any]:

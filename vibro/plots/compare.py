@@ -155,23 +155,32 @@ def plot_sweeps(sweeps: Mapping[str, SweepResult], path: Path | str) -> None:
     plt.close(fig)
 
 
+def comparison_files(omegas, system: str) -> list[str]:
+    """The files ``write_comparison`` writes for runs at ``omegas`` (rad/s) of ``system``."""
+    from vibro.studies import contact as compare
+
+    files = ["compare.csv", *(f"compare_omega{omega:g}.png" for omega in omegas)]
+    if system == compare.SYSTEM:  # the single-impact experiment is the seed oscillator's (m2 on its wall)
+        files += ["single_impact.csv", "single_impact.png"]
+    return files
+
+
 def write_comparison(rows, runs, out: Path, chosen, params) -> list[Path]:
-    """``vibro compare --out``'s files into out: compare.csv, a figure per omega of runs
-    (omega -> variant -> RunResult), and the single-impact experiment of the chosen variants
-    (CSV and figure); returns their paths."""
+    """``vibro compare --out-dir``'s files into out (``comparison_files``): compare.csv, a figure per
+    omega of runs (omega -> variant -> RunResult), and the single-impact experiment of the chosen
+    variants (CSV and figure); returns their paths."""
     from vibro.studies import contact as compare
 
     out.mkdir(exist_ok=True)
-    files = [out / "compare.csv"]
+    system = next(iter(next(iter(runs.values())).values())).config.system
+    files = [out / name for name in comparison_files(runs, system)]
     compare.write_csv(rows, files[0])
-    for omega, by_name in runs.items():
-        files.append(out / f"compare_omega{omega:g}.png")
-        plot_runs(by_name, files[-1])
-    if next(iter(next(iter(runs.values())).values())).config.system != compare.SYSTEM:
-        return files  # the single-impact experiment is the seed oscillator's (m2 on its wall)
+    for path, by_name in zip(files[1 : 1 + len(runs)], runs.values(), strict=True):
+        plot_runs(by_name, path)
+    if system != compare.SYSTEM:
+        return files
     shots = {REFERENCE: compare.single_impact(compare.variants()[REFERENCE], params=params)}
     shots.update({name: compare.single_impact(v, params=params) for name, v in chosen.items()})
-    compare.write_single_impacts(shots, out / "single_impact.csv")
-    files += [out / "single_impact.csv", out / "single_impact.png"]
+    compare.write_single_impacts(shots, files[-2])
     plot_single_impacts(shots, files[-1], speed=1.0, B=params["B"])
     return files

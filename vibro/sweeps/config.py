@@ -25,29 +25,47 @@ MAX_RESULT_BYTES = 2**31  # the section points a sweep may hold in memory (point
 SWEEP_PERIODS = 100  # section points a sweep keeps per point at most (``vibro.sweep``, ``vibro sweep``)
 
 
+def _fields(text: str, name: str, form: str) -> list[float]:
+    """The finite numbers of ``text``, ``form`` ("start:stop:step", "LO:HI") joined by colons."""
+    try:
+        values = [float(v) for v in text.split(":")]
+    except ValueError:
+        values = []
+    if len(values) != form.count(":") + 1:
+        raise VibroError(f"{name}: expected {form}, got {text!r}")
+    if not all(map(math.isfinite, values)):
+        raise VibroError(f"{name}: range {text!r} must be finite")
+    return values
+
+
 def parse_range(text: str, *, name: str) -> np.ndarray:
     """``start:stop:step`` (stop included within rounding), or one number, or a comma list."""
+    if ":" in text:
+        start, stop, step = _fields(text, name, "start:stop:step")
+        if step <= 0:
+            raise VibroError(f"{name}: step must be > 0 in start:stop:step, got {step:g}")
+        if stop < start:
+            raise VibroError(f"{name}: range {text!r} is inverted (stop < start)")
+        count = math.floor((stop - start) / step + 1e-9) + 1
+        if count > MAX_RANGE:
+            raise VibroError(f"{name}: range {text!r} has {count:.3g} values; at most {MAX_RANGE:.0e}")
+        return start + step * np.arange(count)
     try:
-        if ":" in text:
-            start, stop, step = (float(v) for v in text.split(":"))
-            if not all(map(math.isfinite, (start, stop, step))):
-                raise VibroError(f"{name}: range {text!r} must be finite")
-            if step <= 0:
-                raise VibroError(f"{name}: step must be > 0 in start:stop:step, got {step:g}")
-            if stop < start:
-                raise VibroError(f"{name}: range {text!r} is inverted (stop < start)")
-            count = math.floor((stop - start) / step + 1e-9) + 1
-            if count > MAX_RANGE:
-                raise VibroError(f"{name}: range {text!r} has {count:.3g} values; at most {MAX_RANGE:.0e}")
-            return start + step * np.arange(count)
         values = np.array([float(v) for v in text.split(",")])
-    except VibroError:  # a VibroError is a ValueError: its own message stands
-        raise
     except (ValueError, OverflowError):
         raise VibroError(f"{name}: expected start:stop:step or a list of numbers, got {text!r}") from None
     if values.size == 0 or not np.isfinite(values).all():
         raise VibroError(f"{name}: expected finite numbers, got {text!r}")
     return values
+
+
+def parse_bounds(text: str, *, name: str, positive: bool = False) -> tuple[float, float]:
+    """``LO:HI``, an interval with no step (a continuation's or a sampling box's), LO < HI
+    (positive: 0 < LO)."""
+    low, high = _fields(text, name, "LO:HI")
+    if not low < high or (positive and not low > 0):
+        raise VibroError(f"{name}: expected {'0 < ' if positive else ''}LO < HI, got {text!r}")
+    return low, high
 
 
 @dataclass(frozen=True, kw_only=True)

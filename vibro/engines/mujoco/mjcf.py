@@ -337,6 +337,11 @@ def _stop(spec, system, options: ModelOptions, k: int, stop, bodies, axis, u: fl
         add_deadband_spring(spec, f"{name}_spring", coefs, stop.stiffness, free)
 
 
+def model_files(name: str) -> tuple[str, str]:
+    """The files ``write_model`` writes for the system ``name``: its model and the scene."""
+    return f"{name}.xml", "scene.xml"
+
+
 def write_model(system, options: ModelOptions, directory) -> tuple:
     """Write the model as ``<name>.xml`` and a viewing ``scene.xml`` that includes it (floor, light,
     camera framing the masses) into ``directory``; returns both paths."""
@@ -344,7 +349,8 @@ def write_model(system, options: ModelOptions, directory) -> tuple:
     spec = build_spec(system, options)
     spec.option.timestep = options.timestep if options.timestep is not None else system_stepping(system)[0]
     spec.option.gravity = [0.0, 0.0, 0.0]
-    model_file = directory / f"{system.name}.xml"
+    model_name, scene_name = model_files(system.name)
+    model_file = directory / model_name
     model_file.write_text(spec.to_xml())
     u = length_unit(system)
     span = PITCH * u * max(system.dof - 1, 1)
@@ -372,6 +378,6 @@ def write_model(system, options: ModelOptions, directory) -> tuple:
   </worldbody>
 </mujoco>
 """
-    scene_file = directory / "scene.xml"
+    scene_file = directory / scene_name
     scene_file.write_text(scene)
     return model_file, scene_file

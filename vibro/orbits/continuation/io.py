@@ -12,6 +12,8 @@ from vibro._version import made_by
 from vibro.errors import VibroError
 from vibro.orbits.continuation.problem import Bifurcation, Continuation
 
+FILES = ("branches.npz", "branches.csv", "bifurcations.csv")  # what save_continuation writes
+
 
 def save_continuation(result: Continuation, directory: Path | str) -> list[Path]:
     """Write ``branches.npz`` and ``branches.csv`` (one row per point; the npz also has one entry
@@ -32,7 +34,7 @@ def save_continuation(result: Continuation, directory: Path | str) -> list[Path]
     def at(bif: Bifurcation | None) -> float:
         return np.nan if bif is None else bif.value
 
-    paths = [directory / "branches.npz", directory / "branches.csv", directory / "bifurcations.csv"]
+    paths = [directory / name for name in FILES]
     try:
         np.savez(
             paths[0],
