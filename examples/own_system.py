@@ -1,7 +1,7 @@
 """Your own system from a file: a sweep of the vibration absorber with end stops, and a 2-D map
 of its labels over omega and the force amplitude.
 
-    python examples/own_system.py [--step 0.5] [--forces 10,20,30] [--out absorber_map.png]
+    python examples/own_system.py [--step 0.5] [--forces 10,20,30] [--figure absorber_map.png]
 """
 
 import argparse
@@ -17,7 +17,7 @@ def main(argv: list[str] | None = None) -> vibro.SweepResult:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--step", type=float, default=0.5, help="omega step, rad/s")
     parser.add_argument("--forces", default="10:40:5", help="force amplitudes F, N")
-    parser.add_argument("--out", default="absorber_map.png")
+    parser.add_argument("--figure", default="absorber_map.png")
     args = parser.parse_args(argv)
     system = vibro.load_system(SYSTEM)
     print(system.title, "parameters:", ", ".join(system.parameters.names))
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> vibro.SweepResult:
         engine="reference",
         lyapunov=True,
     )
-    plot_map(Path(args.out), swept)  # (a) LLE, (b) labels over omega x F
+    plot_map(Path(args.figure), swept)  # (a) LLE, (b) labels over omega x F
     return swept
 
 

@@ -113,15 +113,15 @@ def scaling_check(stiffness: float, clearance: float, speed: float) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="coarse grid, to try the script")
-    parser.add_argument("--out", type=Path, default=OUT, help=f"output folder (default {OUT})")
+    parser.add_argument("--out-dir", type=Path, default=OUT, help=f"output folder (default {OUT})")
     parser.add_argument(
         "--reuse", action="store_true", help="keep the parts already in OUT/bump_stop_study.json, do the rest"
     )
     args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
+    args.out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     a = car_params()["a"]
-    cache = args.out / "bump_stop_study.json"
+    cache = args.out_dir / "bump_stop_study.json"
     study = json.loads(cache.read_text()) if args.reuse and cache.is_file() else {}
     if "maps" not in study:
         study = compute_maps(args.quick, a)
@@ -156,7 +156,7 @@ def main() -> None:
     for name, m in maps.items():
         mine = [[s["speed"], s["clearance"] / a] for s in study["spots"] if s["stiffness"] == m["stiffness"]]
         plot_bump_stop_map(
-            args.out / f"bump_stop_map_{name}.png",
+            args.out_dir / f"bump_stop_map_{name}.png",
             np.array(m.get("speeds", speeds)),
             np.array(m["clearances"]) / a,
             np.array(m["lle"]),
@@ -166,9 +166,9 @@ def main() -> None:
             orbit_period=np.array(m["period"]),
             spots=None if name == "zoom" else np.array(mine).reshape(-1, 2),
         )
-    plot_section_points(args.out / "bump_stop_sections.png", study["sections"])
+    plot_section_points(args.out_dir / "bump_stop_sections.png", study["sections"])
     cache.write_text(json.dumps(study, indent=1))
-    print(f"done in {time.perf_counter() - start:.0f} s -> {args.out}")
+    print(f"done in {time.perf_counter() - start:.0f} s -> {args.out_dir}")
 
 
 def best_of(spots: list[dict], stiffness: float) -> dict:

@@ -414,7 +414,7 @@ def render(numbers: dict) -> str:
         "",
         "## 2. The driven orbit at omega = 1.3, 3.64, 4.64, 6 rad/s",
         "",
-        "`vibro compare --omega 1.3,3.64,4.64,6 --out docs/figures/contact-vs-penalty`: transient 150 s, "
+        "`vibro compare --omega 1.3,3.64,4.64,6 --out-dir docs/figures/contact-vs-penalty`: transient 150 s, "
         "5 kept periods sampled at every step (the reference every 2e-4 s), LLE over 100 s (Benettin for "
         "MuJoCo, tangent for the reference). Columns: detected period (0: none), LLE and its difference "
         "from the reference (1/s), largest |x2 - x2_ref| over the kept section points (m; for a chaotic "

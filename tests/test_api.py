@@ -110,8 +110,8 @@ def test_every_result_file_says_what_made_it(tmp_path):
     grid = ["--grid", "x2=-0.02:0.0:0.02,v2=0:0.1:0.1", "--engine", "reference", "--transient", "5"]
     files = ["--out", str(tmp_path / "b.npz"), "--figure", str(tmp_path / "b.png"), "--quiet"]
     assert main(["basins", "--omega", "6", *grid, *files]) == 0
-    argv = ["continue", "--omega-range", "3.6:3.62", "--omega", "3.61", "--max-period", "1"]
-    assert main([*argv, "--out", str(tmp_path / "c")]) == 0
+    argv = ["continue", "--omega-bounds", "3.6:3.62", "--omega", "3.61", "--max-period", "1"]
+    assert main([*argv, "--out-dir", str(tmp_path / "c")]) == 0
     for path in ("run.npz", "s.npz", "b.npz", "c/branches.npz"):
         made = read_npz(tmp_path / path, "file", ())["meta"]["made_by"]
         assert made["vibro"] == vibro.__version__ and set(made) == {

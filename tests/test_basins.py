@@ -324,8 +324,14 @@ def test_cli_map_with_figure_rrd_and_resume(tmp_path, capsys):
         (["--omega", "4.46", "--grid", "x2=0:0.01:0.005"], "grid"),
         (["--omega", "4.46", "--grid", "x2=0:0.01:0.005,x2=0:1:0.5"], "grid"),
         (["--omega", "4.46", "--grid", "x2=0.01:0:0.005,v2=0:1:0.5"], "grid x2"),
-        (["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--state", "x2=0"], "state"),
-        (["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--state", "v1=abc"], "state v1"),
+        (
+            ["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--initial-state", "x2=0"],
+            "initial-state",
+        ),
+        (
+            ["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--initial-state", "v1=abc"],
+            "initial-state v1",
+        ),
         (["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--figure", "b.txt"], "figure"),
         (
             ["--omega", "4.46", "--grid", "x2=0:0.01:0.005,v2=0:1:0.5", "--resume", "--out", "none.npz"],

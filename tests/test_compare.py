@@ -147,7 +147,7 @@ def test_energy_balance_closes_for_the_exact_solution():
 # -- the command --------------------------------------------------------------------------
 def test_vibro_compare_writes_the_csv(tmp_path, capsys):
     out = tmp_path / "cmp"
-    argv = ["compare", "--omega", "1.3", "--out", str(out), "--variants", "contact,mujoco-default"]
+    argv = ["compare", "--omega", "1.3", "--out-dir", str(out), "--variants", "contact,mujoco-default"]
     rrd = tmp_path / "all.rrd"
     code = main([*argv, "--transient", "10", "--periods", "1", "--lyapunov-time", "0", "--rrd", str(rrd)])
     assert code == 0
@@ -167,7 +167,7 @@ def test_vibro_compare_writes_the_csv(tmp_path, capsys):
         (["--omega", "abc"], "omega: expected"),
         (["--omega", "0"], "omega: every value must be > 0"),
         (["--omega", "1.3", "--variants", "nope"], "variants: unknown 'nope'"),
-        (["--omega", "1.3", "--out", "/nonexistent/dir/x"], "out: cannot write"),
+        (["--omega", "1.3", "--out-dir", "/nonexistent/dir/x"], "out-dir: cannot write"),
         (["--omega", "1.3", "--periods", "x"], "expected an integer"),
     ],
 )

@@ -48,7 +48,7 @@ def test_a_solimp_and_dt_axis_and_the_map_labels(tmp_path):
     result = load_sweep(out)
     assert [run.model.timestep for run in map(result.config.run_at, result.values)] == [1e-4, 2e-4]
     assert result.config.param_unit == "s"
-    assert main(["map", str(out), "--out", str(tmp_path / "m.png")]) == 0
+    assert main(["map", str(out), "--figure", str(tmp_path / "m.png")]) == 0
     config = SweepConfig(run=_run(), omega=OMEGA, param="mujoco.dmax", values=(0.95, 0.99))
     assert config.run_at(0.99).model.solimp[1] == 0.99
 

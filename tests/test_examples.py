@@ -14,12 +14,14 @@ def run_example(name: str, argv: list[str]):
 
 
 def test_paper_fig2(tmp_path):
-    fig = run_example("paper_fig2", ["--step", "0.5", "--out", str(tmp_path / "fig2.png")])
+    fig = run_example("paper_fig2", ["--step", "0.5", "--figure", str(tmp_path / "fig2.png")])
     assert (tmp_path / "fig2.png").stat().st_size > 0 and len(fig.axes) == 2
 
 
 def test_own_system(tmp_path):
-    result = run_example("own_system", ["--step", "5", "--forces", "10,30", "--out", str(tmp_path / "m.png")])
+    result = run_example(
+        "own_system", ["--step", "5", "--forces", "10,30", "--figure", str(tmp_path / "m.png")]
+    )
     assert result.status.shape == (2, 6) and (result.status == "ok").all()
     assert (tmp_path / "m.png").exists()
 
@@ -31,5 +33,7 @@ def test_continuation():
 
 @pytest.mark.parametrize("omega", ["6.0"])
 def test_basin_map(tmp_path, omega):
-    result = run_example("basin_map", ["--omega", omega, "--step", "0.02", "--out", str(tmp_path / "b.png")])
+    result = run_example(
+        "basin_map", ["--omega", omega, "--step", "0.02", "--figure", str(tmp_path / "b.png")]
+    )
     assert (result.status == "ok").all() and (tmp_path / "b.png").exists()

@@ -90,9 +90,9 @@ def test_a_bad_file_is_one_line(bad_files, kind, command, capsys, tmp_path):
     copy.write_bytes(path.read_bytes())
     argv = {
         "resume": ["sweep", "--omega", "3.6:3.7:0.05", *SHORT, "--out", str(copy), "--resume"],
-        "map": ["map", str(copy), "--out", str(tmp_path / "m.png")],
-        "from-sweep": ["continue", "--omega-range", "3.6:3.7", "--from-sweep", str(copy),
-                       "--out", str(tmp_path)],
+        "map": ["map", str(copy), "--figure", str(tmp_path / "m.png")],
+        "from-sweep": ["continue", "--omega-bounds", "3.6:3.7", "--from-sweep", str(copy),
+                       "--out-dir", str(tmp_path)],
         "basins-resume": ["basins", "--omega", "6", "--grid", "x2=-0.05:0.03:0.04,v2=-0.5:0.5:0.5",
                           "--engine", "reference", "--out", str(copy), "--resume"],
     }[command]  # fmt: skip
@@ -113,8 +113,8 @@ def test_a_config_that_is_not_utf8(tmp_path, capsys):
         (["sweep", "--omega", "1:2:0.5", *SHORT, "--classify", "/proc/x.csv"], "classify"),
         (["sweep", "--omega", "1:2:0.5", *SHORT, "--out", ""], "out"),
         (["simulate", "--omega", "1.3", *SHORT, "--out", "/proc/run.npz"], "out"),
-        (["continue", "--omega-range", "1:2", "--omega", "1.3", "--out", "/proc/x"], "out"),
-        (["model", "--out", "/proc/x"], "out"),
+        (["continue", "--omega-bounds", "1:2", "--omega", "1.3", "--out-dir", "/proc/x"], "out-dir"),
+        (["model", "--out-dir", "/proc/x"], "out-dir"),
         (["replay", "--omega", "1.3", "--rrd", "x.txt"], "rrd"),
         (
             ["basins", "--omega", "6", "--grid", "x2=-0.05:0.03:0.04,v2=-0.5:0.5:0.5", "--figure", "b.csv"],

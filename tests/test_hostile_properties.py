@@ -58,17 +58,25 @@ OPTIONS = {
         "--grid",
         "--box",
         "--samples",
-        "--state",
+        "--initial-state",
         "--transient",
         "--periods",
         "--seed",
         "--dt",
         "--chunk",
     ],
-    "continue": ["--omega-range", "--omega", "--state", "--period", "--max-period", "--max-step", "--param"],
+    "continue": [
+        "--omega-bounds",
+        "--omega",
+        "--initial-state",
+        "--period",
+        "--max-period",
+        "--max-step",
+        "--param",
+    ],
 }  # fmt: skip (compare and replay run minutes when legal: their bad input has tests of its own)
 REQUIRED = {"simulate": ["--omega", "1.3"], "sweep": ["--omega", "3.6:3.7:0.05"], "basins": ["--omega", "6"],
-            "continue": ["--omega-range", "3.6:3.62", "--omega", "3.61", "--max-period", "1"]}  # fmt: skip
+            "continue": ["--omega-bounds", "3.6:3.62", "--omega", "3.61", "--max-period", "1"]}  # fmt: skip
 BUDGET = {"simulate": SAFE, "sweep": SAFE, "basins": SAFE, "continue": []}
 
 
@@ -100,7 +108,7 @@ def _one_line_or_success(code, err):
 @given(args=argv())
 def test_random_arguments_are_one_line_or_a_short_run(args, capsys, tmp_path_factory):
     out = tmp_path_factory.mktemp("h")
-    extra = {"continue": ["--out", str(out)], "sweep": ["--out", str(out / "s.npz"), "--quiet"],
+    extra = {"continue": ["--out-dir", str(out)], "sweep": ["--out", str(out / "s.npz"), "--quiet"],
              "basins": ["--out", str(out / "b.npz"), "--quiet", "--figure", str(out / "b.png")]}  # fmt: skip
     start = time.perf_counter()
     try:

@@ -154,7 +154,7 @@ def test_map_command_writes_the_figure_and_the_rrd(sweep, tmp_path, capsys):
     rr.set_strict_mode(True)  # a rerun logging mistake raises instead of warning
     path, result = sweep
     png, rrd = tmp_path / "map.png", tmp_path / "map.rrd"
-    assert main(["map", str(path), "--out", str(png), "--rrd", str(rrd)]) == 0
+    assert main(["map", str(path), "--figure", str(png), "--rrd", str(rrd)]) == 0
     assert capsys.readouterr().out.split() == [str(png), str(rrd)]
     assert png.stat().st_size > 10_000 and rrd.stat().st_size > 0
     reader = RrdReader(rrd)
@@ -197,7 +197,7 @@ def test_map_command_writes_the_figure_and_the_rrd(sweep, tmp_path, capsys):
         ("1-D", "map: {path} is a 1-D sweep; run vibro sweep with --param NAME=START:STOP:STEP"),
         ("missing", "map: no sweep file '{path}'"),
         ("corrupt", "sweep file '{path}': corrupt or not a vibro file"),
-        ("format", "out: '{out}' must end in .png, .pdf, .svg"),
+        ("format", "figure: '{out}' must end in .png, .pdf, .svg"),
     ],
     ids=["1-D", "missing", "corrupt", "format"],
 )
@@ -209,7 +209,7 @@ def test_map_errors_are_one_line(case, message, sweep, tmp_path, capsys):
         path.write_bytes(b"not a sweep")
     elif case == "format":
         path = sweep[0]
-    code = main(["map", str(path), "--out", str(out)])
+    code = main(["map", str(path), "--figure", str(out)])
     stdout, err = capsys.readouterr()
     assert code == 2 and stdout == "" and not out.exists()
     assert err.count("\n") == 1 and err.startswith("vibro: error: ") and "Traceback" not in err

@@ -339,17 +339,17 @@ def test_a_force_amplitude_is_followed_through_zero():
 @pytest.mark.parametrize(
     "argv, field",
     [
-        (["--omega-range", "7:0.5", "--omega", "1.3"], "omega-range"),
-        (["--omega-range", "0.5", "--omega", "1.3"], "omega-range"),
-        (["--omega-range", "0.5:7", "--omega", "9"], "omega"),
-        (["--omega-range", "0.5:7", "--omega", "1.3", "--state", "1,2"], "state"),
-        (["--omega-range", "0.5:7", "--omega", "1.3", "--period", "0"], "period"),
-        (["--omega-range", "0.5:7", "--from-sweep", "/nonexistent.npz"], "from-sweep"),
-        (["--omega-range", "0.5:7", "--omega", "1.3", "--param", "m1=-1"], "m1"),
+        (["--omega-bounds", "7:0.5", "--omega", "1.3"], "omega-bounds"),
+        (["--omega-bounds", "0.5", "--omega", "1.3"], "omega-bounds"),
+        (["--omega-bounds", "0.5:7", "--omega", "9"], "omega"),
+        (["--omega-bounds", "0.5:7", "--omega", "1.3", "--initial-state", "1,2"], "initial-state"),
+        (["--omega-bounds", "0.5:7", "--omega", "1.3", "--period", "0"], "period"),
+        (["--omega-bounds", "0.5:7", "--from-sweep", "/nonexistent.npz"], "from-sweep"),
+        (["--omega-bounds", "0.5:7", "--omega", "1.3", "--param", "m1=-1"], "m1"),
     ],
 )
 def test_continue_bad_input_is_one_line(capsys, tmp_path, argv, field):
-    code = main(["continue", *argv, "--out", str(tmp_path / "out")])
+    code = main(["continue", *argv, "--out-dir", str(tmp_path / "out")])
     _, err = capsys.readouterr()
     assert code == 2 and err.count("\n") == 1 and err.startswith("vibro: error:") and field in err
 
@@ -395,8 +395,8 @@ def test_vibro_continue_in_a_parameter_from_the_cli(tmp_path):
     # branch's point at a1 = 0 is the orbit that shooting finds there
     from vibro.cli.main import main
 
-    argv = ["continue", "--param-range", "a1=-50:50", "--omega", "3.64", "--max-period", "1"]
-    assert main([*argv, "--out", str(tmp_path)]) == 0
+    argv = ["continue", "--param-bounds", "a1=-50:50", "--omega", "3.64", "--max-period", "1"]
+    assert main([*argv, "--out-dir", str(tmp_path)]) == 0
     with np.load(tmp_path / "branches.npz") as f:
         assert str(f["param"]) == "a1"
         values, state = f["values"], f["state"]
@@ -409,15 +409,15 @@ def test_vibro_continue_in_a_parameter_from_the_cli(tmp_path):
 @pytest.mark.parametrize(
     "argv, field",
     [
-        (["--param-range", "m9=0:1", "--omega", "3.64"], "param-range"),
-        (["--param-range", "a1=1:0", "--omega", "3.64"], "param-range"),
-        (["--param-range", "a1=5:10", "--omega", "3.64"], "param-range"),  # a1 = 0 is outside
-        (["--param-range", "a1=-1:1", "--omega-range", "1:2", "--omega", "3.64"], "not allowed"),
+        (["--param-bounds", "m9=0:1", "--omega", "3.64"], "param-bounds"),
+        (["--param-bounds", "a1=1:0", "--omega", "3.64"], "param-bounds"),
+        (["--param-bounds", "a1=5:10", "--omega", "3.64"], "param-bounds"),  # a1 = 0 is outside
+        (["--param-bounds", "a1=-1:1", "--omega-bounds", "1:2", "--omega", "3.64"], "not allowed"),
     ],
 )
 def test_vibro_continue_in_a_parameter_bad_input(argv, field, capsys, tmp_path):
     from vibro.cli.main import main
 
-    assert main(["continue", *argv, "--out", str(tmp_path)]) == 2
+    assert main(["continue", *argv, "--out-dir", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and field in err

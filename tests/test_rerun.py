@@ -26,7 +26,7 @@ def replay(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("replay")
     rrd = tmp / "replay.rrd"
     argv = ["replay", "--omega", str(OMEGA), "--transient", str(TRANSIENT), "--periods", str(PERIODS)]
-    assert main([*argv, "--rrd", str(rrd), "--out", str(tmp / "runs")]) == 0
+    assert main([*argv, "--rrd", str(rrd), "--out-dir", str(tmp / "runs")]) == 0
     runs = {engine: load_run(tmp / "runs" / f"{engine}.npz") for engine in ("mujoco", "reference")}
     return rrd, runs, RrdReader(rrd).stream().to_chunks()
 
@@ -266,7 +266,9 @@ def test_bad_engines(capsys, tmp_path, engines):
 
 def test_rerun_not_installed(capsys, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "rerun", None)  # import rerun raises ImportError
-    code, _, err = run_cli(capsys, "replay", *SHORT, "--rrd", str(tmp_path / "x.rrd"), "--out", str(tmp_path))
+    code, _, err = run_cli(
+        capsys, "replay", *SHORT, "--rrd", str(tmp_path / "x.rrd"), "--out-dir", str(tmp_path)
+    )
     assert code == 2 and err.count("\n") == 1 and "rerun-sdk" in err
     assert load_run(tmp_path / "reference.npz").config.engine == "reference"
     assert not (tmp_path / "x.rrd").exists()

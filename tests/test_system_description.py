@@ -123,7 +123,7 @@ def test_a_bad_system_file_is_one_line_naming_the_key(capsys, tmp_path, edit, ke
         (["--param", "m=-1"], "m: must be > 0 kg (mass[1].mass)"),
         (["--param", "k_stop=-5"], "k_stop: must be >= 0 N/m"),
         (["--param", "mass=3"], "unknown parameter"),
-        (["--initial-state", "0,0,0,0"], "expected 6 finite numbers x1,x1',x2,x2',x3,x3'"),
+        (["--initial-state", "0,0,0,0"], "6 numbers x1,x1',x2,x2',x3,x3'"),
     ],
 )
 def test_bad_parameters_of_a_file_are_one_line(capsys, tmp_path, argv, key):

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import warnings
 from collections.abc import Iterable
 
+from vibro.attractors.basins import component
 from vibro.engines.mujoco.options import ModelOptions
-from vibro.errors import VibroError
+from vibro.errors import VibroError, VibroWarning
 from vibro.systems.description import Parameters, SystemDescription
 from vibro.systems.registry import SYSTEM_FILES, load_system
 
@@ -27,12 +29,98 @@ def integer(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
 
 
-def state(text: str) -> tuple[float, ...]:
-    """A state q1,q1',...,qN,qN' (m, m/s); its length is checked against the system."""
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers q1,q1',...,qN,qN', got {text!r}") from None
+STATE_HELP = (
+    "by the system's state labels, NAME=VALUE,... (vibro-impact: x1, x1', x2, x2'; a velocity "
+    "q' is also vq, x2' is v2), the others 0; or all 2N values q1,q1',...,qN,qN' in state order"
+)
+
+
+def add_initial_state_arg(parser: argparse.ArgumentParser, what: str) -> argparse.Action:
+    """--initial-state NAME=VALUE,... (``initial_state``): ``what`` says what it is and its default."""
+    return parser.add_argument(
+        "--initial-state", metavar="NAME=VALUE,...", help=f"{what}, m and m/s, {STATE_HELP}"
+    )
+
+
+def state_components(text: str, system, field: str = "initial-state") -> dict[int, float]:
+    """The state components (index -> m or m/s) that ``text`` gives: NAME=VALUE,... by the names of
+    ``vibro.attractors.basins.component_names``, or all ``system.dim`` values in state order."""
+    items = [t.strip() for t in text.split(",")]
+    labels = ",".join(system.state_labels)
+    if not any("=" in item for item in items):
+        try:
+            values = [float(v) for v in items]
+        except ValueError:
+            values = []
+        if len(values) != system.dim:
+            raise VibroError(
+                f"{field}: expected NAME=VALUE,... or {system.dim} numbers {labels}, got {text!r}"
+            )
+        return dict(enumerate(values))
+    out: dict[int, float] = {}
+    for item in filter(None, items):
+        name, sep, value = (part.strip() for part in item.partition("="))
+        if not sep:
+            raise VibroError(f"{field}: expected NAME=VALUE, got {item!r}")
+        i = component(system, name, field)
+        if i in out:
+            raise VibroError(f"{field}: {system.state_labels[i]} given twice")
+        try:
+            out[i] = float(value)
+        except ValueError:
+            raise VibroError(f"{field} {name}: expected a number, got {value!r}") from None
+    return out
+
+
+def initial_state(text: str | None, system) -> tuple[float, ...] | None:
+    """The state at t = 0 that --initial-state ``text`` gives (``state_components``; the
+    components it does not name 0), or None without one."""
+    if text is None:
+        return None
+    state = [0.0] * system.dim
+    for i, value in state_components(text, system).items():
+        state[i] = value
+    return tuple(state)
+
+
+class _Renamed(argparse.Action):
+    """An option's old name: stores into the new one's field after a deprecation warning."""
+
+    def __init__(self, option_strings, dest, new: str, **kwargs) -> None:
+        super().__init__(option_strings, dest, **kwargs)
+        self.new = new
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        warnings.warn(
+            f"{option_string} is now {self.new} for this command (the old name goes in 0.4)",
+            VibroWarning,
+            stacklevel=2,
+        )
+        setattr(namespace, self.dest, values)
+
+
+def renamed(container, old: str, new: argparse.Action) -> None:
+    """Accept ``old`` (hidden from the help) for the option ``new`` for this release."""
+    container.add_argument(
+        old,
+        dest=new.dest,
+        type=new.type,
+        metavar=new.metavar,
+        default=argparse.SUPPRESS,
+        help=argparse.SUPPRESS,
+        action=_Renamed,
+        new=new.option_strings[0],
+    )
+
+
+def add_quiet_arg(parser: argparse.ArgumentParser) -> None:
+    """--quiet: no progress or summary (errors and warnings still print)."""
+    parser.add_argument("--quiet", action="store_true", help="no progress or summary on stdout or stderr")
+
+
+def add_force_arg(parser: argparse.ArgumentParser) -> None:
+    """--force: write over existing outputs (refused otherwise, before any work)."""
+    parser.add_argument("--force", action="store_true", help="write over existing outputs")
 
 
 def parameter_names(system: str | None = None) -> str:

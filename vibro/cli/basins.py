@@ -8,7 +8,19 @@ import sys
 from pathlib import Path
 
 from vibro.attractors.basins import CHUNK, STEPPING, BasinConfig, BasinResult, component, run_basins
-from vibro.cli.args import add_contact_args, add_system_args, integer, model_options, number, system_params
+from vibro.cli.args import (
+    add_contact_args,
+    add_force_arg,
+    add_initial_state_arg,
+    add_quiet_arg,
+    add_system_args,
+    integer,
+    model_options,
+    number,
+    renamed,
+    state_components,
+    system_params,
+)
 from vibro.cli.map import VIEWER_FORMATS, check_figure_path
 from vibro.dynamics.poincare import PERIOD_RTOL
 from vibro.dynamics.settle import EXTEND
@@ -16,7 +28,7 @@ from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES
 from vibro.engines.registry import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
-from vibro.sweeps.config import SweepConfig, parse_range
+from vibro.sweeps.config import SweepConfig, parse_bounds, parse_range
 from vibro.systems.oscillator import ImpactOscillator
 
 # s, the most discarded before the kept part: at omega = 3.4 and 6 every run of the exact engine
@@ -42,16 +54,11 @@ def add_parsers(sub) -> None:
     what.add_argument("--samples", type=integer, help="fractions: random initial states per omega")
     bs.add_argument(
         "--box",
-        metavar="NAME=LOW:HIGH,...",
+        metavar="NAME=LO:HI,...",
         help=f"fractions: the box the states are drawn from (default for vibro-impact: {DEFAULT_BOX})",
     )
     bs.add_argument("--seed", type=integer, default=0, help="fractions: the sampling seed (default: 0)")
-    bs.add_argument(
-        "--state",
-        default="",
-        metavar="NAME=VALUE,...",
-        help="the other state components at t = 0 (default: 0)",
-    )
+    renamed(bs, "--state", add_initial_state_arg(bs, "the other state components at t = 0 (default: 0)"))
     bs.add_argument("--engine", default="mujoco", choices=ENGINES, help="default: mujoco")
     bs.add_argument(
         "--obstacle", default="contact", choices=OBSTACLES, help="MuJoCo obstacle (default: contact)"
@@ -92,7 +99,8 @@ def add_parsers(sub) -> None:
     bs.add_argument("--figure", type=Path, default=Path("basins.png"), help="figure (default: basins.png)")
     bs.add_argument("--rrd", type=Path, help="also write a map for the Rerun viewer (.rrd)")
     bs.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
-    bs.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    add_quiet_arg(bs)
+    add_force_arg(bs)
     bs.add_argument("--yes", action="store_true", help="allow more than 10^6 runs")
 
 
@@ -108,19 +116,9 @@ def _components(text: str, field: str, system: ImpactOscillator) -> list[tuple[s
         if name in (n for n, _ in out):
             raise VibroError(f"{field}: {name} twice")
         out.append((name, value))
-    if not out and field != "state":
+    if not out:
         raise VibroError(f"{field}: empty; expected NAME=...,NAME=..., NAME a state component")
     return out
-
-
-def _numbers(text: str, field: str, count: int, form: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(":")]
-    except ValueError:
-        values = []
-    if len(values) != count:
-        raise VibroError(f"{field}: expected {form}, got {text!r}")
-    return values
 
 
 def basin_config(args: argparse.Namespace) -> BasinConfig:
@@ -131,27 +129,30 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
         system=system_name, engine="reference", description=description, params=params
     ).make_system()
     state = [0.0] * system.dim
-    fixed = _components(args.state, "state", system)
-    for name, text in fixed:
-        state[component(system, name)] = _numbers(text, f"state {name}", 1, "a number")[0]
+    fixed = {} if args.initial_state is None else state_components(args.initial_state, system)
+    for i, value in fixed.items():
+        state[i] = value
     axes: tuple = ()
     box: tuple = ()
     if args.grid is not None:
         for name, text in _components(args.grid, "grid", system):
-            _numbers(text, f"grid {name}", 3, "START:STOP:STEP")
+            if ":" not in text:
+                raise VibroError(f"grid {name}: expected START:STOP:STEP, got {text!r}")
             axes += ((name, tuple(parse_range(text, name=f"grid {name}").tolist())),)
-        swept = {name for name, _ in axes}
+        swept = {component(system, name) for name, _ in axes}
     else:
         if args.box is None and system_name != "vibro-impact":
             raise VibroError(
-                f"box: give --box NAME=LOW:HIGH,... for {system.name} (the default is vibro-impact's)"
+                f"box: give --box NAME=LO:HI,... for {system.name} (the default is vibro-impact's)"
             )
         for name, text in _components(DEFAULT_BOX if args.box is None else args.box, "box", system):
-            box += ((name, *_numbers(text, f"box {name}", 2, "LOW:HIGH")),)
-        swept = {name for name, _, _ in box}
-    for name, _ in fixed:
-        if name in swept:
-            raise VibroError(f"state: {name} is also a grid or box component")
+            box += ((name, *parse_bounds(text, name=f"box {name}")),)
+        swept = {component(system, name) for name, _, _ in box}
+    if both := sorted(swept & fixed.keys()):
+        raise VibroError(
+            f"initial-state: {system.state_labels[both[0]]} is on the grid or in the box; "
+            "give the other components by name"
+        )
     mujoco = ENGINE_KINDS[args.engine].mujoco_model
     # the basins' stepping was measured on the paper's oscillator; any other system steps at its own
     dt, coarse = STEPPING if system_name == "vibro-impact" else (None, "auto")
@@ -183,7 +184,7 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
 
 def run_basins_command(args: argparse.Namespace) -> int:
     config = basin_config(args)
-    check_figure_path(args.figure, field="figure")
+    check_figure_path(args.figure)
     result = run_basins(config, out=args.out, resume=args.resume, progress=not args.quiet, yes=args.yes)
     from vibro.plots.basins import plot_basin_map, plot_fractions
 

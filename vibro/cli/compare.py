@@ -1,9 +1,9 @@
 """``vibro compare``: MuJoCo's obstacle variants, solver settings and integrators against the reference.
 
-    vibro compare --omega LIST [--variants A,B,...] [--out DIR] [--rrd FILE]
+    vibro compare --omega LIST [--variants A,B,...] [--out-dir DIR] [--rrd FILE]
         [--transient S] [--periods N] [--lyapunov-time S] [--dt DT] [--param name=value ...]
 
-Prints the table of ``vibro.studies.contact.format_table``; with --out writes DIR/compare.csv,
+Prints the table of ``vibro.studies.contact.format_table``; with --out-dir writes DIR/compare.csv,
 DIR/single_impact.csv and the figures DIR/compare_omega<W>.png, DIR/single_impact.png;
 with --rrd, all runs in one Rerun recording (prefix <variant>, or <variant>_w<omega> for
 several omegas).
@@ -14,7 +14,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from vibro.cli.args import add_system_args, integer, number, system_params
+from vibro.cli.args import (
+    add_force_arg,
+    add_quiet_arg,
+    add_system_args,
+    integer,
+    number,
+    renamed,
+    system_params,
+)
 from vibro.errors import VibroError
 from vibro.studies import contact as compare
 from vibro.sweeps.config import parse_range
@@ -37,7 +45,14 @@ def add_parsers(sub) -> None:
         metavar="A,B",
         help=f"variants to run (default: all): {', '.join(compare.variants())}",
     )
-    cmp.add_argument("--out", type=Path, metavar="DIR", help="write compare.csv and the figures into DIR")
+    out = cmp.add_mutually_exclusive_group()
+    renamed(
+        out,
+        "--out",
+        out.add_argument(
+            "--out-dir", type=Path, metavar="DIR", help="write compare.csv and the figures into DIR"
+        ),
+    )
     cmp.add_argument("--rrd", type=Path, metavar="FILE", help="write all runs to one Rerun recording (.rrd)")
     cmp.add_argument(
         "--transient",
@@ -52,13 +67,28 @@ def add_parsers(sub) -> None:
         "--dt", type=number, default=compare.DEFAULT_DT, help="MuJoCo timestep, s (default: 1e-4)"
     )
     add_system_args(cmp)
+    add_quiet_arg(cmp)
+    add_force_arg(cmp)
+
+
+def folder_files(args: argparse.Namespace) -> list[str]:
+    """The files ``--out-dir`` gets (``vibro.plots.compare.comparison_files``)."""
+    from vibro.plots.compare import comparison_files
+
+    system = compare.SYSTEM if args.system is None else args.system
+    return comparison_files(_omegas(args.omega), system)
+
+
+def _omegas(text: str) -> list[float]:
+    omegas = [float(w) for w in parse_range(text, name="omega")]
+    if min(omegas) <= 0:
+        raise VibroError(f"omega: every value must be > 0 rad/s, got {text!r}")
+    return omegas
 
 
 def run_compare(args: argparse.Namespace) -> int:
     """The ``compare`` command; 1 if a run diverged, VibroError (exit 2) on bad input."""
-    omegas = [float(w) for w in parse_range(args.omega, name="omega")]
-    if min(omegas) <= 0:
-        raise VibroError(f"omega: every value must be > 0 rad/s, got {args.omega!r}")
+    omegas = _omegas(args.omega)
     if not args.dt > 0:
         raise VibroError(f"dt: must be a finite number > 0 s, got {args.dt}")
     available = compare.variants(dt=args.dt)
@@ -73,12 +103,14 @@ def run_compare(args: argparse.Namespace) -> int:
         periods=args.periods,
         lyapunov_time=args.lyapunov_time,
     )
-    print(compare.format_table(rows))
-    if args.out is not None:
+    if not args.quiet:
+        print(compare.format_table(rows))
+    if args.out_dir is not None:
         from vibro.plots.compare import write_comparison
 
-        files = write_comparison(rows, runs, args.out, chosen, params)
-        print(f"wrote {len(files)} files into {args.out}")
+        files = write_comparison(rows, runs, args.out_dir, chosen, params)
+        if not args.quiet:
+            print(f"wrote {len(files)} files into {args.out_dir}")
     if args.rrd is not None:
         from vibro.viz.rerun import write_runs
 
@@ -87,5 +119,6 @@ def run_compare(args: argparse.Namespace) -> int:
             {name if one else f"{name}_w{w:g}": r for w, by in runs.items() for name, r in by.items()},
             args.rrd,
         )
-        print(f"wrote {args.rrd}")
+        if not args.quiet:
+            print(f"wrote {args.rrd}")
     return 1 if any(row.status != "ok" for row in rows) else 0

@@ -5,6 +5,7 @@
     omega = "0.5:7:0.02"             # start:stop:step, a list, or a number
     lyapunov = true
     periods = 100
+    initial_state = "x2=0.01"        # NAME=VALUE,... as --initial-state, or a list of every value
     [params]
     a2 = 100.0                       # a number overrides a parameter ...
     B = "0.02:0.04:0.001"            # ... a range makes it the second sweep axis
@@ -46,7 +47,7 @@ KEYS: dict[str, tuple[type, ...]] = {
     "follow": (str,),
     "chunk": (int,),
     "threads": (int,),
-    "initial_state": (list,),
+    "initial_state": (list, str),
     "out": (str,),
     "params": (dict,),
 }

@@ -10,8 +10,23 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro.cli.args import add_system_args, integer, number, state, system_params
+from vibro.cli.args import (
+    add_force_arg,
+    add_initial_state_arg,
+    add_quiet_arg,
+    add_system_args,
+    initial_state,
+    integer,
+    number,
+    renamed,
+    system_params,
+)
 from vibro.errors import VibroError
+from vibro.orbits.continuation.io import FILES as RESULT_FILES
+from vibro.sweeps.config import parse_bounds
+
+FIGURES = ("orbits_branches.png", "orbits_multipliers.png")
+FILES = (*RESULT_FILES, *FIGURES)  # what --out-dir gets
 
 
 def add_parsers(sub) -> None:
@@ -20,27 +35,30 @@ def add_parsers(sub) -> None:
         "continue", help="follow periodic orbits in omega or a parameter: Floquet multipliers, bifurcations"
     )
     along = co.add_mutually_exclusive_group(required=True)
-    along.add_argument("--omega-range", metavar="LO:HI", help="continue in omega within these bounds, rad/s")
-    along.add_argument(
-        "--param-range",
+    omega = along.add_argument(
+        "--omega-bounds", metavar="LO:HI", help="continue in omega within these bounds, rad/s"
+    )
+    param = along.add_argument(
+        "--param-bounds",
         metavar="NAME=LO:HI",
         help="continue in the system's parameter NAME within these bounds (SI), at the fixed --omega; "
         "it starts from the parameter's value",
     )
+    renamed(along, "--omega-range", omega)
+    renamed(along, "--param-range", param)
     start = co.add_mutually_exclusive_group(required=True)
     start.add_argument(
         "--from-sweep", type=Path, metavar="SWEEP.npz", help="start at the sweep's first period-k point"
     )
     start.add_argument(
-        "--omega", type=number, help="start at this omega (with --param-range: the fixed omega), rad/s"
+        "--omega", type=number, help="start at this omega (with --param-bounds: the fixed omega), rad/s"
     )
-    co.add_argument(
-        "--state",
-        type=state,
-        metavar="Q1,V1,...,QN,VN",
-        help="with --omega: the section point to start from (default: the state reached from rest "
+    state = add_initial_state_arg(
+        co,
+        "with --omega: the section point to start from (default: the state reached from rest "
         "after the system's default transient)",
     )
+    renamed(co, "--state", state)
     co.add_argument("--period", type=integer, default=1, help="period k of the orbit (default: 1)")
     co.add_argument(
         "--max-period",
@@ -50,19 +68,10 @@ def add_parsers(sub) -> None:
     )
     co.add_argument("--max-step", type=number, default=0.05, help="longest arclength step (default: 0.05)")
     add_system_args(co)
-    co.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory (created)")
-
-
-def _bounds(text: str, field: str = "omega-range", positive: bool = True) -> tuple[float, float]:
-    lo, sep, hi = text.partition(":")
-    try:
-        bounds = float(lo), float(hi)
-    except ValueError:
-        raise VibroError(f"{field}: expected LO:HI, got {text!r}") from None
-    low = 0 if positive else -math.inf
-    if not sep or not all(map(math.isfinite, bounds)) or not low < bounds[0] < bounds[1]:
-        raise VibroError(f"{field}: expected finite {'0 < ' if positive else ''}LO < HI, got {text!r}")
-    return bounds
+    out = co.add_mutually_exclusive_group(required=True)
+    renamed(out, "--out", out.add_argument("--out-dir", type=Path, metavar="DIR", help="folder (created)"))
+    add_quiet_arg(co)
+    add_force_arg(co)
 
 
 def _start_from_sweep(path: Path, bounds: tuple[float, float], k: int):
@@ -93,16 +102,16 @@ def run_continue(args: argparse.Namespace) -> int:
     from vibro.systems.scales import default_transient
 
     name = "omega"
-    if args.param_range is not None:
-        name, sep, text = args.param_range.partition("=")
+    if args.param_bounds is not None:
+        name, sep, text = args.param_bounds.partition("=")
         if not sep or not name.strip():
-            raise VibroError(f"param-range: expected NAME=LO:HI, got {args.param_range!r}")
+            raise VibroError(f"param-bounds: expected NAME=LO:HI, got {args.param_bounds!r}")
         name = name.strip()
         if args.from_sweep is not None:
-            raise VibroError("param-range: a continuation in a parameter starts from --omega, not a sweep")
-        bounds = _bounds(text, "param-range", positive=False)
+            raise VibroError("param-bounds: a continuation in a parameter starts from --omega, not a sweep")
+        bounds = parse_bounds(text, name="param-bounds")
     else:
-        bounds = _bounds(args.omega_range)
+        bounds = parse_bounds(args.omega_bounds, name="omega-bounds", positive=True)
     if args.period < 1:
         raise VibroError(f"period: must be >= 1, got {args.period}")
     if args.max_period < args.period:
@@ -111,8 +120,10 @@ def run_continue(args: argparse.Namespace) -> int:
         raise VibroError(f"max-step: must be > 0, got {args.max_step}")
     sweep = None
     if args.from_sweep is not None:
-        if args.state is not None or args.param:
-            raise VibroError("from-sweep: the sweep sets the state and the parameters; drop --state, --param")
+        if args.initial_state is not None or args.param:
+            raise VibroError(
+                "from-sweep: the sweep sets the state and the parameters; drop --initial-state, --param"
+            )
         if args.system is not None:
             raise VibroError("from-sweep: the sweep names its system; drop --system")
         sweep, description, params, force, omega, state = _start_from_sweep(
@@ -122,25 +133,23 @@ def run_continue(args: argparse.Namespace) -> int:
         omega, force = args.omega, "offset"
         _, description, params = system_params(args)
         if name != "omega" and name not in params.names:
-            raise VibroError(f"param-range: unknown parameter {name!r}; accepted: {', '.join(params.names)}")
+            raise VibroError(f"param-bounds: unknown parameter {name!r}; accepted: {', '.join(params.names)}")
         if not (math.isfinite(omega) and omega > 0):
             raise VibroError(f"omega: must be a finite number > 0 rad/s, got {omega:g}")
         start = omega if name == "omega" else params[name]
         if not bounds[0] <= start <= bounds[1]:
-            where = "--omega-range" if name == "omega" else f"--param-range (its value {start:g})"
-            raise VibroError(f"{'omega' if name == 'omega' else 'param-range'}: must start inside {where}")
-        dim = 2 * len(description.masses)
-        if args.state is not None and len(args.state) != dim:
-            raise VibroError(f"state: expected {dim} numbers Q1,V1,...,QN,VN, got {len(args.state)} values")
-        state = args.state
+            where = "--omega-bounds" if name == "omega" else f"--param-bounds (its value {start:g})"
+            raise VibroError(f"{'omega' if name == 'omega' else 'param-bounds'}: must start inside {where}")
     family = Family(param=name, description=description, params=params, omega=omega, obstacle_force=force)
     value = omega if name == "omega" else params[name]
-    if state is None:
-        from vibro.dynamics.poincare import first_section
-
+    if sweep is None:
         engine = family.engine(value)
-        q = first_section(engine.omega, default_transient(engine.system))
-        state = engine.advance(np.zeros((1, engine.system.dim)), np.zeros(1, dtype=np.int64), q).last[0]
+        state = initial_state(args.initial_state, engine.system)
+        if state is None:
+            from vibro.dynamics.poincare import first_section
+
+            q = first_section(engine.omega, default_transient(engine.system))
+            state = engine.advance(np.zeros((1, engine.system.dim)), np.zeros(1, dtype=np.int64), q).last[0]
     result = continue_orbits(
         family,
         np.asarray(state, dtype=float),
@@ -149,12 +158,14 @@ def run_continue(args: argparse.Namespace) -> int:
         bounds=bounds,
         max_period=args.max_period,
         max_step=args.max_step,
-        log=print,
+        log=None if args.quiet else print,
     )
-    args.out.mkdir(exist_ok=True)
-    paths = save_continuation(result, args.out)
-    paths.append(plot_branches(args.out / "orbits_branches.png", result, sweep=sweep))
-    paths.append(plot_multipliers(args.out / "orbits_multipliers.png", result))
+    args.out_dir.mkdir(exist_ok=True)
+    paths = save_continuation(result, args.out_dir)
+    paths.append(plot_branches(args.out_dir / FIGURES[0], result, sweep=sweep))
+    paths.append(plot_multipliers(args.out_dir / FIGURES[1], result))
+    if args.quiet:
+        return 0
     for i, b in result.bifurcations:
         mu = abs(b.multipliers[0])
         print(

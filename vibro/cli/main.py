@@ -15,9 +15,10 @@ import sys
 import threading
 import time
 import warnings
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from vibro._files import check_output
+from vibro._files import check_new, check_output
 from vibro._version import __version__
 from vibro.cli import basins as cli_basins
 from vibro.cli import compare as cli_compare
@@ -26,15 +27,19 @@ from vibro.cli import map as cli_map
 from vibro.cli import sweep as cli_sweep
 from vibro.cli.args import (
     add_contact_args,
+    add_force_arg,
+    add_initial_state_arg,
+    add_quiet_arg,
     add_system_args,
+    initial_state,
     integer,
     model_options,
     number,
-    state,
+    renamed,
     system_params,
 )
 from vibro.dynamics.simulate import DEFAULT_LYAPUNOV_TIME, LYAPUNOV_METHODS, RunConfig, save_run, simulate
-from vibro.engines.mujoco.mjcf import system_stepping
+from vibro.engines.mujoco.mjcf import model_files, system_stepping
 from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES, ModelOptions
 from vibro.engines.registry import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError, VibroWarning
@@ -64,13 +69,7 @@ def _add_obstacle_args(parser: argparse.ArgumentParser) -> None:
 def _add_state_args(parser: argparse.ArgumentParser) -> None:
     """--system, --param and --initial-state, shared by simulate and replay."""
     add_system_args(parser)
-    parser.add_argument(
-        "--initial-state",
-        type=state,
-        default=None,
-        metavar="Q1,V1,...,QN,VN",
-        help="state at t = 0 of every engine run, m and m/s (default: at rest)",
-    )
+    add_initial_state_arg(parser, "the state at t = 0 of every engine run (default: at rest)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -137,13 +136,17 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", type=Path, help="save trajectory, section points and config (.npz)")
     sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     sim.add_argument("--rrd", type=Path, help="also write the run for the Rerun viewer (.rrd)")
+    add_quiet_arg(sim)
+    add_force_arg(sim)
     _add_replay_parser(sub)
     mod = sub.add_parser("model", help="write a system's MuJoCo model (MJCF) and a viewing scene.xml")
     add_system_args(mod)
     mod.add_argument(
         "--obstacle", default="contact", choices=OBSTACLES, help="stop variant (default: contact)"
     )
-    mod.add_argument("--out", type=Path, required=True, metavar="DIR", help="directory (created)")
+    out = mod.add_mutually_exclusive_group(required=True)
+    renamed(out, "--out", out.add_argument("--out-dir", type=Path, metavar="DIR", help="folder (created)"))
+    add_force_arg(mod)
     cli_sweep.add_parsers(sub)
     cli_compare.add_parsers(sub)
     cli_map.add_parsers(sub)
@@ -156,8 +159,10 @@ def run_simulate(args: argparse.Namespace) -> int:
     system, description, params = system_params(args)
     probe = RunConfig(system=system, engine="reference", description=description, params=params)
     omega = args.omega
+    oscillator = probe.make_system()
+    state = initial_state(args.initial_state, oscillator)
     if args.speed is not None:
-        wavelength = probe.make_system().wavelength
+        wavelength = oscillator.wavelength
         if wavelength is None:
             raise VibroError(f"speed: {system} has no base wavelength; give --omega")
         omega = speed_to_omega(args.speed, wavelength)
@@ -176,7 +181,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         sample_dt=args.sample_dt,
         lyapunov_time=args.lyapunov_time if args.lyapunov else 0.0,
         lyapunov_method=args.lyapunov_method,
-        initial_state=args.initial_state,
+        initial_state=state,
         model_path=str(args.model) if args.model else None,
     )
     if args.model is not None:  # fail on a bad file before the run
@@ -189,11 +194,11 @@ def run_simulate(args: argparse.Namespace) -> int:
     summary = result.summary()
     if args.json:
         print(json.dumps(summary))
-    else:
+    elif not args.quiet:
         _print_summary(result, summary)
     if args.rrd is not None:
         saved = [] if args.out is None else [args.out]
-        _write_rrd({config.engine: result}, args.rrd, spawn=False, saved=saved, quiet=args.json)
+        _write_rrd({config.engine: result}, args.rrd, spawn=False, saved=saved, quiet=args.json or args.quiet)
     return 1 if result.failed else 0
 
 
@@ -259,9 +264,19 @@ def _add_replay_parser(sub) -> None:
         action="store_true",
         help="open the Rerun viewer (default when there is a display and no --rrd)",
     )
-    rep.add_argument(
-        "--out", type=Path, metavar="DIR", help="also save each run to DIR/<engine>.npz (full resolution)"
+    out = rep.add_mutually_exclusive_group()
+    renamed(
+        out,
+        "--out",
+        out.add_argument(
+            "--out-dir",
+            type=Path,
+            metavar="DIR",
+            help="also save each run to DIR/<engine>.npz (full resolution)",
+        ),
     )
+    add_quiet_arg(rep)
+    add_force_arg(rep)
 
 
 def run_replay(args: argparse.Namespace) -> int:
@@ -272,6 +287,8 @@ def run_replay(args: argparse.Namespace) -> int:
         raise VibroError("rrd: no display to open the viewer on; give --rrd FILE")
     spawn = args.spawn or args.rrd is None
     system, description, params = system_params(args)
+    probe = RunConfig(system=system, engine="reference", description=description, params=params)
+    state = initial_state(args.initial_state, probe.make_system())
     dt, coarse_dt = cli_sweep.stepping(args.dt, args.coarse_dt)
     configs = {
         engine: RunConfig(
@@ -285,7 +302,7 @@ def run_replay(args: argparse.Namespace) -> int:
             obstacle_force="offset" if ENGINE_KINDS[engine].mujoco_model else args.obstacle_force,
             transient=args.transient,
             periods=args.periods,
-            initial_state=args.initial_state,
+            initial_state=state,
         )
         for engine in args.engines
     }
@@ -293,15 +310,21 @@ def run_replay(args: argparse.Namespace) -> int:
     for engine, config in configs.items():
         runs[engine] = result = simulate(config)
         status = f"diverged: {result.reason}" if result.failed else _period(result.period)
-        print(f"{engine}: omega={args.omega:g} rad/s, {status}, {result.wall_time:.2f} s")
+        if not args.quiet:
+            print(f"{engine}: omega={args.omega:g} rad/s, {status}, {result.wall_time:.2f} s")
     saved = []
-    if args.out is not None:
-        args.out.mkdir(exist_ok=True)
+    if args.out_dir is not None:
+        args.out_dir.mkdir(exist_ok=True)
         for engine, result in runs.items():
-            save_run(result, args.out / f"{engine}.npz")
-            saved.append(args.out / f"{engine}.npz")
-    _write_rrd(runs, args.rrd, spawn=spawn, saved=saved, quiet=False)
+            saved.append(args.out_dir / replay_file(engine))
+            save_run(result, saved[-1])
+    _write_rrd(runs, args.rrd, spawn=spawn, saved=saved, quiet=args.quiet)
     return 1 if any(r.failed for r in runs.values()) else 0
+
+
+def replay_file(engine: str) -> str:
+    """The file of ``engine``'s run in ``vibro replay --out-dir``."""
+    return f"{engine}.npz"
 
 
 def _period(k: int) -> str:
@@ -336,9 +359,9 @@ def run_model(args: argparse.Namespace) -> int:
     system, description, params = system_params(args)
     config = RunConfig(system=system, engine="reference", description=description, params=params)
     oscillator = config.make_system()
-    args.out.mkdir(exist_ok=True)
+    args.out_dir.mkdir(exist_ok=True)
     dt, _ = system_stepping(oscillator)
-    for path in write_model(oscillator, ModelOptions(obstacle=args.obstacle, timestep=dt), args.out):
+    for path in write_model(oscillator, ModelOptions(obstacle=args.obstacle, timestep=dt), args.out_dir):
         print(path)
     return 0
 
@@ -357,24 +380,46 @@ COMMANDS = {
 
 
 # every command's outputs, by option, and what each must be (``vibro._files.check_output``):
-# checked before any work, so that no computed result is lost to a path that cannot be written
+# checked before any work, so that no computed result is lost to a path that cannot be written,
+# and none is written over without --force
 OUTPUTS: dict[str, dict[str, str]] = {
     "simulate": {"out": "npz", "rrd": "rrd"},
-    "replay": {"out": "dir", "rrd": "rrd"},
-    "model": {"out": "dir"},
+    "replay": {"out-dir": "dir", "rrd": "rrd"},
+    "model": {"out-dir": "dir"},
     "sweep": {"out": "npz", "figure": "figure", "classify": "csv", "rrd": "rrd"},
-    "figures": {"out": "dir", "rrd": "rrd"},
-    "compare": {"out": "dir", "rrd": "rrd"},
-    "map": {"out": "figure", "rrd": "rrd"},
-    "continue": {"out": "dir"},
+    "figures": {"out-dir": "dir", "rrd": "rrd"},
+    "compare": {"out-dir": "dir", "rrd": "rrd"},
+    "map": {"figure": "figure", "rrd": "rrd"},
+    "continue": {"out-dir": "dir"},
     "basins": {"out": "npz", "figure": "figure", "rrd": "rrd"},
 }
+# the files each --out-dir gets, by command (None: any file in it, the folder is the command's own)
+FOLDER_FILES: dict[str, Callable[[argparse.Namespace], Iterable[str] | None]] = {
+    "replay": lambda args: [replay_file(engine) for engine in args.engines],
+    "model": lambda args: model_files(system_params(args)[1].name),
+    "figures": lambda args: None,
+    "compare": cli_compare.folder_files,
+    "continue": lambda args: cli_continue.FILES,
+}
+# outputs whose command checks them itself, once its configuration is complete (sweep: --config
+# may name the file, and --follow both writes two files beside it)
+CHECKED_LATER = {("sweep", "out")}
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """Refuse, in one line, any output of ``args.command`` that cannot be written."""
+    """Refuse, in one line, any output of ``args.command`` that cannot be written, or that exists
+    (but with --force or --resume)."""
     for option, kind in OUTPUTS[args.command].items():
-        check_output(getattr(args, option, None), option, kind)
+        path = getattr(args, option.replace("-", "_"), None)
+        check_output(path, option, kind)
+        if path is None or (args.command, option) in CHECKED_LATER:
+            continue
+        if kind != "dir":
+            check_new([path], option, args, resumable=option == "out" and hasattr(args, "resume"))
+        elif (names := FOLDER_FILES[args.command](args)) is not None:
+            check_new([path / name for name in names], option, args)
+        elif path.is_dir():
+            check_new(sorted(path.iterdir()), option, args)
 
 
 def _stop(signum, frame) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from vibro.cli.args import add_force_arg, renamed
 from vibro.errors import VibroError
 
 VIEWER_FORMATS = (".png", ".jpg", ".jpeg")  # figure files the Rerun viewer decodes
@@ -14,12 +15,14 @@ def add_parsers(sub) -> None:
     """Register ``map`` on the ``vibro`` subparsers."""
     mp = sub.add_parser("map", help="draw a 2-D sweep (omega x a parameter): LLE and period/chaos label")
     mp.add_argument("sweep", type=Path, metavar="SWEEP.npz", help="a file written by vibro sweep --param")
-    mp.add_argument("--out", type=Path, default=Path("map.png"), help="figure (default: map.png)")
+    figure = mp.add_argument("--figure", type=Path, default=Path("map.png"), help="figure (default: map.png)")
+    renamed(mp, "--out", figure)
     mp.add_argument(
         "--rrd",
         type=Path,
         help="also write the map and its grids for the Rerun viewer (the figure too if PNG or JPEG)",
     )
+    add_force_arg(mp)
 
 
 def run_map(args: argparse.Namespace) -> int:
@@ -28,24 +31,24 @@ def run_map(args: argparse.Namespace) -> int:
 
     if not args.sweep.is_file():
         raise VibroError(f"map: no sweep file {str(args.sweep)!r}")
-    check_figure_path(args.out)
+    check_figure_path(args.figure)
     result = load_sweep(args.sweep)
     require_2d(result, str(args.sweep))
     try:
-        plot_map(args.out, result)
+        plot_map(args.figure, result)
     except OSError as exc:
-        raise VibroError(f"out: cannot write {str(args.out)!r}: {exc.strerror}") from None
-    print(args.out)
+        raise VibroError(f"figure: cannot write {str(args.figure)!r}: {exc.strerror}") from None
+    print(args.figure)
     if args.rrd is not None:
         from vibro.viz.rerun import write_map
 
-        figure = args.out if args.out.suffix.lower() in VIEWER_FORMATS else None
+        figure = args.figure if args.figure.suffix.lower() in VIEWER_FORMATS else None
         write_map(args.rrd, map_grid(result), figure=figure)
         print(args.rrd)
     return 0
 
 
-def check_figure_path(path: Path, *, field: str = "out") -> None:
+def check_figure_path(path: Path, *, field: str = "figure") -> None:
     """A one-line error unless matplotlib can write ``path``'s format (before any work)."""
     from matplotlib.backend_bases import FigureCanvasBase
 

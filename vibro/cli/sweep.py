@@ -14,8 +14,17 @@ from typing import Any
 
 import numpy as np
 
-from vibro._files import check_output
-from vibro.cli.args import add_contact_args, integer, number, state
+from vibro._files import check_new, check_output
+from vibro.cli.args import (
+    add_contact_args,
+    add_force_arg,
+    add_initial_state_arg,
+    add_quiet_arg,
+    initial_state,
+    integer,
+    number,
+    renamed,
+)
 from vibro.cli.config_file import load_config, range_text
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES, SWEEP_PREFIX, SWEEPABLE, ModelOptions
@@ -127,7 +136,7 @@ def add_parsers(sub) -> None:
         help="hysteresis: each omega starts from the previous one's final state; both: up and down "
         "batched, into OUT_up.npz, OUT_down.npz, OUT_hysteresis.png and the multistable windows",
     )
-    sw.add_argument("--initial-state", type=state, metavar="X1,V1,X2,V2", help="state at t = 0")
+    add_initial_state_arg(sw, "the state at t = 0 (default: at rest)")
     sw.add_argument("--out", type=Path, help="results file, written after every chunk (default: sweep.npz)")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
     sw.add_argument("--classify", type=Path, help="also write the periodic/chaotic windows (CSV)")
@@ -135,14 +144,24 @@ def add_parsers(sub) -> None:
         "--figure", type=Path, help="also draw a 1-D sweep: bifurcation diagram and LLE (.png, .pdf, .svg)"
     )
     sw.add_argument("--rrd", type=Path, help="also log the bifurcation diagram for the Rerun viewer")
-    sw.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    add_quiet_arg(sw)
+    add_force_arg(sw)
     sw.add_argument("--yes", action="store_true", help="allow more than 10^6 points")
 
     fig = sub.add_parser("figures", help="reproduce the seed's figures 2-7, 9-10 as PNG files")
-    fig.add_argument("--out", type=Path, default=Path("figures"), help="directory (default: figures/)")
+    out = fig.add_argument(
+        "--out-dir", type=Path, default=Path("figures"), metavar="DIR", help="folder (default: figures/)"
+    )
+    renamed(fig, "--out", out)
     fig.add_argument("--quick", action="store_true", help="coarse grids and short runs (a smoke test)")
     fig.add_argument("--rrd", type=Path, help="also log the bifurcation diagrams for the Rerun viewer")
-    fig.add_argument("--quiet", action="store_true", help="no progress output")
+    add_quiet_arg(fig)
+    fig.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a folder that holds files (its finished sweeps of the same configuration are "
+        "reused, an interrupted one resumed)",
+    )
     fig.add_argument(
         "--maps", action="store_true", help="also the omega x B example map (exact engine, 66 x 11 points)"
     )
@@ -183,7 +202,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
     for key in DEFAULTS:
         value = getattr(args, key, None)
         if value is not None:
-            merged[key] = list(value) if key == "initial_state" else value
+            merged[key] = value
     for key in ("omega", "speed"):
         if getattr(args, key) is not None:
             merged[key] = getattr(args, key)
@@ -241,9 +260,8 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
     if merged["follow"] not in (None, "up", "down", "both"):
         raise VibroError(f"follow: {merged['follow']!r}; accepted: up, down, both")
     dt, coarse = stepping(merged["dt"], merged["coarse_dt"])
-    state = merged["initial_state"] or (0.0,) * probe.dim
-    if not (isinstance(state, (list, tuple)) and all(isinstance(v, (int, float)) for v in state)):
-        raise VibroError(f"initial-state: expected {probe.dim} numbers, got {state!r}")
+    given = merged["initial_state"]  # NAME=VALUE,... or all values; a TOML list: all values
+    state = initial_state(None if given is None else range_text(given), probe.make_system())
     run = RunConfig(
         system=system,
         description=description,
@@ -261,7 +279,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         obstacle_force=merged["obstacle_force"],
         transient=None if merged["transient"] is None else float(merged["transient"]),
         periods=merged["periods"],
-        initial_state=tuple(float(v) for v in state),
+        initial_state=(0.0,) * probe.dim if state is None else state,
     )
     config = SweepConfig(
         run=run,
@@ -289,7 +307,12 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if merged["follow"] is not None and (args.scheduler is not None or args.workers is not None):
         raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
     if merged["follow"] == "both":
-        return _run_both_directions(config, out, args)
+        paths = {d: out.with_name(f"{out.stem}_{d}.npz") for d in ("up", "down")}
+        figure = out.with_name(f"{out.stem}_hysteresis.png")
+        check_new(paths.values(), "out", args, resumable=True)
+        check_new([figure], "out", args)
+        return _run_both_directions(config, paths, figure, args)
+    check_new([out], "out", args, resumable=True)
     if config.follow is not None:
         from vibro.sweeps.hysteresis import follow_sweeps
 
@@ -324,15 +347,17 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     return 0 if (result.status == "ok").all() else 1
 
 
-def _run_both_directions(config: SweepConfig, out: Path, args: argparse.Namespace) -> int:
-    """``--follow both``: the up and down sweeps, their overlay and the multistable windows."""
+def _run_both_directions(
+    config: SweepConfig, paths: dict[str, Path], figure: Path, args: argparse.Namespace
+) -> int:
+    """``--follow both``: the up and down sweeps (into ``paths``, direction -> file), their overlay
+    (``figure``) and the multistable windows."""
     from vibro.plots.hysteresis import plot_hysteresis
     from vibro.sweeps.hysteresis import follow_sweeps, multistable_windows
 
-    paths = {d: out.with_name(f"{out.stem}_{d}.npz") for d in ("up", "down")}
     results = follow_sweeps(config, paths, resume=args.resume, progress=not args.quiet)
     found = multistable_windows(results["up"], results["down"])
-    figure = plot_hysteresis(out.with_name(f"{out.stem}_hysteresis.png"), results["up"], results["down"])
+    plot_hysteresis(figure, results["up"], results["down"])
     if not args.quiet:
         print(f"{paths['up']}, {paths['down']}, {figure}", file=sys.stderr)
         windows = ", ".join(f"{a:g}-{b:g} ({k})" for a, b, k in found) or "none"
@@ -343,7 +368,7 @@ def _run_both_directions(config: SweepConfig, out: Path, args: argparse.Namespac
 def run_figures(args: argparse.Namespace) -> int:
     from vibro.studies.figures import reproduce
 
-    files = reproduce(args.out, quick=args.quick, progress=not args.quiet, rrd=args.rrd, maps=args.maps)
+    files = reproduce(args.out_dir, quick=args.quick, progress=not args.quiet, rrd=args.rrd, maps=args.maps)
     if not args.quiet:
         for f in files:
             print(f)
