@@ -67,7 +67,7 @@ def test_a_stop_setting_reaches_a_limit_and_the_sweep_file(tmp_path):
     toml = tmp_path / "s.toml"
     toml.write_text(f'system = "{ABSORBER}"\nomega = 31\ntransient = 1\nperiods = 1\nout = "{out}"\n'
                     "[stop_solimp]\nstop_in = [0.8, 0.9, 0.002, 0.5, 2]\n")  # fmt: skip
-    assert main(["sweep", "--config", str(toml), "--quiet"]) == 0
+    assert main(["sweep", "--config", str(toml), "--quiet", "--force"]) == 0
     assert load_sweep(out).config.run.model.stop_solimp == (("stop_in", (0.8, 0.9, 0.002, 0.5, 2.0)),)
 
 
@@ -218,7 +218,9 @@ def test_compare_names_its_columns_for_the_system(tmp_path, capsys):
 def test_continue_refuses_mujoco_in_one_line_saying_why(tmp_path, capsys):
     out = tmp_path / "orbits"
     assert (
-        main(["continue", "--engine", "mujoco", "--omega", "3", "--omega-range", "2:4", "--out", str(out)])
+        main(
+            ["continue", "--engine", "mujoco", "--omega", "3", "--omega-bounds", "2:4", "--out-dir", str(out)]
+        )
         == 2
     )
     err = capsys.readouterr().err

@@ -92,7 +92,7 @@ def test_an_integrator_axis_on_the_command_line_and_its_map(tmp_path):
     assert [result.config.run_at(v).model.integrator for v in result.values] == ["RK4", "Euler"]
     grid = map_grid(result)
     assert grid.categories == ("RK4", "Euler") and grid.param_title == "mujoco.integrator"
-    assert main(["map", str(out), "--out", str(tmp_path / "m.png")]) == 0
+    assert main(["map", str(out), "--figure", str(tmp_path / "m.png")]) == 0
 
 
 def test_a_solimp_and_dt_axis_and_the_map_labels(tmp_path):
@@ -103,7 +103,7 @@ def test_a_solimp_and_dt_axis_and_the_map_labels(tmp_path):
     result = load_sweep(out)
     assert [run.model.timestep for run in map(result.config.run_at, result.values)] == [1e-4, 2e-4]
     assert result.config.param_unit == "s"
-    assert main(["map", str(out), "--out", str(tmp_path / "m.png")]) == 0
+    assert main(["map", str(out), "--figure", str(tmp_path / "m.png")]) == 0
     config = SweepConfig(run=_run(), omega=OMEGA, param="mujoco.dmax", values=(0.95, 0.99))
     assert config.run_at(0.99).model.solimp[1] == 0.99
 

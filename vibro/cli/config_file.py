@@ -8,6 +8,7 @@
     solref = [0.005, 1.0]            # MuJoCo's solref of every stop ...
     [stop_solref]
     obstacle = [0.002, 1.0]          # ... or of one stop, by the system file's name (stop_solimp too)
+    initial_state = "x2=0.01"        # NAME=VALUE,... as --initial-state, or a list of every value
     [params]
     a2 = 100.0                       # a number overrides a parameter ...
     B = "0.02:0.04:0.001"            # ... a range makes it the second sweep axis
@@ -51,7 +52,7 @@ KEYS: dict[str, tuple[type, ...]] = {
     "follow": (str,),
     "chunk": (int,),
     "threads": (int,),
-    "initial_state": (list,),
+    "initial_state": (list, str),
     "out": (str,),
     "params": (dict,),
 }
