@@ -23,6 +23,7 @@ from vibro._version import __version__, made_by
 from vibro.dynamics import lyapunov
 from vibro.dynamics.poincare import detect_period, label_tolerance, stroboscopic
 from vibro.engines.base import Engine, period
+from vibro.engines.mujoco.engine import sampled_stepping
 from vibro.engines.mujoco.mjcf import system_stepping
 from vibro.engines.mujoco.options import ModelOptions, check_stops
 from vibro.engines.registry import ENGINE_KINDS, ENGINES, EngineKind
@@ -203,7 +204,7 @@ class RunConfig:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["description"] = self.description.to_dict()
         d["params"] = self.params.to_dict()
-        d["model"] = dataclasses.asdict(self.model)
+        d["model"] = json.loads(json.dumps(dataclasses.asdict(self.model)))  # as a file holds it
         d["initial_state"] = list(self.initial_state)
         return d
 
@@ -344,11 +345,12 @@ def simulate(config: RunConfig) -> RunResult:
     start = time.perf_counter()
     omega = np.array([config.omega])
     T = float(period(omega)[0])
-    # samples every `stride` MuJoCo steps, so that the sampling leaves dt almost as asked
+    # samples every `stride` MuJoCo steps, so that the sampling leaves dt almost as asked; free
+    # flight between them in coarse steps where the run has them (``sampled_stepping``)
     dt = config.model.timestep
     stride = max(1, round(config.sample_dt / dt))
-    spp = 4 * math.ceil(T / (4 * stride * dt))
-    engine = make_engine(dataclasses.replace(config, coarse_dt=None), omega, samples_per_period=spp)
+    spp, coarse = sampled_stepping(T, dt, stride, config.coarse_dt)
+    engine = make_engine(dataclasses.replace(config, coarse_dt=coarse), omega, samples_per_period=spp)
     refined = make_engine(config, omega)  # the transient and the LLE
     state0 = np.array(config.initial_state, dtype=float)
     sec = stroboscopic(

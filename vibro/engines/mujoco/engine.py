@@ -9,16 +9,16 @@ the start of step j, held over the step, and is passed to ``Batch.rollout`` in c
 no Python code runs per step.
 
 Impact-refined stepping (``coarse_dt``): free flight is stepped with RK4 at a
-coarse step K dt, every contact at dt. Time is cut into windows of COARSE_STEPS
-coarse steps, counted from t = 0, and every quarter period is a whole number of
-windows. At each pass a simulation:
+coarse step K dt, every contact at dt. Every quarter period is a whole number of coarse steps,
+and time is cut into passes that end at the quarter periods and at every MAX_PASS coarse
+steps, both counted from t = 0. At each pass a simulation:
 
 - steps one unit (UNIT_STEPS fine steps) at dt if, moving on at its present
   speed and acceleration, it would come within the slack of the impact surface
   (``System.impact_gap``) in one coarse step;
 - else, off the coarse grid (after a contact), takes one shorter RK4 step back
   onto it;
-- else steps to its next window boundary at K dt, and keeps the leading coarse
+- else steps to the pass's end at K dt, and keeps the leading coarse
   steps that stayed clear of the surface: each step's start clear at the step's
   closing speed, and the gap's cubic Hermite interpolant over the step (gap and
   rate at both ends) above the slack. The rest is undone from the recorded state
@@ -49,7 +49,7 @@ from vibro.systems.base import System
 from vibro.systems.scales import free_rate, state_scale
 
 CHUNK = 2048  # steps per rollout call without a coarse timestep: bounds the recording buffers
-COARSE_STEPS = 10  # coarse steps per window
+MAX_PASS = 1024  # coarse steps of one pass at most: bounds the recorded rows (a quarter period is less)
 UNIT_STEPS = 40  # fine steps between impact checks while near the surface
 HERMITE_SAMPLES = 9  # points per coarse step at which its gap to the surface is checked
 GAP_SLACK = 3e-4  # the clearance the impact-gap checks demand, in units of the state scale
@@ -60,6 +60,29 @@ SECTION_ERROR = 1.0
 RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 STATE_ROW = mujoco.mjtState.mjSTATE_INTEGRATION  # the batch's state row of a simulation
 COARSE_INTEGRATOR = RK4
+
+
+def sampled_stepping(T: float, dt: float, stride: int, coarse_dt: float | None) -> tuple[int, float | None]:
+    """(samples per period, coarse dt s or None) of a trajectory of period T (s) sampled every
+    ``stride`` steps of about dt (s), for an engine of impact-refined stepping at coarse_dt.
+
+    Free flight then steps with RK4 from sample to sample, or in the largest steps of at most
+    coarse_dt that divide the samples' spacing, and every contact at dt: the samples are those of
+    the fine stepping wherever it is used. Without coarse_dt, or when no such step exists, the
+    samples come from steps of dt throughout (coarse dt None). The samples per period make the
+    period a whole number of windows (``MujocoEngine``), so their spacing stays ``stride`` steps.
+    """
+    uniform = 4 * math.ceil(T / (4 * stride * dt))
+    if coarse_dt is None:
+        return uniform, None
+    factor = max(
+        (c for c in range(2, stride + 1) if stride % c == 0 and c * dt <= coarse_dt * (1 + 1e-12)),
+        default=0,
+    )
+    if factor == 0 or (factor > UNIT_STEPS and factor % UNIT_STEPS):
+        return uniform, None
+    every = 4 * factor // math.gcd(4 * factor, stride)  # samples per period: a multiple of this
+    return every * math.ceil(T / (every * stride * dt)), factor * dt
 
 
 @dataclass
@@ -160,9 +183,9 @@ class MujocoEngine:
         # impact-refined steps follow each trajectory (``Engine``)
         self.uniform_steps = self.coarse_factor == 1
         self.scale = state_scale(system)
-        # window: fine steps per rollout call; with a coarse step, whole windows fill every quarter
-        self.window = COARSE_STEPS * self.coarse_factor if self.coarse_factor > 1 else CHUNK
-        grain = math.lcm(4 * self.window if self.coarse_factor > 1 else 4, samples_per_period)
+        # fine steps of one pass at most (of one rollout call without a coarse step)
+        self.window = MAX_PASS * self.coarse_factor if self.coarse_factor > 1 else CHUNK
+        grain = math.lcm(4 * self.coarse_factor, samples_per_period)
         T = period(self.omega)
         self.steps_per_period = grain * np.ceil(T / (grain * options.timestep)).astype(np.int64)
         self.dt = T / self.steps_per_period
@@ -256,10 +279,18 @@ class MujocoEngine:
         lag = -(run.step0[free] + run.done[free]) % self.coarse_factor  # fine steps to a coarse step
         stalled = [self._coarse(run, free[lag > 0], 1, lag[lag > 0])]
         aligned = free[lag == 0]
-        # to the simulation's next window boundary, counted from t = 0, in coarse steps
-        length = (self.window - (run.step0[aligned] + run.done[aligned]) % self.window) // self.coarse_factor
-        for nstep in np.unique(length):
-            stalled.append(self._coarse(run, aligned[length == nstep], int(nstep), self.coarse_factor))
+        at = run.step0[aligned] + run.done[aligned]
+        quarter = self.steps_per_period[aligned] // 4
+        # to the pass's end: the next quarter period or multiple of the window, counted from t = 0
+        length = np.minimum(self.window - at % self.window, quarter - at % quarter) // self.coarse_factor
+        # one rollout per octave of lengths, each simulation cut at its own pass's end
+        octave = np.ceil(np.log2(length)).astype(np.int64)
+        for o in np.unique(octave):
+            group = octave == o
+            limit = length[group]
+            stalled.append(
+                self._coarse(run, aligned[group], int(limit.max()), self.coarse_factor, limit=limit)
+            )
         # near the surface, or unable to take one coarse step: one unit at dt
         self._step(run, np.sort(np.concatenate([ids[near], *stalled])), self.unit, 1)
 
@@ -313,10 +344,10 @@ class MujocoEngine:
             clear &= np.where(np.isnan(gap[:, :-1]), True, gap[:, :-1] + closing * h[:, None] > slack)
         return np.where(clear.all(axis=1), clear.shape[1], clear.argmin(axis=1))
 
-    def _coarse(self, run: _Run, ids: np.ndarray, nstep: int, every) -> np.ndarray:
+    def _coarse(self, run: _Run, ids: np.ndarray, nstep: int, every, *, limit=None) -> np.ndarray:
         """Step ids nstep steps of every (int or (m,)) dt each with the coarse integrator, keeping
-        each one's steps while they stay clear of the surface (all free flight); the rest is
-        undone. Returns the ids that kept no step."""
+        each one's steps while they stay clear of the surface (all free flight), and at most limit
+        (m,) of them (default nstep); the rest is undone. Returns the ids that kept no step."""
         if ids.size == 0:
             return ids
         saved = self.batch.state[ids].copy()
@@ -324,6 +355,8 @@ class MujocoEngine:
         start[:, 0::2], start[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
         traj, force, rows = self._step(run, ids, nstep, every, commit=False, rows=True)
         keep = self._clear_steps(start, traj, np.broadcast_to(every, ids.shape) * self.dt[ids])
+        if limit is not None:
+            keep = np.minimum(keep, limit)
         keep[run.failed[ids]] = 0  # a coarse failure is redone at dt, where it is reported
         keep = self._with_twins(ids, keep, np.minimum)
         cut = keep < nstep
