@@ -13,12 +13,11 @@ direction still weighs over so few periods. On the paper's 326-point exact sweep
 no label changed (median |change| 0.018 1/s, 0.0036 among the chaotic points). Trajectories,
 forces and section points were the built-ins' bit for bit in the environment that recorded them.
 
-Re-recorded on purpose in 0.3.0: vi_mj_contact_refined, when impact-refined stepping began to
-run each pass to the next quarter period (not 10-step windows), the quarter periods became whole
-coarse steps (dt 2.4965e-5 -> 2.4986e-5 s at omega = 1.3), and the sampled kept part began to
-step its free flight in coarse steps (``vibro.engines.mujoco.engine.sampled_stepping``). Its section
-points moved by up to 1.1e-6 of the state scale, towards the exact engine's (9.3e-7 -> 3.2e-7 of
-the scale from them); its LLE by 2.5e-6 1/s.
+Re-recorded on purpose in 0.3.0: vi_mj_contact_refined, when the sampled kept part of a run
+began to step its free flight in coarse steps (``vibro.engines.mujoco.engine.sampled_stepping``;
+its dt 2.4965e-5 -> 2.4760e-5 s at omega = 1.3). Its section points moved by up to 1.1e-6 of the
+state scale, towards the exact engine's (9.3e-7 -> 3.1e-7 of the scale from them), its LLE by
+3.6e-6 1/s. (The refined passes that run to the quarter period left every sweep bit-identical.)
 
 Since 0.2.0 the recorded arrays (trajectory and force every 50th sample, all section points and
 running LLEs) are compared with tolerances, not hashes: bit identity holds only within one

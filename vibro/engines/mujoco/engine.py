@@ -9,9 +9,9 @@ the start of step j, held over the step, and is passed to ``Batch.rollout`` in c
 no Python code runs per step.
 
 Impact-refined stepping (``coarse_dt``): free flight is stepped with RK4 at a
-coarse step K dt, every contact at dt. Every quarter period is a whole number of coarse steps,
-and time is cut into passes that end at the quarter periods and at every MAX_PASS coarse
-steps, both counted from t = 0. At each pass a simulation:
+coarse step K dt, every contact at dt. Every quarter period is a whole number of GRAIN_STEPS
+coarse steps, and time is cut into passes that end at the quarter periods and at every MAX_PASS
+coarse steps, both counted from t = 0. At each pass a simulation:
 
 - steps one unit (UNIT_STEPS fine steps) at dt if, moving on at its present
   speed and acceleration, it would come within the slack of the impact surface
@@ -50,6 +50,9 @@ from vibro.systems.scales import free_rate, state_scale
 
 CHUNK = 2048  # steps per rollout call without a coarse timestep: bounds the recording buffers
 MAX_PASS = 1024  # coarse steps of one pass at most: bounds the recorded rows (a quarter period is less)
+# a quarter period is a whole number of GRAIN_STEPS coarse steps: this sets dt = T / N, the sweeps'
+# validated stepping (the long-period windows at omega = 4.70 and 5.16 keep their labels only at it)
+GRAIN_STEPS = 10
 UNIT_STEPS = 40  # fine steps between impact checks while near the surface
 HERMITE_SAMPLES = 9  # points per coarse step at which its gap to the surface is checked
 GAP_SLACK = 3e-4  # the clearance the impact-gap checks demand, in units of the state scale
@@ -81,7 +84,8 @@ def sampled_stepping(T: float, dt: float, stride: int, coarse_dt: float | None) 
     )
     if factor == 0 or (factor > UNIT_STEPS and factor % UNIT_STEPS):
         return uniform, None
-    every = 4 * factor // math.gcd(4 * factor, stride)  # samples per period: a multiple of this
+    grain = 4 * GRAIN_STEPS * factor  # fine steps of which a period is a multiple (``MujocoEngine``)
+    every = grain // math.gcd(grain, stride)  # samples per period: a multiple of this
     return every * math.ceil(T / (every * stride * dt)), factor * dt
 
 
@@ -185,7 +189,9 @@ class MujocoEngine:
         self.scale = state_scale(system)
         # fine steps of one pass at most (of one rollout call without a coarse step)
         self.window = MAX_PASS * self.coarse_factor if self.coarse_factor > 1 else CHUNK
-        grain = math.lcm(4 * self.coarse_factor, samples_per_period)
+        grain = math.lcm(
+            4 * GRAIN_STEPS * self.coarse_factor if self.coarse_factor > 1 else 4, samples_per_period
+        )
         T = period(self.omega)
         self.steps_per_period = grain * np.ceil(T / (grain * options.timestep)).astype(np.int64)
         self.dt = T / self.steps_per_period
