@@ -37,7 +37,7 @@ def simulate(
     **options: Any,
 ) -> RunResult:
     """One run at ``omega`` (rad/s): the kept trajectory, its section points and, with
-    ``lyapunov``, the LLE averaged over ``lyapunov_time`` s (``vibro simulate``).
+    ``lyapunov``, the LLE averaged over ``lyapunov_time`` s (default 200 s; ``vibro simulate``).
 
     system: a shipped system's name or a system file's path; params: overrides of its
     parameters (SI). options: MuJoCo's ``obstacle``, ``dt`` (s), ``integrator``, ``solref``,
@@ -69,7 +69,7 @@ def sweep(
     "start:stop:step" or values), and over ``values`` of the parameter ``param`` for a 2-D sweep
     (``vibro sweep``; a MuJoCo setting ``mujoco.NAME``, the integrator's by names: "Euler,RK4").
 
-    periods: the most section points kept per point; out: checkpointed there as chunks finish,
+    periods: the most section points kept per point (default 100); out: checkpointed there as chunks finish,
     and resumed with ``resume``; client: a ``distributed.Client`` to run the chunks on.
     options: the ``SweepConfig`` fields (lyapunov, early_stop, tol, min_points, min_time s,
     extend, follow, chunk, nthread) and the per-run options of ``simulate``.

@@ -129,7 +129,7 @@ class Parameters:
 class SystemDescription:
     """A parsed, checked system file (module docstring); ``build`` evaluates it for parameters.
 
-    source: where it came from (a path, or "<name>" for a shipped file), for messages.
+    source: where it came from (a path, or ``"<name>"`` for a shipped file), for messages.
     """
 
     name: str
