@@ -8,7 +8,9 @@ Prints, for the vibro-impact contact model:
   2. a naive Python loop of mj_step per omega (one MjData, ctrl set every step);
   3. the sweep driver (batched rollouts, forcing, section sampling) at uniform dt, 1 and 2
      threads, and impact-refined, split into fine steps, coarse steps and the Python driver;
-  4. the paper's sweep as a user runs it, ``vibro sweep --omega 0.5:7:0.02 --lyapunov`` at its
+  4. ``vibro simulate --omega 1.3`` at its defaults (150 s transient, 20 periods sampled every
+     1 ms), both engines, against the same run without its samples (a one-point sweep);
+  5. the paper's sweep as a user runs it, ``vibro sweep --omega 0.5:7:0.02 --lyapunov`` at its
      defaults (MuJoCo: Euler 2.5e-5 around impacts, RK4 3e-3 in free flight; and the exact
      reference, in 2 worker processes and in 1), and where their labels differ.
 """
@@ -28,6 +30,7 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
+import vibro
 from vibro.dynamics.settle import orbit_points
 from vibro.engines.mujoco.engine import MujocoEngine, StepTally
 from vibro.engines.mujoco.mjcf import build_model, system_stepping
@@ -159,6 +162,18 @@ def main() -> None:
         f"     driver and checks (Python) {wall - stepping:5.1f} s, {tally.calls} rollout calls"
     )
 
+    for engine in ("mujoco", "reference"):
+        start = time.perf_counter()
+        run = vibro.simulate(omega=1.3, engine=engine)
+        wall = time.perf_counter() - start
+        start = time.perf_counter()
+        vibro.sweep(omega=[1.3], engine=engine, periods=20, early_stop=False, progress=False, nthread=1)
+        bare = time.perf_counter() - start
+        print(
+            f"4. vibro simulate --omega 1.3 --engine {engine}: {wall:.2f} s for {run.t.size} samples; "
+            f"the same run's section points alone {bare:.2f} s"
+        )
+
     if args.quick:
         return
     with tempfile.TemporaryDirectory() as tmp:
@@ -167,7 +182,7 @@ def main() -> None:
     for engine, (wall, result) in runs.items():
         stopped = (result.count < result.config.run.periods).sum()
         print(
-            f"4. vibro sweep --omega {PAPER_OMEGA} --lyapunov --engine {engine}: {len(result.omega)} omegas, "
+            f"5. vibro sweep --omega {PAPER_OMEGA} --lyapunov --engine {engine}: {len(result.omega)} omegas, "
             f"{wall:.1f} s ({stopped} stopped early as periodic, {(result.status != 'ok').sum()} failed)"
         )
     speedup = one_core / runs["reference"][0]

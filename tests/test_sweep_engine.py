@@ -209,14 +209,18 @@ def test_spring_variant_reports_the_force_of_the_step_start():
 def test_simulate_defaults_to_the_sweeps_stepping(capsys):
     # today's main stepped `vibro simulate` at 1e-4, where the LLE at omega ~ 6 flips sign with
     # the step (-0.165 at 9.99e-5, +0.77 at 9.696e-5; exact -0.15): the default is now the sweeps'
-    # Euler 2.5e-5 s (sampled part) with RK4 3e-3 s free flight (transient and LLE)
+    # Euler 2.5e-5 s at the contacts with RK4 3e-3 s free flight (transient and LLE; the sampled
+    # part steps its free flight from sample to sample). The step is the largest T / N below 2.5e-5
+    # with each quarter period whole windows of 10 coarse steps: the sweeps' own, 2.424e-5 s here
     import json
 
     from vibro.cli.main import main
+    from vibro.dynamics.simulate import RunConfig, make_engine
 
     assert main(["simulate", "--omega", "6", "--transient", "1", "--periods", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["dt"] == pytest.approx(2.5e-5, rel=1e-2)
+    assert out["dt"] == make_engine(RunConfig(omega=6.0), [6.0]).dt[0]  # the sweeps' step
+    assert 2.4e-5 < out["dt"] <= 2.5e-5
     assert out["config"]["coarse_dt"] == 3e-3
 
 
