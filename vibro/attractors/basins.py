@@ -40,7 +40,7 @@ from vibro.errors import VibroError
 from vibro.jobs.checkpoint import checkpointed, progress_bar, resumable
 from vibro.jobs.pool import in_processes
 from vibro.sweeps.config import MAX_POINTS_WITHOUT_YES, SweepConfig
-from vibro.sweeps.result import ARRAYS, ChunkResult, PointArrays, store_chunk
+from vibro.sweeps.result import ARRAYS, ChunkResult, PointArrays
 from vibro.sweeps.run import chunk_result
 from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.scales import lle_tolerance, state_scale
@@ -265,7 +265,7 @@ def run_basins(
 
     def store(done: ChunkResult) -> None:
         nonlocal result
-        store_chunk(result, done)
+        result.store(done)
         result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
 
     compute = functools.partial(compute_task, config, config.initial_states())

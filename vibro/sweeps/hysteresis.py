@@ -27,7 +27,7 @@ from vibro.dynamics.simulate import make_engine
 from vibro.jobs.checkpoint import CHECKPOINT_SECONDS, progress_bar
 from vibro.sweeps.classify import agreement, windows
 from vibro.sweeps.config import SweepConfig
-from vibro.sweeps.result import SweepResult, save_sweep, store_chunk
+from vibro.sweeps.result import SweepResult, save_sweep
 from vibro.sweeps.run import Chunk, starting_result, sweep_orbits
 
 
@@ -65,7 +65,7 @@ def follow_sweeps(
                     chunk=Chunk(None, np.array([index[j]])),
                     **{f: getattr(done, f)[j : j + 1] for f in _FIELDS},
                 )
-                store_chunk(results[d], one)
+                results[d].store(one)
                 step[d] += 1
             bar.update(len(going))
             wall = time.perf_counter() - start

@@ -70,10 +70,10 @@ class PointArrays:
         out = {name: file[name] for name in ARRAYS}
         return out | {"status": out["status"].astype("<U8"), "message": out["message"].astype(object)}
 
-    def store(self, index: tuple, done: PointArrays) -> None:
-        """Write ``done``'s arrays (a chunk's) into these at ``index``."""
+    def store(self, done: ChunkResult) -> None:
+        """Write a chunk's arrays into these, at ``done.chunk.index``."""
         for name in ARRAYS:
-            getattr(self, name)[index] = getattr(done, name)
+            getattr(self, name)[done.chunk.index] = getattr(done, name)
 
 
 ARRAYS = tuple(f.name for f in dataclasses.fields(PointArrays))
@@ -147,11 +147,6 @@ class ChunkResult(PointArrays):
     task with an ``index`` into a result's arrays."""
 
     chunk: Any
-
-
-def store_chunk(result: PointArrays, done: ChunkResult) -> None:
-    """Write a chunk's arrays into a result's, at ``done.chunk.index``."""
-    result.store(done.chunk.index, done)
 
 
 def empty_result(config: SweepConfig) -> SweepResult:

@@ -34,7 +34,6 @@ from vibro.sweeps.result import (
     empty_result,
     load_sweep,
     save_sweep,
-    store_chunk,
 )
 
 CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
@@ -89,7 +88,7 @@ def run_sweep(
 
     def store(done: ChunkResult) -> None:
         nonlocal result
-        store_chunk(result, done)
+        result.store(done)
         result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
 
     save = None if out is None else (lambda: save_sweep(result, out))
