@@ -75,7 +75,7 @@ def _add_state_args(parser: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="vibro",
-        description=__doc__.splitlines()[0],
+        description=__doc__.splitlines()[0].replace("``", ""),
         epilog="exit codes: 0 done; 1 done, but some run diverged or failed (reported); 2 bad input "
         "(one line naming the field, before any work); 130 interrupted (what finished is saved)",
     )
