@@ -10,6 +10,13 @@ where the stops act (measured, the same before the refined stepping changed: 0.7
 at 25 rad/s, 2.5x at 28, 40x at 38, 500x at the chaotic 31): the tolerance counts the free
 flight's Euler error (``SECTION_ERROR`` x free rate x dt), not a stiff contact's. There the refined
 stepping is held to be no further from the exact map than twice the fine stepping.
+
+The quarter car has no [mujoco] coarse_dt: its smooth step (``vibro.engines.mujoco.mjcf.system_stepping``,
+2.55e-3 s, FREE_STEP / free_rate below ``switch_step``'s 3.0e-3 s) steps RK4 through every sign switch
+of its asymmetric damper, and without a bump stop it never steps at dt. Measured, in label
+tolerances from the exact map (the fine Euler stepping's in brackets): without a bump stop 0.002
+(0.003) at 5 m/s, 0.015 (0.049) at 20, 0.049 (0.42) at 40; with the study's bump stop 0.002
+(0.004), 0.13 (0.07), 0.76 (0.60).
 """
 
 from pathlib import Path
@@ -19,13 +26,15 @@ import pytest
 
 from vibro.dynamics.poincare import label_tolerance, stroboscopic
 from vibro.dynamics.simulate import RunConfig
-from vibro.engines.mujoco.engine import MujocoEngine, sampled_stepping
+from vibro.engines.mujoco.engine import MujocoEngine, StepTally, sampled_stepping
 from vibro.engines.mujoco.mjcf import system_stepping
 from vibro.engines.reference import ReferenceEngine
+from vibro.systems.oscillator import speed_to_omega
 
 ABSORBER = str(Path(__file__).parent.parent / "docs" / "systems" / "absorber.toml")
 POINTS = 8  # states on the attractor per frequency
 CASES = [("vibro-impact", w) for w in (1.3, 3.64, 4.64, 6.0)] + [(ABSORBER, 25.0)]
+BUMP = dict(bump_stiffness=100 * 24123.21, clearance=0.005)  # tests/test_quarter_car.py's, engaged from 5 m/s
 
 
 @pytest.mark.parametrize(("system", "omega"), CASES)
@@ -67,3 +76,26 @@ def test_sampled_stepping_keeps_the_samples_on_whole_coarse_steps(sample_dt):
         assert engine.steps_per_period[0] == spp * stride, (omega, sample_dt)
         assert stride % engine.coarse_factor == 0
         assert sample_coarse is None or sample_coarse <= coarse
+
+
+@pytest.mark.parametrize("bump", [False, True])
+@pytest.mark.parametrize("speed", [5.0, 20.0, 40.0])
+def test_the_quarter_car_steps_rk4_through_its_damper_switches_within_the_label_tolerance(speed, bump):
+    plain = RunConfig(system="quarter-car", engine="reference")
+    car = RunConfig(
+        system="quarter-car", engine="reference", params=plain.params.replace(**(BUMP if bump else {}))
+    ).make_system()
+    _, coarse = system_stepping(car)
+    assert coarse is not None and coarse >= 20 * 1e-4  # a smooth step, not the contact's 1e-4 s
+    omega = speed_to_omega(speed, car.params["L"])
+    exact = ReferenceEngine(car, [omega])
+    on = stroboscopic(exact, np.zeros(car.dim), transient=20.0, periods=POINTS)
+    states, q0, omegas = on.points[0], np.full(POINTS, on.q0[0]), np.full(POINTS, omega)
+    tally = StepTally()
+    refined = MujocoEngine(car, omegas, coarse_dt=coarse, tally=tally)
+    after = refined.advance(states, q0, 4).last
+    force = exact.with_omega(omegas).advance(states, q0, 4, samples=400).force.max(axis=1)
+    assert (force > 0).all() if bump else (force == 0).all()  # the stop acts on every checked period
+    assert tally.coarse_steps > 0 and (tally.fine_steps > 0) == bump  # no stop: never a step of dt
+    error = np.abs(after - exact.with_omega(omegas).advance(states, q0, 4).last) / label_tolerance(refined)
+    assert error.max() <= 1.0, error.max()

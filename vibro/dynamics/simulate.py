@@ -333,6 +333,22 @@ def make_engine(
     return ENGINE_KINDS[config.engine].build(config.make_system(), omega, config, samples_per_period, nthread)
 
 
+def sampled_engines(config: RunConfig, sample_dt: float) -> tuple[Engine, Engine, int]:
+    """(engine of the kept samples, engine of the transient and the LLE, samples per period) of
+    ``config`` at its omega, sampled every ~sample_dt s.
+
+    The samples fall every ``stride`` MuJoCo steps, so that the sampling leaves dt almost as asked;
+    free flight between them in coarse steps where the run has them (``sampled_stepping``).
+    """
+    omega = np.array([config.omega])
+    T = float(period(omega)[0])
+    dt = config.model.timestep
+    stride = max(1, round(sample_dt / dt))
+    spp, coarse = sampled_stepping(T, dt, stride, config.coarse_dt)
+    engine = make_engine(dataclasses.replace(config, coarse_dt=coarse), omega, samples_per_period=spp)
+    return engine, make_engine(config, omega), spp
+
+
 def simulate(config: RunConfig) -> RunResult:
     """Run ``config``: transient, kept periods sampled every ~sample_dt, optional LLE."""
     samples = config.periods * 2 * math.pi / config.omega / config.sample_dt
@@ -345,13 +361,7 @@ def simulate(config: RunConfig) -> RunResult:
     start = time.perf_counter()
     omega = np.array([config.omega])
     T = float(period(omega)[0])
-    # samples every `stride` MuJoCo steps, so that the sampling leaves dt almost as asked; free
-    # flight between them in coarse steps where the run has them (``sampled_stepping``)
-    dt = config.model.timestep
-    stride = max(1, round(config.sample_dt / dt))
-    spp, coarse = sampled_stepping(T, dt, stride, config.coarse_dt)
-    engine = make_engine(dataclasses.replace(config, coarse_dt=coarse), omega, samples_per_period=spp)
-    refined = make_engine(config, omega)  # the transient and the LLE
+    engine, refined, spp = sampled_engines(config, config.sample_dt)
     state0 = np.array(config.initial_state, dtype=float)
     sec = stroboscopic(
         engine,

@@ -3,8 +3,10 @@ an LLE-vs-speed companion, and the bump-stop LLE map.
 
 Each speed sweep is one batched run per engine: ``stroboscopic`` over an (n,)
 omega array, then the LLE (tangent + saltation for the reference, Benettin for
-MuJoCo) from the last section point. Every figure states the engine, the
-timestep, the road (a, L) and how many points it shows.
+MuJoCo) from the last section point. MuJoCo steps at the system's stepping
+(``vibro.engines.mujoco.mjcf.system_stepping``): RK4 at its smooth step, Euler at dt only near
+a bump stop. Every figure states the engine, the steps it took, the road (a, L) and how many
+points it shows.
 """
 
 from __future__ import annotations
@@ -18,8 +20,9 @@ from matplotlib.figure import Figure
 
 from vibro.dynamics import lyapunov
 from vibro.dynamics.poincare import stroboscopic
-from vibro.dynamics.simulate import RunConfig, make_engine
+from vibro.dynamics.simulate import RunConfig, make_engine, sampled_engines
 from vibro.engines.base import Engine, period
+from vibro.engines.mujoco.engine import GRAIN_STEPS
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.engines.registry import ENGINE_KINDS
 from vibro.systems.description import Parameters
@@ -30,7 +33,10 @@ SYSTEM = "quarter-car"
 TRANSIENT = 20.0  # s: the slowest free mode decays at ~2 1/s, so e^-40 is left
 FIG9_SPEED = 20.0  # m/s, the paper's Fig. 9
 FIG9_LLE_PERIODS = 160  # 40 s at 20 m/s, the second half averaged
-SAMPLES = 64  # trajectory samples per kept period, for the peak loads
+SAMPLES = 64  # trajectory samples per kept period of the exact engine, for the peak loads
+# MuJoCo's: a period is a whole number of 4 GRAIN_STEPS coarse steps (``MujocoEngine``), so these
+# samples fall on its coarse steps
+STEPPED_SAMPLES = 4 * GRAIN_STEPS
 GRAVITY = 9.81  # m/s^2, only to compare the tyre force with the static wheel load
 EXACT_STYLE = dict(color="C0", marker="o")  # the exact engine, the reference
 STEPPED_STYLE = dict(color="C3", marker="x")
@@ -48,7 +54,7 @@ class SpeedSweep:
     peak_force: (n,) largest sampled bump-stop force over the kept periods, N.
     tyre_unloading: (n,) largest sampled c1 (z1 - z0) / ((m1 + m2) g): above 1 a real tyre
       would leave the road, which this bilateral tyre spring does not model.
-    engine: its name (``vibro.engines.registry.ENGINES``); dt: the MuJoCo target step, s (NaN: exact).
+    engine: its name (``vibro.engines.registry.ENGINES``); label: the steps it took (``engine_label``).
     """
 
     speed: np.ndarray
@@ -60,18 +66,22 @@ class SpeedSweep:
     peak_force: np.ndarray
     tyre_unloading: np.ndarray
     engine: str
-    dt: float
+    label: str
     params: Parameters
 
-    @property
-    def label(self) -> str:
-        return engine_label(self.engine, self.dt)
 
-
-def engine_label(engine: str, dt: float) -> str:
-    """'reference (exact)' or 'MuJoCo Euler, dt <= 1e-04 s'."""
-    kind = ENGINE_KINDS[engine]
-    return f"{kind.title} (exact)" if kind.exact else f"{kind.title} Euler, dt <= {dt:.0e} s"
+def engine_label(eng: Engine) -> str:
+    """What ``eng`` stepped with: 'reference (exact)', 'MuJoCo Euler, dt <= 1e-04 s', 'MuJoCo RK4,
+    dt <= 2.6e-03 s' (no stop: never a step of dt) or that and '; Euler, dt <= 1e-04 s near the
+    bump stop'."""
+    kind = ENGINE_KINDS[eng.name]
+    if kind.exact:
+        return f"{kind.title} (exact)"
+    fine = f"Euler, dt <= {eng.dt.max():.0e} s"
+    if eng.coarse_factor == 1:
+        return f"{kind.title} {fine}"
+    coarse = f"{kind.title} RK4, dt <= {eng.coarse_factor * eng.dt.max():.1e} s"
+    return f"{coarse}; {fine} near the bump stop" if eng.system.stops else coarse
 
 
 def engine_style(engine: str) -> dict:
@@ -96,17 +106,12 @@ def settled_lle(result: lyapunov.Lyapunov, omega: np.ndarray) -> np.ndarray:
     return result.logs[:, half:].mean(axis=1) / period(omega)
 
 
-def make_car_engine(
-    engine: str,
-    params: Parameters,
-    omega: np.ndarray,
-    *,
-    dt: float = 1e-4,
-    samples_per_period: int = 4,
-) -> Engine:
-    """The named engine of the car for omega (n,) (MuJoCo: Euler at dt, bump stop as a contact)."""
-    run = RunConfig(system=SYSTEM, engine=engine, params=params, model=ModelOptions(timestep=dt))
-    return make_engine(run, omega, samples_per_period=samples_per_period)
+def car_config(engine: str, params: Parameters, *, dt: float | None = None, omega: float = 1.0) -> RunConfig:
+    """The car's run with the named engine at omega (rad/s); MuJoCo (bump stop as a contact) at
+    the system's stepping (``system_stepping``) for dt None, else Euler at dt (s) throughout."""
+    model = ModelOptions(timestep=dt)
+    coarse = "auto" if dt is None else None
+    return RunConfig(system=SYSTEM, engine=engine, params=params, model=model, coarse_dt=coarse, omega=omega)
 
 
 def speed_sweep(
@@ -114,7 +119,7 @@ def speed_sweep(
     speeds: np.ndarray,
     *,
     params: Parameters | None = None,
-    dt: float = 1e-4,
+    dt: float | None = None,
     transient: float = TRANSIENT,
     periods: int = 10,
     lle_time: float = 30.0,
@@ -123,12 +128,14 @@ def speed_sweep(
 
     The section is one batched run; the LLE one batched run per power-of-two number of
     periods (2^ceil(log2(lle_time / T))), so that every speed averages over lle_time..2 lle_time s.
+    dt: MuJoCo's (``car_config``); its samples are STEPPED_SAMPLES per period, the exact engine's SAMPLES.
     """
     params = params or load_system(SYSTEM).parameters
     speeds = np.asarray(speeds, dtype=float)
     omega = speed_to_omega(speeds, params["L"])
-    eng = make_car_engine(engine, params, omega, dt=dt, samples_per_period=SAMPLES)
-    sec = stroboscopic(eng, np.zeros(4), transient=transient, periods=periods, samples_per_period=SAMPLES)
+    samples = SAMPLES if ENGINE_KINDS[engine].exact else STEPPED_SAMPLES
+    eng = make_engine(car_config(engine, params, dt=dt), omega, samples_per_period=samples)
+    sec = stroboscopic(eng, np.zeros(4), transient=transient, periods=periods, samples_per_period=samples)
     traj = sec.trajectory
     road = params["a"] * np.sin(omega[:, None] * traj.t)
     unloading = params["c1"] * (traj.state[..., 0] - road) / ((params["m1"] + params["m2"]) * GRAVITY)
@@ -150,7 +157,7 @@ def speed_sweep(
         peak_force=traj.force.max(axis=1),
         tyre_unloading=unloading.max(axis=1),
         engine=engine,
-        dt=np.nan if ENGINE_KINDS[engine].exact else dt,
+        label=engine_label(eng),
         params=params,
     )
 
@@ -159,18 +166,29 @@ def plot_attractor(path: Path, *, params: Parameters | None = None, speed: float
     """Fig. 9: the attractor projected on (z2, z2') at ``speed`` m/s, both engines, with its section."""
     params = params or load_system(SYSTEM).parameters
     omega = np.array([speed_to_omega(speed, params["L"])])
-    samples, periods, dt = 400, 3, 1e-4
+    samples, periods = 400, 3
     fig = Figure(figsize=(6.4, 5.2), layout="constrained")
     ax = fig.subplots()
     notes = []
     for engine, style in (("reference", "-"), ("mujoco", "--")):
-        eng = make_car_engine(engine, params, omega, dt=dt, samples_per_period=samples)
-        sec = stroboscopic(eng, np.zeros(4), transient=TRANSIENT, periods=periods, samples_per_period=samples)
-        result = lyapunov.lyapunov(eng, sec.points[:, -1], sec.q0 + 4 * periods, FIG9_LLE_PERIODS)
+        # the kept periods sampled at ~T / samples: on coarse steps (``sampled_engines``)
+        run = car_config(engine, params, omega=float(omega[0]))
+        kept, refined, spp = sampled_engines(run, float(period(omega)[0]) / samples)
+        sec = stroboscopic(
+            kept,
+            np.zeros(4),
+            transient=TRANSIENT,
+            periods=periods,
+            samples_per_period=spp,
+            transient_engine=refined,
+        )
+        result = lyapunov.lyapunov(refined, sec.points[:, -1], sec.q0 + 4 * periods, FIG9_LLE_PERIODS)
         lle = settled_lle(result, omega)[0]
         traj = sec.trajectory.state[0]
         color = engine_style(engine)["color"]
-        label = engine_label(engine, dt)
+        label = engine_label(refined)
+        if engine_label(kept) != label:
+            label += f" (the orbit: {engine_label(kept)})"
         ax.plot(
             traj[:, 2] * 1e3, traj[:, 3], style, color=color, lw=1.2, label=f"{label}, LLE = {lle:+.3f} 1/s"
         )
@@ -190,7 +208,7 @@ def plot_attractor(path: Path, *, params: Parameters | None = None, speed: float
     ax.text(
         0.5,
         0.5,
-        f"{road_label(params)}\n{periods} periods x {samples} samples after {TRANSIENT:g} s;"
+        f"{road_label(params)}\n{periods} periods x ~{samples} samples after {TRANSIENT:g} s;"
         f" markers: {periods} section points\n" + "\n".join(notes),
         transform=ax.transAxes,
         ha="center",

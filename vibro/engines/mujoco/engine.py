@@ -42,7 +42,13 @@ import numpy as np
 from mujoco.batch import Batch
 
 from vibro.engines.base import Segment, failure_mask, period
-from vibro.engines.mujoco.mjcf import build_model, forcing_actuators, stop_force, system_stepping
+from vibro.engines.mujoco.mjcf import (
+    SECTION_ERROR,
+    build_model,
+    forcing_actuators,
+    stop_force,
+    system_stepping,
+)
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError
 from vibro.systems.base import System
@@ -56,10 +62,6 @@ GRAIN_STEPS = 10
 UNIT_STEPS = 40  # fine steps between impact checks while near the surface
 HERMITE_SAMPLES = 9  # points per coarse step at which its gap to the surface is checked
 GAP_SLACK = 3e-4  # the clearance the impact-gap checks demand, in units of the state scale
-# Section-point error, per unit of free_rate * dt and of the state scale: the spread of the
-# period-1 section points that the stepping error alone creates (measured on the paper's grid,
-# see tests/test_sweep.py) stays below it
-SECTION_ERROR = 1.0
 RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 STATE_ROW = mujoco.mjtState.mjSTATE_INTEGRATION  # the batch's state row of a simulation
 COARSE_INTEGRATOR = RK4

@@ -45,8 +45,19 @@ from vibro.systems.scales import fastest_rate, free_rate, state_scale
 # coarse step stays stable through a contact (|lambda| h < 2.8)
 FINE_STEP = 0.0175
 COARSE_STEP = 2.1
-# a stop this many times faster than the free flight is worth impact-refined stepping
-STIFF_STOP = 10.0
+# RK4's free-flight step at most, in units of 1 / free_rate: what COARSE_STEP / fastest gave a stop
+# 10 times faster than free flight (the criterion for a coarse step before 0.3.0). Validated in
+# tests/test_refined_stepping.py: 0.09 (the paper's oscillator), 0.12 (the absorber), 0.21 (the
+# quarter car, where it binds)
+FREE_STEP = 0.21
+# Section-point error, per unit of free_rate * dt and of the state scale: the spread of the
+# period-1 section points that the stepping error alone creates (measured on the paper's grid,
+# see tests/test_sweep.py) stays below it (``MujocoEngine.section_tolerance``)
+SECTION_ERROR = 1.0
+# the share of that error that the damper switches of one period may take in RK4 steps
+# (``switch_step``), and the switches of each asymmetric damper in one period (a period-1 orbit)
+SWITCH_SHARE = 0.5
+SWITCHES = 2
 PITCH, HEIGHT = 50, 30  # masses drawn PITCH u apart, HEIGHT u above the floor
 IMPACTOR_OFFSET, IMPACTOR_RADIUS = 9, 2  # the stop's sphere on its mass, u
 PAD_OFFSET, PAD_WIDTH, PAD_THICKNESS = 13, 4, 1  # a relative stop's pad on its mass (half sizes), u
@@ -57,19 +68,55 @@ COLORS = ((0.2, 0.4, 0.8, 1), (0.85, 0.35, 0.2, 1), (0.3, 0.65, 0.3, 1), (0.6, 0
 
 
 def system_stepping(system: ImpactOscillator) -> tuple[float, float | None]:
-    """MuJoCo's default (dt, coarse dt or None) for ``system``, s: its [mujoco] table's, else from
-    the rates.
+    """MuJoCo's default (dt, coarse dt or None) for ``system``, s.
 
-    Without the table: impact-refined stepping (a coarse dt) when a stop is STIFF_STOP times
-    faster than free flight. With it: its dt, and its coarse_dt if it gives one (else none).
+    dt, the step of every contact: the [mujoco] table's, else FINE_STEP / fastest rate. The coarse
+    step of the impact-refined stepping (RK4 wherever no stop is near, so a stop-free system steps
+    only at it): the table's coarse_dt, else the smooth step where it is coarser than dt, the
+    least of COARSE_STEP / fastest rate (RK4 stable through a contact), FREE_STEP / free_rate
+    (RK4 accurate in free flight) and ``switch_step`` (through the dampers' switches).
     """
     table = system.description.mujoco
     fastest = fastest_rate(system)
     fine = FINE_STEP / fastest
-    if table is not None:
-        coarse = system.value(table, "coarse_dt") if table.get("coarse_dt") is not None else None
-        return system.value(table, "dt", fine), coarse
-    return fine, (COARSE_STEP / fastest if fastest > STIFF_STOP * free_rate(system) else None)
+    dt = system.value(table, "dt", fine) if table is not None else fine
+    if table is not None and table.get("coarse_dt") is not None:
+        return dt, system.value(table, "coarse_dt")
+    coarse = min(COARSE_STEP / fastest, FREE_STEP / free_rate(system), switch_step(system, dt))
+    return dt, (coarse if coarse > dt else None)
+
+
+def switch_step(system: ImpactOscillator, dt: float) -> float:
+    """The largest RK4 step, s, through the asymmetric dampers' sign switches (inf without one) that
+    keeps their error within SWITCH_SHARE of the section error of an engine at the fine step dt (s).
+
+    At a switch (d' = 0) the damping force is continuous and only its slope jumps: the field f
+    of s' = f(s) is continuous, its Jacobian jumps by dJ (the damper's region generator minus
+    region 0's). RK4 is Simpson's rule over its stages, so a step h with the switch at the
+    fraction u of it misses the integral of the kink dJ f (t - u h)+ by
+
+        e = dJ f h^2 c(u),  c(u) = (1 - u)^2 / 2 - ((1 - u) + 4 (1/2 - u)+) / 6,  |c| <= 1/24
+
+    (at u = 1/2): O(h^2) per switch, where a smooth step errs O(h^5). Each component of f is at
+    most its state scale times free_rate, so SWITCHES switches per period of each damper err
+    e_i <= SWITCHES h^2 / 24 free_rate (sum_j |dJ_j| scale)_i; held to SWITCH_SHARE of the section
+    error SECTION_ERROR free_rate dt scale_i (``MujocoEngine.section_tolerance``):
+
+        h = sqrt(24 SWITCH_SHARE SECTION_ERROR dt / SWITCHES min_i(scale_i / (sum_j |dJ_j| scale)_i)).
+
+    The quarter car: (sum |dJ| scale) is 2 (b_rebound - b_compression) / m1 z1'-scale in z1', so
+    h = sqrt(6 SWITCH_SHARE dt m1 / (b_rebound - b_compression)) = 3.0e-3 s at dt = 1e-4 s.
+    """
+    count = len(system.asymmetric_dampers)
+    if count == 0:
+        return math.inf
+    d = system.dim
+    g = system.generators(1.0)[:, :d, :d]
+    jump = sum(np.abs(g[2**j] - g[0]) for j in range(count))
+    scale = state_scale(system)
+    with np.errstate(divide="ignore"):
+        ratio = np.min(scale / (jump @ scale))
+    return math.sqrt(24 * SWITCH_SHARE * SECTION_ERROR * dt / SWITCHES * ratio)
 
 
 def build_model(
