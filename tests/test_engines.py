@@ -1,5 +1,7 @@
 """Physics checks of both engines: analytic cases, one impact, MuJoCo against the reference."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import steady_state, vibro_impact, vibro_impact_params
@@ -8,6 +10,8 @@ from vibro.dynamics.poincare import detect_period, stroboscopic
 from vibro.engines.mujoco.engine import MujocoEngine
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.engines.reference import ReferenceEngine
+from vibro.errors import VibroError
+from vibro.studies import contact as cv
 
 NO_IMPACT = dict(B=1.0)  # the wall is far beyond the ~0.03 m amplitude
 DT_1E4 = ModelOptions(timestep=1e-4)  # the step these accuracy bounds were measured at
@@ -155,3 +159,24 @@ def test_divergence_is_reported_not_returned():
     assert seg.failed[0]
     assert seg.reason[0]
     assert np.isnan(seg.state).all()
+
+
+def test_discrete_integrator_resolves_what_euler_cannot_and_damps_what_it_can():
+    # MuJoCo's "discrete" integrator folds each constraint row's spring into the step: a contact
+    # stiffer than the step resolves (timeconst x dampratio = 6e-6 s < dt = 4e-4 s) stays finite,
+    # where Euler diverges; the cost is damping that grows with dt / timeconst (MuJoCo's
+    # documentation), measured here as the restitution of one impact at 1 m/s
+    def impact(name: str, integrator: str, dt: float):
+        variant = cv.solver_variant(name, dt)
+        model = dataclasses.replace(variant.model, integrator=integrator)
+        return cv.single_impact(dataclasses.replace(variant, model=model))[0]
+
+    with pytest.raises(VibroError, match="diverged"):
+        impact("std-0.002-0.003", "Euler", 4e-4)
+    assert 0 < impact("std-0.002-0.003", "discrete", 4e-4).restitution[0] < 1
+    # resolved (timeconst x dampratio = 1.5e-3 s, 60 steps of 2.5e-5 s): Euler keeps the
+    # restitution exp(-pi 0.003) ~ 0.99 at every dt; discrete loses 0.025 at 2.5e-5 s, 0.3 at 4e-4 s
+    euler = [impact("std-0.5-0.003", "Euler", dt).restitution[0] for dt in (2.5e-5, 4e-4)]
+    discrete = [impact("std-0.5-0.003", "discrete", dt).restitution[0] for dt in (2.5e-5, 4e-4)]
+    np.testing.assert_allclose(euler, 0.99, atol=0.003)
+    assert 0.95 < discrete[0] < euler[0] and discrete[1] < discrete[0] - 0.2

@@ -79,6 +79,7 @@ INTEGRATORS = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
     "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
 }
 # MuJoCo settings a sweep can vary by name (``--param mujoco.integrator=Euler,RK4``): name -> names
 CATEGORICAL = {"integrator": tuple(INTEGRATORS)}
