@@ -1,7 +1,9 @@
 """vibro's Python entry points: a system, a function, keyword options (``vibro.__init__``).
 
 Each function builds the same config types the CLI builds, from the same defaults, so that
-``vibro.dynamics.simulate(omega=6)`` is ``vibro simulate --omega 6`` bit for bit.
+``vibro.dynamics.simulate(omega=6)`` is ``vibro simulate --omega 6`` bit for bit, and is refused
+before any work by the same rules (``vibro._plan``): an existing output without ``force=True``
+(``--force``), a run estimated above an hour of one core without ``yes=True`` (``--yes``).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from vibro._files import read_npz
+from vibro._plan import initial_state
 from vibro.dynamics.simulate import DEFAULT_LYAPUNOV_TIME, RunConfig, RunResult, load_run
 from vibro.dynamics.simulate import simulate as _simulate
 from vibro.engines.mujoco.options import ModelOptions
@@ -21,6 +24,7 @@ from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, axis_values, parse_r
 from vibro.sweeps.result import SweepResult, load_sweep
 from vibro.sweeps.run import run_sweep
 from vibro.systems.description import Parameters
+from vibro.systems.oscillator import ImpactOscillator
 from vibro.systems.registry import load_system
 
 _MODEL_OPTIONS = ("obstacle", "dt", "integrator", "solref", "solimp", "stop_solref", "stop_solimp")
@@ -43,7 +47,9 @@ def simulate(
     parameters (SI). options: MuJoCo's ``obstacle``, ``dt`` (s), ``integrator``, ``solref``,
     ``solimp``, ``stop_solref`` and ``stop_solimp`` (stop name -> values), and any other
     ``RunConfig`` field (transient s, periods, coarse_dt s, sample_dt s, obstacle_force,
-    initial_state, lyapunov_method). Omitted, each is the CLI's default.
+    lyapunov_method, initial_state: all 2N values, or state components by the names
+    ``--initial-state`` takes, {"x2": 0.01, "v2": 0.1} or "x2=0.01,v2=0.1", the others 0).
+    Omitted, each is the CLI's default.
     """
     lle_time = lyapunov_time if lyapunov else 0.0
     run = _run_config(system, engine, params, options, omega=omega, lyapunov_time=lle_time)
@@ -61,6 +67,8 @@ def sweep(
     periods: int = SWEEP_PERIODS,
     out: Path | str | None = None,
     resume: bool = False,
+    force: bool = False,
+    yes: bool = False,
     progress: bool = True,
     client: Any = None,
     **options: Any,
@@ -70,7 +78,10 @@ def sweep(
     (``vibro sweep``; a MuJoCo setting ``mujoco.NAME``, the integrator's by names: "Euler,RK4").
 
     periods: the most section points kept per point (default 100); out: checkpointed there as chunks finish,
-    and resumed with ``resume``; client: a ``distributed.Client`` to run the chunks on.
+    and resumed with ``resume``; an ``out`` that exists is refused unless ``force`` (``--force``)
+    or ``resume``; a sweep estimated above an hour of one core (``vibro._plan.sweep_seconds``) is
+    refused unless ``yes`` (``--yes``), as the CLI refuses them; progress: the bar and the
+    estimate on stderr; client: a ``distributed.Client`` to run the chunks on.
     options: the ``SweepConfig`` fields (lyapunov, early_stop, tol, min_points, min_time s,
     extend, follow, chunk, nthread) and the per-run options of ``simulate``.
     """
@@ -86,13 +97,14 @@ def sweep(
         categories=axis[1],
         **swept,
     )
+    plan = {"resume": resume, "force": force, "progress": progress, "yes": yes}
     if config.follow is not None:
         from vibro.sweeps.hysteresis import follow_sweeps
 
         if client is not None:
             raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
-        return follow_sweeps(config, {config.follow: out}, resume=resume, progress=progress)[config.follow]
-    return run_sweep(config, out=out, resume=resume, progress=progress, yes=True, client=client)
+        return follow_sweeps(config, {config.follow: out}, **plan)[config.follow]
+    return run_sweep(config, out=out, client=client, **plan)
 
 
 def load(path: Path | str) -> RunResult | SweepResult | Any:
@@ -138,6 +150,10 @@ def _run_config(
     name = str(system)
     description = load_system(name)
     parameters: Parameters = description.parameters.replace(**dict(params or {}))
+    if "initial_state" in options:  # by name as --initial-state NAME=VALUE takes them, or all values
+        options["initial_state"] = initial_state(
+            options["initial_state"], ImpactOscillator(description, parameters)
+        )
     return RunConfig(
         system=name,
         description=description,

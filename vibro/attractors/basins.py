@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from vibro._files import read_npz, write_npz
+from vibro._plan import check_cost, sweep_seconds
 from vibro._version import __version__, made_by
 from vibro.attractors.identify import Identification, continue_attractors, identify
 from vibro.dynamics.poincare import first_section, label_tolerance
@@ -39,10 +40,10 @@ from vibro.engines.base import period
 from vibro.errors import VibroError
 from vibro.jobs.checkpoint import checkpointed, progress_bar, resumable
 from vibro.jobs.pool import in_processes
-from vibro.sweeps.config import MAX_POINTS_WITHOUT_YES, SweepConfig
+from vibro.sweeps.config import SweepConfig
 from vibro.sweeps.result import ARRAYS, ChunkResult, PointArrays
 from vibro.sweeps.run import chunk_result
-from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.oscillator import ImpactOscillator, component
 from vibro.systems.scales import lle_tolerance, state_scale
 
 # MuJoCo stepping of basin runs, s: Euler at 1e-4 around impacts, RK4 at 1e-2 in free flight
@@ -61,7 +62,8 @@ class BasinConfig:
       run.initial_state the fixed state components, param unused; settle=True, as ``vibro
       basins`` sets it, runs each periodic run until it is within the label tolerance of its
       limit, which ``identify`` asks of an attractor's runs).
-    axes: map mode, two (name, values) of state components (``component``): the grid, first along x.
+    axes: map mode, two (name, values) of state components (``vibro.systems.oscillator.component``):
+      the grid, first along x.
     box: fractions mode, (name, low, high) per sampled component; samples, seed: how many states,
       drawn uniformly from the box by numpy's default_rng(seed), the same at every omega.
     """
@@ -161,33 +163,6 @@ class BasinConfig:
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def component_names(system: ImpactOscillator) -> dict[str, int]:
-    """A state component's names -> its index: the system's state labels (x1, x1', ...), and for
-    each velocity q' also v + q without its first letter (x2' is v2), where that is unique."""
-    labels = system.state_labels
-    names = {label: i for i, label in enumerate(labels)}
-    aliases = [("v" + labels[i - 1][1:], i) for i in range(1, len(labels), 2) if len(labels[i - 1]) > 1]
-    short = [a for a, _ in aliases]
-    names.update({a: i for a, i in aliases if short.count(a) == 1 and a not in names})
-    return names
-
-
-def component(system: ImpactOscillator, name: str, field: str = "state") -> int:
-    """The index of state component ``name`` (``component_names``); one line naming ``field`` if
-    the system has none of that name."""
-    names = component_names(system)
-    if name not in names:
-        raise VibroError(
-            f"{field}: {system.name} has no state component {name!r}; accepted: {', '.join(names)}"
-        )
-    return names[name]
-
-
-def component_unit(index: int) -> str:
-    """The unit of state component ``index``: m for a coordinate, m/s for its velocity."""
-    return "m/s" if index % 2 else "m"
-
-
 @dataclass(frozen=True)
 class BasinTask:
     """One batch: runs ``runs`` (k,) of omega number ``row``."""
@@ -244,16 +219,19 @@ def run_basins(
     *,
     out: Path | str | None = None,
     resume: bool = False,
+    force: bool = False,
     progress: bool = True,
     yes: bool = False,
 ) -> BasinResult:
     """Run (or resume) every run of ``config`` on ``config.sweep.nthread`` cores, checkpointing
-    ``out`` atomically as batches finish (like ``vibro.sweeps.run.run_sweep``)."""
+    ``out`` atomically as batches finish (like ``vibro.sweeps.run.run_sweep``). Refused before any
+    work, as ``vibro basins`` refuses it: an ``out`` that exists, but with ``force`` or ``resume``;
+    an estimated cost (``vibro._plan.sweep_seconds``) above an hour of one core, but with ``yes``."""
+    seconds = sweep_seconds(config.sweep, config.runs_per_omega)
+    check_cost(seconds, "basins", yes=yes)
     total = int(np.prod(config.shape))
-    if total > MAX_POINTS_WITHOUT_YES and not yes:
-        raise VibroError(f"basins: {total} runs is more than {MAX_POINTS_WITHOUT_YES}; pass --yes to run it")
     out = Path(out) if out is not None else None
-    result = resumable(config, out, resume=resume, load=load_basins, empty=_empty, kind="basins")
+    result = resumable(config, out, resume=resume, force=force, load=load_basins, empty=_empty, kind="basins")
     tasks = [
         BasinTask(row, runs[i : i + config.sweep.chunk])
         for row in range(len(config.omega))
@@ -261,7 +239,8 @@ def run_basins(
         for i in range(0, len(runs), config.sweep.chunk)
     ]
     start = time.perf_counter() - result.wall_time
-    bar = progress_bar(total, total - sum(t.runs.size for t in tasks), enabled=progress, desc="basins")
+    done = total - sum(t.runs.size for t in tasks)
+    bar = progress_bar(total, done, enabled=progress, desc="basins", estimate=seconds)
 
     def store(done: ChunkResult) -> None:
         nonlocal result

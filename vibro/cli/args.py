@@ -7,7 +7,7 @@ import warnings
 from collections.abc import Iterable
 from typing import Any
 
-from vibro.attractors.basins import component
+from vibro._plan import assignments
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.errors import VibroError, VibroWarning
 from vibro.systems.description import Parameters, SystemDescription
@@ -37,51 +37,11 @@ STATE_HELP = (
 
 
 def add_initial_state_arg(parser: argparse.ArgumentParser, what: str) -> argparse.Action:
-    """--initial-state NAME=VALUE,... (``initial_state``): ``what`` says what it is and its default."""
+    """--initial-state NAME=VALUE,... (``vibro._plan.initial_state``): ``what`` says what it is and
+    its default."""
     return parser.add_argument(
         "--initial-state", metavar="NAME=VALUE,...", help=f"{what}, m and m/s, {STATE_HELP}"
     )
-
-
-def state_components(text: str, system, field: str = "initial-state") -> dict[int, float]:
-    """The state components (index -> m or m/s) that ``text`` gives: NAME=VALUE,... by the names of
-    ``vibro.attractors.basins.component_names``, or all ``system.dim`` values in state order."""
-    items = [t.strip() for t in text.split(",")]
-    labels = ",".join(system.state_labels)
-    if not any("=" in item for item in items):
-        try:
-            values = [float(v) for v in items]
-        except ValueError:
-            values = []
-        if len(values) != system.dim:
-            raise VibroError(
-                f"{field}: expected NAME=VALUE,... or {system.dim} numbers {labels}, got {text!r}"
-            )
-        return dict(enumerate(values))
-    out: dict[int, float] = {}
-    for item in filter(None, items):
-        name, sep, value = (part.strip() for part in item.partition("="))
-        if not sep:
-            raise VibroError(f"{field}: expected NAME=VALUE, got {item!r}")
-        i = component(system, name, field)
-        if i in out:
-            raise VibroError(f"{field}: {system.state_labels[i]} given twice")
-        try:
-            out[i] = float(value)
-        except ValueError:
-            raise VibroError(f"{field} {name}: expected a number, got {value!r}") from None
-    return out
-
-
-def initial_state(text: str | None, system) -> tuple[float, ...] | None:
-    """The state at t = 0 that --initial-state ``text`` gives (``state_components``; the
-    components it does not name 0), or None without one."""
-    if text is None:
-        return None
-    state = [0.0] * system.dim
-    for i, value in state_components(text, system).items():
-        state[i] = value
-    return tuple(state)
 
 
 class _Renamed(argparse.Action):
@@ -240,20 +200,12 @@ def model_options(args: argparse.Namespace, timestep: float | None) -> ModelOpti
 
 
 def parse_overrides(items: Iterable[str], parameters: Parameters) -> dict[str, float]:
-    """Parse ``name=value`` strings into overrides of ``parameters``.
+    """``NAME=VALUE`` strings as overrides of ``parameters`` (``vibro._plan.assignments``): one line
+    naming the item for an unknown name, a name given twice or a non-number."""
 
-    Raises VibroError naming the offending item for unknown names or non-numbers.
-    """
-    out: dict[str, float] = {}
-    for item in items:
-        name, sep, text = item.partition("=")
-        name = name.strip()
-        if not sep:
-            raise VibroError(f"--param {item!r}: expected name=value")
+    def known(name: str) -> str:
         if name not in parameters.names:
-            raise VibroError(f"--param {name}: unknown parameter; accepted: {', '.join(parameters.names)}")
-        try:
-            out[name] = float(text)
-        except ValueError:
-            raise VibroError(f"--param {name}: expected a number, got {text!r}") from None
-    return out
+            raise VibroError(f"param {name}: unknown parameter; accepted: {', '.join(parameters.names)}")
+        return name
+
+    return assignments(items, "param", known)

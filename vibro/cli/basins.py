@@ -7,7 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from vibro.attractors.basins import CHUNK, STEPPING, BasinConfig, BasinResult, component, run_basins
+from vibro._plan import assignments, state_components
+from vibro.attractors.basins import CHUNK, STEPPING, BasinConfig, BasinResult, run_basins
 from vibro.cli.args import (
     add_contact_args,
     add_force_arg,
@@ -18,10 +19,9 @@ from vibro.cli.args import (
     model_options,
     number,
     renamed,
-    state_components,
     system_params,
 )
-from vibro.cli.map import VIEWER_FORMATS, check_figure_path
+from vibro.cli.map import VIEWER_FORMATS
 from vibro.dynamics.poincare import PERIOD_RTOL
 from vibro.dynamics.settle import EXTEND
 from vibro.dynamics.simulate import RunConfig
@@ -29,7 +29,7 @@ from vibro.engines.mujoco.options import INTEGRATORS, OBSTACLES
 from vibro.engines.registry import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError
 from vibro.sweeps.config import SweepConfig, parse_bounds, parse_range
-from vibro.systems.oscillator import ImpactOscillator
+from vibro.systems.oscillator import ImpactOscillator, component
 
 # s, the most discarded before the kept part: at omega = 3.4 and 6 every run of the exact engine
 # from the default box settles by 130 s (docs/basins.md)
@@ -101,24 +101,25 @@ def add_parsers(sub) -> None:
     bs.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     add_quiet_arg(bs)
     add_force_arg(bs)
-    bs.add_argument("--yes", action="store_true", help="allow more than 10^6 runs")
+    bs.add_argument(
+        "--yes",
+        action="store_true",
+        help="run basins estimated above an hour of one core (refused otherwise)",
+    )
 
 
-def _components(text: str, field: str, system: ImpactOscillator) -> list[tuple[str, str]]:
-    """NAME=TEXT,NAME=TEXT as (state component, text) pairs, NAME a state component of the system
-    (``vibro.attractors.basins.component``)."""
-    out = []
-    for item in filter(None, (t.strip() for t in text.split(","))):
-        name, sep, value = (part.strip() for part in item.partition("="))
-        if not sep:
-            raise VibroError(f"{field}: expected NAME=..., got {item!r}")
+def _components(text: str, field: str, system: ImpactOscillator) -> dict[str, str]:
+    """NAME=TEXT,NAME=TEXT as state component -> text, NAME a state component of the system
+    (``vibro.systems.oscillator.component``; ``vibro._plan.assignments``)."""
+
+    def named(name: str) -> str:
         component(system, name, field)
-        if name in (n for n, _ in out):
-            raise VibroError(f"{field}: {name} twice")
-        out.append((name, value))
-    if not out:
+        return name
+
+    found = assignments(filter(None, (t.strip() for t in text.split(","))), field, named, value=str)
+    if not found:
         raise VibroError(f"{field}: empty; expected NAME=...,NAME=..., NAME a state component")
-    return out
+    return found
 
 
 def basin_config(args: argparse.Namespace) -> BasinConfig:
@@ -135,7 +136,7 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
     axes: tuple = ()
     box: tuple = ()
     if args.grid is not None:
-        for name, text in _components(args.grid, "grid", system):
+        for name, text in _components(args.grid, "grid", system).items():
             if ":" not in text:
                 raise VibroError(f"grid {name}: expected START:STOP:STEP, got {text!r}")
             axes += ((name, tuple(parse_range(text, name=f"grid {name}").tolist())),)
@@ -145,7 +146,7 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
             raise VibroError(
                 f"box: give --box NAME=LO:HI,... for {system.name} (the default is vibro-impact's)"
             )
-        for name, text in _components(DEFAULT_BOX if args.box is None else args.box, "box", system):
+        for name, text in _components(DEFAULT_BOX if args.box is None else args.box, "box", system).items():
             box += ((name, *parse_bounds(text, name=f"box {name}")),)
         swept = {component(system, name) for name, _, _ in box}
     if both := sorted(swept & fixed.keys()):
@@ -184,7 +185,6 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
 
 def run_basins_command(args: argparse.Namespace) -> int:
     config = basin_config(args)
-    check_figure_path(args.figure)
     result = run_basins(config, out=args.out, resume=args.resume, progress=not args.quiet, yes=args.yes)
     from vibro.plots.basins import plot_basin_map, plot_fractions
 

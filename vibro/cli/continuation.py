@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
+from vibro._plan import initial_state
 from vibro.cli.args import (
     add_force_arg,
     add_initial_state_arg,
     add_quiet_arg,
     add_system_args,
-    initial_state,
     integer,
     number,
     renamed,

@@ -18,7 +18,7 @@ import warnings
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from vibro._files import check_new, check_output
+from vibro._plan import Output, check_outputs, initial_state
 from vibro._version import __version__
 from vibro.cli import basins as cli_basins
 from vibro.cli import compare as cli_compare
@@ -31,7 +31,6 @@ from vibro.cli.args import (
     add_initial_state_arg,
     add_quiet_arg,
     add_system_args,
-    initial_state,
     integer,
     model_options,
     number,
@@ -379,9 +378,9 @@ COMMANDS = {
 }
 
 
-# every command's outputs, by option, and what each must be (``vibro._files.check_output``):
-# checked before any work, so that no computed result is lost to a path that cannot be written,
-# and none is written over without --force
+# every command's outputs, by option, and what each must be (``vibro._plan.Output``): checked
+# before any work (``vibro._plan.check_outputs``), so that no computed result is lost to a path
+# that cannot be written, and none is written over without --force
 OUTPUTS: dict[str, dict[str, str]] = {
     "simulate": {"out": "npz", "rrd": "rrd"},
     "replay": {"out-dir": "dir", "rrd": "rrd"},
@@ -406,20 +405,18 @@ FOLDER_FILES: dict[str, Callable[[argparse.Namespace], Iterable[str] | None]] = 
 CHECKED_LATER = {("sweep", "out")}
 
 
-def check_outputs(args: argparse.Namespace) -> None:
-    """Refuse, in one line, any output of ``args.command`` that cannot be written, or that exists
-    (but with --force or --resume)."""
+def command_outputs(args: argparse.Namespace) -> list[Output]:
+    """The outputs of ``args.command`` that its options name (``OUTPUTS``, ``FOLDER_FILES``), but
+    those ``CHECKED_LATER``."""
+    outputs = []
     for option, kind in OUTPUTS[args.command].items():
-        path = getattr(args, option.replace("-", "_"), None)
-        check_output(path, option, kind)
-        if path is None or (args.command, option) in CHECKED_LATER:
+        if (args.command, option) in CHECKED_LATER:
             continue
-        if kind != "dir":
-            check_new([path], option, args, resumable=option == "out" and hasattr(args, "resume"))
-        elif (names := FOLDER_FILES[args.command](args)) is not None:
-            check_new([path / name for name in names], option, args)
-        elif path.is_dir():
-            check_new(sorted(path.iterdir()), option, args)
+        path = getattr(args, option.replace("-", "_"), None)
+        files = FOLDER_FILES[args.command](args) if kind == "dir" and path is not None else None
+        resumable = option == "out" and hasattr(args, "resume")
+        outputs.append(Output(option, path, kind, files=files, resumable=resumable))
+    return outputs
 
 
 def _stop(signum, frame) -> None:
@@ -443,7 +440,9 @@ def main(argv: list[str] | None = None) -> int:
     warnings.showwarning = _warn
     try:
         args = build_parser().parse_args(argv)
-        check_outputs(args)
+        check_outputs(
+            command_outputs(args), force=getattr(args, "force", False), resume=getattr(args, "resume", False)
+        )
         return COMMANDS[args.command](args)
     except VibroError as exc:
         print(f"vibro: error: {exc}", file=sys.stderr)

@@ -31,7 +31,6 @@ def run_map(args: argparse.Namespace) -> int:
 
     if not args.sweep.is_file():
         raise VibroError(f"map: no sweep file {str(args.sweep)!r}")
-    check_figure_path(args.figure)
     result = load_sweep(args.sweep)
     require_2d(result, str(args.sweep))
     try:
@@ -46,13 +45,3 @@ def run_map(args: argparse.Namespace) -> int:
         write_map(args.rrd, map_grid(result), figure=figure)
         print(args.rrd)
     return 0
-
-
-def check_figure_path(path: Path, *, field: str = "figure") -> None:
-    """A one-line error unless matplotlib can write ``path``'s format (before any work)."""
-    from matplotlib.backend_bases import FigureCanvasBase
-
-    formats = FigureCanvasBase.get_supported_filetypes()
-    if path.suffix[1:].lower() not in formats:
-        accepted = ", .".join(formats)
-        raise VibroError(f"{field}: {str(path)!r} is not an image file name; accepted: .{accepted}")

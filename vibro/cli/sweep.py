@@ -14,14 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from vibro._files import check_new, check_output
+from vibro._plan import Output, assignments, check_output, check_outputs, initial_state
 from vibro.cli.args import (
     add_contact_args,
     add_force_arg,
     add_initial_state_arg,
     add_quiet_arg,
     contact_settings,
-    initial_state,
     integer,
     number,
     renamed,
@@ -158,7 +157,11 @@ def add_parsers(sub) -> None:
     sw.add_argument("--rrd", type=Path, help="also log the bifurcation diagram for the Rerun viewer")
     add_quiet_arg(sw)
     add_force_arg(sw)
-    sw.add_argument("--yes", action="store_true", help="allow more than 10^6 points")
+    sw.add_argument(
+        "--yes",
+        action="store_true",
+        help="run a sweep estimated above an hour of one core (refused otherwise)",
+    )
 
     fig = sub.add_parser("figures", help="reproduce the seed's figures 2-7, 9-10 as PNG files")
     out = fig.add_argument(
@@ -220,11 +223,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         if getattr(args, key) is not None:
             merged[key] = getattr(args, key)
             merged.pop("speed" if key == "omega" else "omega", None)
-    for item in args.param:
-        name, sep, text = item.partition("=")
-        if not sep:
-            raise VibroError(f"--param {item!r}: expected name=value or name=start:stop:step")
-        params[name.strip()] = text
+    params.update(assignments(args.param, "param", lambda name: name, value=str))  # checked below
 
     system = str(merged["system"])
     if args.config is not None and system not in SYSTEM_FILES and not Path(system).is_absolute():
@@ -321,31 +320,27 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     config, merged = sweep_config(args)
     out = Path(merged["out"])
     check_output(out, "out", "npz")  # the config file may name it
-    progress = not args.quiet
     if merged["follow"] is not None and (args.scheduler is not None or args.workers is not None):
         raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
+    plan = {"resume": args.resume, "force": args.force, "progress": not args.quiet, "yes": args.yes}
     if merged["follow"] == "both":
         paths = {d: out.with_name(f"{out.stem}_{d}.npz") for d in ("up", "down")}
         figure = out.with_name(f"{out.stem}_hysteresis.png")
-        check_new(paths.values(), "out", args, resumable=True)
-        check_new([figure], "out", args)
-        return _run_both_directions(config, paths, figure, args)
-    check_new([out], "out", args, resumable=True)
+        outputs = [Output("out", p, "npz", resumable=True) for p in paths.values()]
+        check_outputs([*outputs, Output("out", figure, "figure")], force=args.force, resume=args.resume)
+        return _run_both_directions(config, paths, figure, plan)
     if config.follow is not None:
         from vibro.sweeps.hysteresis import follow_sweeps
 
-        result = follow_sweeps(config, {config.follow: out}, resume=args.resume, progress=progress)[
-            config.follow
-        ]
+        result = follow_sweeps(config, {config.follow: out}, **plan)[config.follow]
     elif args.scheduler is None and args.workers is None:
-        result = run_sweep(config, out=out, resume=args.resume, progress=progress, yes=args.yes)
+        result = run_sweep(config, out=out, **plan)
     else:
+        check_outputs([Output("out", out, "npz", resumable=True)], force=args.force, resume=args.resume)
         from vibro.jobs.cluster import connect
 
         with connect(scheduler=args.scheduler, workers=args.workers) as client:
-            result = run_sweep(
-                config, out=out, resume=args.resume, progress=progress, yes=args.yes, client=client
-            )
+            result = run_sweep(config, out=out, client=client, **plan)
     if args.rrd is not None:
         from vibro.studies.figures import log_sweeps
 
@@ -365,18 +360,16 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     return 0 if (result.status == "ok").all() else 1
 
 
-def _run_both_directions(
-    config: SweepConfig, paths: dict[str, Path], figure: Path, args: argparse.Namespace
-) -> int:
+def _run_both_directions(config: SweepConfig, paths: dict[str, Path], figure: Path, plan: dict) -> int:
     """``--follow both``: the up and down sweeps (into ``paths``, direction -> file), their overlay
-    (``figure``) and the multistable windows."""
+    (``figure``) and the multistable windows; plan: resume, force, progress and yes."""
     from vibro.plots.hysteresis import plot_hysteresis
     from vibro.sweeps.hysteresis import follow_sweeps, multistable_windows
 
-    results = follow_sweeps(config, paths, resume=args.resume, progress=not args.quiet)
+    results = follow_sweeps(config, paths, **plan)
     found = multistable_windows(results["up"], results["down"])
     plot_hysteresis(figure, results["up"], results["down"])
-    if not args.quiet:
+    if plan["progress"]:
         print(f"{paths['up']}, {paths['down']}, {figure}", file=sys.stderr)
         windows = ", ".join(f"{a:g}-{b:g} ({k})" for a, b, k in found) or "none"
         print(f"  multistable (up and down end on different attractors): {windows}", file=sys.stderr)

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vibro._files import read_npz
+from vibro._plan import check_periods, check_steps, check_trajectory_size
 from vibro._version import __version__, made_by
 from vibro.dynamics import lyapunov
 from vibro.dynamics.poincare import detect_period, label_tolerance, stroboscopic
@@ -39,11 +40,8 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 LYAPUNOV_METHODS = ("benettin", "tangent")
-MAX_PERIODS = 10**7  # kept forcing periods of one run
 MAX_STEP_PHASE = 1.0  # rad: MuJoCo's step times the system's fastest rate, at most
-MAX_STEPS = 1e10  # MuJoCo steps of one run at dt, at most (hours of stepping)
 WARN_STEP_RATIO = 10.0  # a MuJoCo step this many times the system's own is warned about
-MAX_TRAJECTORY_BYTES = 2**31  # the kept trajectory of one run in memory
 DEFAULT_LYAPUNOV_TIME = 200.0  # s, averaging time of the LLE when one is asked for (``--lyapunov``)
 
 
@@ -121,12 +119,7 @@ class RunConfig:
             and self.coarse_dt >= self.model.timestep
         ):
             raise VibroError(f"coarse-dt: must be >= dt = {self.model.timestep:g} s, got {self.coarse_dt}")
-        if (
-            isinstance(self.periods, bool)
-            or not isinstance(self.periods, int)
-            or not 1 <= self.periods <= MAX_PERIODS
-        ):
-            raise VibroError(f"periods: must be an integer from 1 to {MAX_PERIODS:.0e}, got {self.periods!r}")
+        check_periods(self.periods)
         object.__setattr__(self, "initial_state", tuple(self.initial_state))
         if len(self.initial_state) != dim or not all(map(math.isfinite, self.initial_state)):
             labels = ",".join(self.make_system().state_labels)
@@ -148,18 +141,6 @@ class RunConfig:
             raise VibroError(
                 f"lyapunov-method: {self.lyapunov_method!r} needs --engine {others}; "
                 f"use {kind.lyapunov_method}"
-            )
-
-    def check_steps(self, omega: float) -> None:
-        """Refuse a MuJoCo run at omega (rad/s) that would take more than MAX_STEPS steps at dt."""
-        if not ENGINE_KINDS[self.engine].mujoco_model:
-            return
-        steps = (
-            self.transient + self.periods * 2 * math.pi / omega + self.lyapunov_time
-        ) / self.model.timestep
-        if steps > MAX_STEPS:
-            raise VibroError(
-                f"dt: {self.model.timestep:.3g} s makes {steps:.2g} steps; at most {MAX_STEPS:.0e}"
             )
 
     def _check_step(self, system: ImpactOscillator) -> None:
@@ -335,13 +316,8 @@ def make_engine(
 
 def simulate(config: RunConfig) -> RunResult:
     """Run ``config``: transient, kept periods sampled every ~sample_dt, optional LLE."""
-    samples = config.periods * 2 * math.pi / config.omega / config.sample_dt
-    if samples * (config.dim + 2) * 8 > MAX_TRAJECTORY_BYTES:
-        raise VibroError(
-            f"periods: {config.periods} periods every {config.sample_dt:g} s is {samples:.3g} samples; "
-            f"at most {MAX_TRAJECTORY_BYTES / 2**30:g} GiB of trajectory (fewer periods, larger sample-dt)"
-        )
-    config.check_steps(config.omega)
+    check_trajectory_size(config)
+    check_steps(config, config.omega)
     start = time.perf_counter()
     omega = np.array([config.omega])
     T = float(period(omega)[0])

@@ -10,17 +10,22 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-from vibro._files import check_output, read_npz
+from vibro._files import read_npz
+from vibro._plan import Output, check_outputs, cost_line
 from vibro._version import RESUMABLE_WITH, made_by
 from vibro.errors import VibroError
 
 CHECKPOINT_SECONDS = 5.0  # the longest a kill can lose (a grid of 10^5 points is a big file)
 
 
-def resumable(config, out: Path | None, *, resume: bool, load: Callable, empty: Callable, kind: str):
+def resumable(
+    config, out: Path | None, *, resume: bool, force: bool, load: Callable, empty: Callable, kind: str
+):
     """What a checkpointed job starts from: ``load(out)`` when resuming (it must have been made by
     this configuration: the same ``fingerprint()``), else ``empty(config)``; ``out`` must be
-    writable. kind names the file in the errors ("sweep", "basins")."""
+    writable, and new but with ``force`` or ``resume`` (``vibro._plan.check_outputs``). kind names
+    the file in the errors ("sweep", "basins")."""
+    check_outputs([Output("out", out, "npz", resumable=True)], force=force, resume=resume)
     if resume:
         if out is None or not out.exists():
             raise VibroError(f"resume: no {kind} file {str(out)!r} to resume")
@@ -36,8 +41,6 @@ def resumable(config, out: Path | None, *, resume: bool, load: Callable, empty: 
                 )
     else:
         result = empty(config)
-    if out is not None:
-        check_output(out, "out", "npz")
     return result
 
 
@@ -65,11 +68,17 @@ def checkpointed(
         bar.close()
 
 
-def progress_bar(total: int, initial: int, *, enabled: bool, desc: str = "sweep"):
+def progress_bar(
+    total: int, initial: int, *, enabled: bool, desc: str = "sweep", estimate: float | None = None
+):
     """A ``tqdm.auto`` bar: a widget in a notebook, else on stderr when it is a terminal; off
-    unless enabled."""
+    unless enabled. Enabled, the job's estimated cost (s of one core, ``vibro._plan.cost_line``) is
+    a line on stderr first."""
     import tqdm as std
     from tqdm.auto import tqdm
+
+    if enabled and estimate is not None:
+        print(f"{desc}: {cost_line(estimate)}", file=sys.stderr)
 
     shown = enabled and (tqdm is not std.tqdm or sys.stderr.isatty())
     return tqdm(total=total, initial=initial, unit="pt", desc=desc, file=sys.stderr, disable=not shown)

@@ -12,9 +12,10 @@ from matplotlib.colors import ListedColormap, to_rgb
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from vibro.attractors.basins import BasinResult, component, component_unit, global_ids
+from vibro.attractors.basins import BasinResult, global_ids
 from vibro.attractors.identify import UNSETTLED, Attractor
 from vibro.engines.registry import ENGINE_KINDS
+from vibro.systems.oscillator import component, component_unit
 
 UNSETTLED_COLOR, DIVERGED_COLOR = "0.8", "black"
 

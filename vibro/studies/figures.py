@@ -74,7 +74,7 @@ def sweep_cached(config: SweepConfig, path: Path, *, progress: bool) -> SweepRes
             if (cached.status != "pending").all():
                 return cached
             return run_sweep(config, out=path, resume=True, progress=progress)
-    return run_sweep(config, out=path, progress=progress)
+    return run_sweep(config, out=path, force=True, progress=progress)  # the folder needed --force
 
 
 def attractor_panels(engine_name: str, omegas: tuple[float, ...], *, quick: bool) -> list[AttractorPanel]:

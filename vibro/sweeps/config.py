@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vibro._plan import check_range, check_result_size, check_steps
 from vibro.dynamics.lyapunov import DEFAULT_D0
 from vibro.dynamics.settle import EARLY_STOP_RTOL, EXTEND
 from vibro.dynamics.simulate import RunConfig
@@ -20,9 +21,6 @@ from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
 from vibro.systems.scales import default_min_time
 
-MAX_POINTS_WITHOUT_YES = 10**6
-MAX_RANGE = 10**7  # values in one start:stop:step range
-MAX_RESULT_BYTES = 2**31  # the section points a sweep may hold in memory (points x periods x state)
 SWEEP_PERIODS = 100  # section points a sweep keeps per point at most (``vibro.sweep``, ``vibro sweep``)
 
 
@@ -48,8 +46,7 @@ def parse_range(text: str, *, name: str) -> np.ndarray:
         if stop < start:
             raise VibroError(f"{name}: range {text!r} is inverted (stop < start)")
         count = math.floor((stop - start) / step + 1e-9) + 1
-        if count > MAX_RANGE:
-            raise VibroError(f"{name}: range {text!r} has {count:.3g} values; at most {MAX_RANGE:.0e}")
+        check_range(count, text, name)
         return start + step * np.arange(count)
     try:
         values = np.array([float(v) for v in text.split(",")])
@@ -180,13 +177,8 @@ class SweepConfig:
         if self.nthread < 0:
             raise VibroError(f"threads: must be >= 0 (0: all cores), got {self.nthread}")
 
-        self.run.check_steps(float(omega.min()))
-        size = math.prod(self.shape) * self.run.periods * self.run.dim * 8
-        if size > MAX_RESULT_BYTES:
-            raise VibroError(
-                f"periods: {math.prod(self.shape)} points x {self.run.periods} periods is "
-                f"{size / 2**30:.3g} GiB of section points; at most {MAX_RESULT_BYTES / 2**30:g} GiB"
-            )
+        check_steps(self.run, float(omega.min()))
+        check_result_size(math.prod(self.shape), self.run.periods, self.run.dim)
 
     def run_at(self, value: float) -> RunConfig:
         """The run of one value of the second axis: a system parameter, or a MuJoCo setting

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vibro._plan import check_cost, sweep_seconds
 from vibro.dynamics.simulate import make_engine
 from vibro.jobs.checkpoint import CHECKPOINT_SECONDS, progress_bar
 from vibro.sweeps.classify import agreement, windows
@@ -36,18 +37,24 @@ def follow_sweeps(
     outs: dict[str, Path | str | None],
     *,
     resume: bool = False,
+    force: bool = False,
     progress: bool = True,
+    yes: bool = False,
 ) -> dict[str, SweepResult]:
     """Run (or resume) hysteresis sweeps of ``config`` in the directions of ``outs`` (direction:
-    output file or None), batched together; returns direction -> result (``follow`` set)."""
+    output file or None), batched together; returns direction -> result (``follow`` set). Refused
+    before any work like ``vibro.sweeps.run.run_sweep`` (an existing output without ``force``, a
+    cost above the limit without ``yes``)."""
+    seconds = len(outs) * sweep_seconds(config)
+    check_cost(seconds, "sweep", yes=yes)
     configs = {d: dataclasses.replace(config, follow=d) for d in outs}
     paths = {d: Path(p) if p is not None else None for d, p in outs.items()}
-    results = {d: starting_result(configs[d], paths[d], resume=resume) for d in outs}
+    results = {d: starting_result(configs[d], paths[d], resume=resume, force=force) for d in outs}
     n = len(config.omega)
     order = {d: np.argsort(config.omega, kind="stable")[:: 1 if d == "up" else -1] for d in outs}
     step = {d: int((results[d].status != "pending").sum()) for d in outs}
     start = time.perf_counter() - max(r.wall_time for r in results.values())
-    bar = progress_bar(n * len(outs), sum(step.values()), enabled=progress)
+    bar = progress_bar(n * len(outs), sum(step.values()), enabled=progress, estimate=seconds)
     saved = -math.inf
     try:
         while True:

@@ -20,13 +20,14 @@ from typing import Any
 
 import numpy as np
 
+from vibro._plan import check_cost, sweep_seconds
 from vibro.dynamics.settle import orbit_points
 from vibro.dynamics.simulate import RunConfig, make_engine
 from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.jobs.checkpoint import checkpointed, progress_bar, resumable
 from vibro.jobs.pool import in_processes
-from vibro.sweeps.config import MAX_POINTS_WITHOUT_YES, SweepConfig
+from vibro.sweeps.config import SweepConfig
 from vibro.sweeps.result import (
     ChunkResult,
     PointArrays,
@@ -57,6 +58,7 @@ def run_sweep(
     *,
     out: Path | str | None = None,
     resume: bool = False,
+    force: bool = False,
     progress: bool = True,
     yes: bool = False,
     client=None,
@@ -64,6 +66,10 @@ def run_sweep(
     """Run (or resume) a sweep on ``config.nthread`` cores, or on the ``distributed.Client``
     client's cluster (``vibro.jobs.cluster``), checkpointing ``out`` as chunks finish (atomically, at
     most every CHECKPOINT_SECONDS, and when the sweep ends or is interrupted).
+
+    Refused before any work, as ``vibro sweep`` refuses it (``vibro._plan``): an ``out`` that
+    exists, but with ``force`` or ``resume``; an estimated cost above an hour of one core
+    (``vibro._plan.sweep_seconds``), but with ``yes``.
 
     The chunks run in one single-threaded worker process per core, stored as they finish, in
     any order; a sweep of one chunk (or on one core) runs here, its batch on ``nthread`` threads.
@@ -76,15 +82,15 @@ def run_sweep(
         raise VibroError(
             f"follow: a hysteresis sweep ({config.follow}) runs with vibro.sweeps.hysteresis.follow_sweeps"
         )
+    seconds = sweep_seconds(config)
+    check_cost(seconds, "sweep", yes=yes)
     total = int(np.prod(config.shape))
-    if total > MAX_POINTS_WITHOUT_YES and not yes:
-        raise VibroError(f"sweep: {total} points is more than {MAX_POINTS_WITHOUT_YES}; pass --yes to run it")
     out = Path(out) if out is not None else None
-    result = starting_result(config, out, resume=resume)
+    result = starting_result(config, out, resume=resume, force=force)
 
     chunks = sweep_chunks(config, np.flatnonzero(result.status.reshape(-1) == "pending"))
     start = time.perf_counter() - result.wall_time
-    bar = progress_bar(total, total - sum(c.cols.size for c in chunks), enabled=progress)
+    bar = progress_bar(total, total - sum(c.cols.size for c in chunks), enabled=progress, estimate=seconds)
 
     def store(done: ChunkResult) -> None:
         nonlocal result
@@ -96,9 +102,11 @@ def run_sweep(
     return result
 
 
-def starting_result(config: SweepConfig, out: Path | None, *, resume: bool) -> SweepResult:
+def starting_result(config: SweepConfig, out: Path | None, *, resume: bool, force: bool) -> SweepResult:
     """The results a sweep starts from (``resumable``)."""
-    return resumable(config, out, resume=resume, load=load_sweep, empty=empty_result, kind="sweep")
+    return resumable(
+        config, out, resume=resume, force=force, load=load_sweep, empty=empty_result, kind="sweep"
+    )
 
 
 def sweep_chunks(config: SweepConfig, todo: np.ndarray) -> list[Chunk]:

@@ -341,3 +341,30 @@ class ImpactOscillator:
             elif name != GROUND:
                 ends.append((self.coordinates.index(name), sign))
         return Link(tuple(ends), base)
+
+
+def component_names(system: ImpactOscillator) -> dict[str, int]:
+    """A state component's names -> its index: the system's state labels (x1, x1', ...), and for
+    each velocity q' also v + q without its first letter (x2' is v2), where that is unique."""
+    labels = system.state_labels
+    names = {label: i for i, label in enumerate(labels)}
+    aliases = [("v" + labels[i - 1][1:], i) for i in range(1, len(labels), 2) if len(labels[i - 1]) > 1]
+    short = [a for a, _ in aliases]
+    names.update({a: i for a, i in aliases if short.count(a) == 1 and a not in names})
+    return names
+
+
+def component(system: ImpactOscillator, name: str, field: str = "state") -> int:
+    """The index of state component ``name`` (``component_names``); one line naming ``field`` if
+    the system has none of that name."""
+    names = component_names(system)
+    if name not in names:
+        raise VibroError(
+            f"{field}: {system.name} has no state component {name!r}; accepted: {', '.join(names)}"
+        )
+    return names[name]
+
+
+def component_unit(index: int) -> str:
+    """The unit of state component ``index``: m for a coordinate, m/s for its velocity."""
+    return "m/s" if index % 2 else "m"
