@@ -65,12 +65,29 @@ def test_results_save_load_and_plot_into_a_given_ax(tmp_path):
         (lambda: vibro.simulate(omega=-1.0, engine="reference"), "omega"),
         (lambda: vibro.sweep(omega="1:0:0.1", engine="reference"), "omega"),
         (lambda: vibro.simulate(omega=1.3, params={"m9": 1.0}), "m9"),
+        (lambda: vibro.simulate(omega=1.3, model={"obstacle": "spring"}), "model"),
+        (lambda: vibro.sweep(omega=[1.3], model=vibro.ModelOptions(), obstacle="spring"), "model"),
+        (lambda: vibro.simulate(omega=1.3, description="x"), "description"),
     ],
 )
 def test_bad_options_are_one_line_naming_the_field(call, field):
     with pytest.raises(vibro.VibroError) as info:
         call()
     assert field in str(info.value) and "\n" not in str(info.value)
+
+
+def test_model_options_given_whole_are_the_same_run_as_their_fields():
+    whole = vibro.simulate(
+        omega=1.3,
+        model=vibro.ModelOptions(obstacle="mujoco-default", solref=(0.5, 0.003)),
+        transient=1.0,
+        periods=2,
+    )
+    fields = vibro.simulate(
+        omega=1.3, obstacle="mujoco-default", solref=(0.5, 0.003), transient=1.0, periods=2
+    )
+    assert whole.config == fields.config
+    np.testing.assert_array_equal(whole.poincare, fields.poincare)
 
 
 def test_load_refuses_what_is_not_a_result(tmp_path):

@@ -139,12 +139,22 @@ def _run_config(
     **fields: Any,
 ) -> RunConfig:
     """The RunConfig of ``system`` with parameter overrides and options (MuJoCo's folded into
-    ``model``); unknown option names are refused in one line."""
+    ``model``, or given whole as ``model=ModelOptions(...)``); unknown option names are refused in
+    one line."""
     options = dict(options)
-    model = {k: options.pop(k) for k in _MODEL_OPTIONS if k in options}
-    if "dt" in model:
-        model["timestep"] = model.pop("dt")
-    unknown = set(options) - set(RunConfig.__dataclass_fields__) - {"description", "model"}
+    fields_given = {k: options.pop(k) for k in _MODEL_OPTIONS if k in options}
+    if "dt" in fields_given:
+        fields_given["timestep"] = fields_given.pop("dt")
+    model = options.pop("model", None)
+    if model is None:
+        model = ModelOptions(**fields_given)
+    elif not isinstance(model, ModelOptions):
+        raise VibroError(f"model: expected a ModelOptions, got {type(model).__name__}")
+    elif fields_given:
+        raise VibroError(
+            f"model: given whole and by its fields ({', '.join(sorted(fields_given))}): one of them"
+        )
+    unknown = set(options) - (set(RunConfig.__dataclass_fields__) - {"description", *fields})
     if unknown:
         raise VibroError(f"{sorted(unknown)[0]}: unknown option")
     name = str(system)
@@ -159,7 +169,7 @@ def _run_config(
         description=description,
         engine=engine,
         params=parameters,
-        model=ModelOptions(**model),
+        model=model,
         **fields,
         **options,
     )
