@@ -35,6 +35,7 @@ nav:
       - Hysteresis: hysteresis.md
       - Periodic orbits: orbits.md
       - Contact vs penalty: contact-vs-penalty.md
+      - The contact atlas: contact-atlas.md
       - Quarter car with a bump stop: quarter-car-bump-stop.md
   - API reference: api.md
 plugins:
