@@ -83,7 +83,8 @@ def sweep(
     refused unless ``yes`` (``--yes``), as the CLI refuses them; progress: the bar and the
     estimate on stderr; client: a ``distributed.Client`` to run the chunks on.
     options: the ``SweepConfig`` fields (lyapunov, early_stop, tol, min_points, min_time s,
-    extend, follow, chunk, nthread) and the per-run options of ``simulate``.
+    extend, confirm (default on: MuJoCo's uncertain points re-run at dt/2), follow, chunk, nthread)
+    and the per-run options of ``simulate``.
     """
     sweep_fields = set(SweepConfig.__dataclass_fields__) - {"run", "omega", "param", "values", "categories"}
     swept = {k: options.pop(k) for k in list(options) if k in sweep_fields}

@@ -177,6 +177,7 @@ def basin_config(args: argparse.Namespace) -> BasinConfig:
         tol=EARLY_STOP_RTOL,
         extend=args.extend,
         settle=True,
+        confirm=False,  # a basin map has no confirmation pass (``vibro.attractors.basins``)
         chunk=args.chunk,
         nthread=args.threads,
     )

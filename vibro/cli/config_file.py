@@ -49,6 +49,7 @@ KEYS: dict[str, tuple[type, ...]] = {
     "min_points": (int,),
     "min_time": NUMBER,
     "extend": (int,),
+    "confirm": (bool,),
     "follow": (str,),
     "chunk": (int,),
     "threads": (int,),

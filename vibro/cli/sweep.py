@@ -37,7 +37,7 @@ from vibro.engines.mujoco.options import (
 )
 from vibro.engines.registry import ENGINES
 from vibro.errors import VibroError
-from vibro.sweeps.classify import category, classify, write_windows_csv
+from vibro.sweeps.classify import category, classify, step_dependent, step_labels, write_windows_csv
 from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, axis_values, parse_range
 from vibro.sweeps.run import run_sweep
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
@@ -60,7 +60,10 @@ DEFAULTS: dict[str, Any] = {
     "solimp": None,
     "stop_solref": None,  # stop name -> solref, over solref
     "stop_solimp": None,
-    **{key: _SWEEP[key] for key in ("lyapunov", "early_stop", "tol", "min_points", "min_time", "extend")},
+    **{
+        key: _SWEEP[key]
+        for key in ("lyapunov", "early_stop", "tol", "min_points", "min_time", "extend", "confirm")
+    },
     "follow": None,
     "chunk": _SWEEP["chunk"],
     "threads": _SWEEP["nthread"],
@@ -127,6 +130,12 @@ def add_parsers(sub) -> None:
         type=integer,
         help="undecided runs (no period, not chaotic) go on to this many times --periods "
         f"(default: {DEFAULTS['extend']}; 1: no extension)",
+    )
+    sw.add_argument(
+        "--confirm",
+        action=argparse.BooleanOptionalAction,
+        help="re-run the points whose label is uncertain at dt/2 (MuJoCo), labelling those whose label "
+        "changes step-dependent (default: on; the reference engine has no step)",
     )
     sw.add_argument("--chunk", type=integer, help="frequencies per batch (default: 64)")
     sw.add_argument(
@@ -309,6 +318,7 @@ def sweep_config(args: argparse.Namespace) -> tuple[SweepConfig, dict[str, Any]]
         min_points=merged["min_points"],
         min_time=None if merged["min_time"] is None else float(merged["min_time"]),
         extend=merged["extend"],
+        confirm=bool(merged["confirm"]),
         follow=merged["follow"] if merged["follow"] in ("up", "down") else None,
         chunk=merged["chunk"],
         nthread=merged["threads"],
@@ -397,11 +407,29 @@ def _print_sweep_summary(result, out: Path) -> None:
     if not cfg.param:
         cats, n = np.unique(category(classify(result)), return_counts=True)
         print("  classes: " + ", ".join(f"{c} {k}" for c, k in zip(cats, n, strict=True)), file=sys.stderr)
-    for i in np.flatnonzero(result.status.reshape(-1) != "ok")[:10]:
+    if cfg.confirm:
+        at_dt, at_half = step_labels(result)
+        changed = np.flatnonzero(step_dependent(result).reshape(-1))
         print(
-            f"  omega={np.asarray(cfg.omega)[i % len(cfg.omega)]:g}: {result.message.reshape(-1)[i]}",
+            f"  confirmation at dt/2: {int(result.confirmed.sum())} uncertain re-run, "
+            f"{changed.size} step-dependent" + (":" if changed.size else ""),
             file=sys.stderr,
         )
+        for i in changed[:10]:
+            where = _point(cfg, i)
+            print(f"    {where}: {at_dt.flat[i]} at dt, {at_half.flat[i]} at dt/2", file=sys.stderr)
+    for i in np.flatnonzero(result.status.reshape(-1) != "ok")[:10]:
+        print(f"  {_point(cfg, i)}: {result.message.reshape(-1)[i]}", file=sys.stderr)
+
+
+def _point(cfg: SweepConfig, i: int) -> str:
+    """'omega=W' (a 1-D sweep) or 'PARAM=V omega=W' of the flat grid index i."""
+    n = len(cfg.omega)
+    omega = f"omega={cfg.omega[i % n]:g}"
+    if not cfg.param:
+        return omega
+    value = cfg.values[i // n]
+    return f"{cfg.param}={cfg.categories[int(value)] if cfg.categories else f'{value:g}'} {omega}"
 
 
 def _float(text: str, name: str) -> float:

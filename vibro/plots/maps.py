@@ -2,8 +2,8 @@
 
 Panel (a): the LLE (1/s) as a diverging colour map centred at 0, NaN (failed or not computed)
 grey. Panel (b): the label of ``vibro.sweeps.classify.classify`` as categories (period 1, 2, ..., the
-higher periods grouped when there are many; periodic-slow, quasi-periodic, chaotic, aperiodic,
-diverged / failed, not computed), with the uncertain points (``vibro.sweeps.classify.uncertain``)
+higher periods grouped when there are many; periodic-slow, quasi-periodic, chaotic, step-dependent,
+aperiodic, diverged / failed, not computed), with the uncertain points (``vibro.sweeps.classify.uncertain``)
 hatched. Each grid cell is one point, drawn between the midpoints to its neighbours.
 """
 
@@ -22,7 +22,7 @@ from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from vibro.errors import VibroError
-from vibro.plots.results import sweep_label
+from vibro.plots.results import STEP_COLOR, sweep_label
 from vibro.sweeps.classify import UNCERTAIN_RULE, chaos_threshold, classify, uncertain
 from vibro.sweeps.result import SweepResult
 
@@ -33,6 +33,7 @@ OTHER_CLASSES = {
     "periodic-slow": ("periodic-slow", "#b5cfe8"),
     "quasi-periodic": ("quasi-periodic", "tab:orange"),
     "chaotic": ("chaotic", "tab:red"),
+    "step-dependent": ("step-dependent (label changes at dt/2)", STEP_COLOR),
     "aperiodic": ("aperiodic (no LLE)", "0.8"),
     "failed": ("diverged / failed", "black"),
     "not computed": ("not computed", "white"),
@@ -117,6 +118,8 @@ def map_grid(result: SweepResult) -> MapGrid:
     notes = ["periodic runs stop early"] if cfg.early_stop else []
     if cfg.early_stop and cfg.lyapunov and cfg.extend > 1:  # the extension of ``vibro.sweeps.run``
         notes.append(f"undecided ones go on to {cfg.extend * run.periods} periods")
+    if cfg.confirm:
+        notes.append(f"{int(result.confirmed.sum())} uncertain ones re-run at dt/2")
     title = (
         f"{run.system}: LLE and label over omega x {cfg.param}, {result.values.size} x "
         f"{result.omega.size} points; "

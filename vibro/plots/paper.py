@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from vibro.plots.results import bifurcation_diagram, engine_color, lle_curve, sweep_label
+from vibro.plots.results import bifurcation_diagram, engine_color, lle_curve, mark_step_dependent, sweep_label
 from vibro.sweeps.classify import chaos_threshold
 from vibro.sweeps.result import SweepResult
 
@@ -44,6 +44,8 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
                 color="red",
                 label=f"{failed.sum()} diverged (not plotted)",
             )
+        mark_step_dependent(ax, result, float(np.nanmax(x2, initial=0.0)))
+        if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="upper left", fontsize=8)
         for position in system.plotted_stops:
             ax.axhline(position, color="0.6", lw=0.6, ls="--")

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from vibro.sweeps.result import SweepResult
 
 EXACT_COLOR, STEPPED_COLOR = "tab:orange", "tab:blue"  # the exact engine (the reference), the others
+STEP_COLOR = "gold"  # the points whose label changes at dt / 2
 
 
 def engine_label(run: RunConfig) -> str:
@@ -70,10 +71,23 @@ def bifurcation_diagram(result: SweepResult, *, ax: Axes | None = None) -> Figur
             color="red",
             label=f"{(~ok).sum()} failed (not plotted)",
         )
+    mark_step_dependent(ax, result, float(np.nanmax(points, initial=0.0)))
+    if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper left", fontsize=8)
     ax.set_xlabel("omega (rad/s)")
     ax.set_ylabel(f"{label} at the section (m)")
     return ax.figure
+
+
+def mark_step_dependent(ax: Axes, result: SweepResult, y: float) -> None:
+    """Mark at height y (m) the omegas of a 1-D sweep whose label changes at dt / 2
+    (``vibro.sweeps.classify.step_dependent``), labelled for the legend."""
+    from vibro.sweeps.classify import step_dependent  # this module imports no result module
+
+    changed = step_dependent(result)
+    if changed.any():
+        label = f"{changed.sum()} step-dependent (the label changes at dt/2)"
+        ax.plot(result.omega[changed], np.full(changed.sum(), y), "v", color=STEP_COLOR, mec="k", label=label)
 
 
 def lle_curve(result: SweepResult, *, ax: Axes | None = None) -> Figure:

@@ -17,9 +17,12 @@ points repeat with a divisor d of k to the coarser engine's label tolerance coun
 since that engine cannot tell the two apart (MuJoCo's tolerance, 2.3e-5 m at its sweep dt,
 merges the pairs of a period-10 orbit that split by less).
 
-Uncertain points (``uncertain``), whose label a longer run could change: the labels
-"periodic-slow", "quasi-periodic" and "aperiodic" (no period found within the kept points),
-and "chaotic" points with LLE <= 2 tol (within tol of the chaos threshold).
+Uncertain points (``uncertain``), whose label a longer run or a finer step could change: the
+labels "periodic-slow", "quasi-periodic" and "aperiodic" (no period found within the kept points),
+and "chaotic" points with LLE <= 2 tol (within tol of the chaos threshold), at the sweep's step.
+A stepped engine's sweep re-runs them at dt / 2 (the confirmation pass, ``vibro.sweeps.run``); a
+point whose label at dt / 2 differs is labelled "step-dependent" (category "step-dependent"): its
+label at either step is the engine's discretisation error, not a property of the dynamics.
 """
 
 from __future__ import annotations
@@ -34,16 +37,44 @@ import numpy as np
 from vibro.sweeps.result import SweepResult
 from vibro.systems.scales import lle_tolerance
 
-CATEGORY = {"chaotic": "chaotic", "quasi-periodic": "quasi-periodic", "failed": "failed"}
+STEP_DEPENDENT = "step-dependent"
+CATEGORY = {
+    "chaotic": "chaotic",
+    "quasi-periodic": "quasi-periodic",
+    "failed": "failed",
+    STEP_DEPENDENT: STEP_DEPENDENT,
+}
 
 
 def classify(result: SweepResult, period: np.ndarray | None = None) -> np.ndarray:
     """Labels of a sweep, grid shape G = (n,) or (m, n) like its arrays (module docstring);
-    period (G): the periods to label with, if not the sweep's own."""
+    period (G): the periods to label with, if not the sweep's own. A point whose label changes
+    at dt / 2 (``step_dependent``) is "step-dependent"."""
     period = result.period if period is None else period
+    labels = _labels(period, result.lle, result.status, chaos_threshold(result))
+    return np.where(step_dependent(result), STEP_DEPENDENT, labels)
+
+
+def step_dependent(result: SweepResult) -> np.ndarray:
+    """G bool: the points the confirmation pass re-ran at dt / 2 whose label there differs from
+    their label at the sweep's step."""
+    at_dt, at_half = step_labels(result)
+    return result.confirmed & (at_dt != at_half)
+
+
+def step_labels(result: SweepResult) -> tuple[np.ndarray, np.ndarray]:
+    """(G labels at the sweep's step, G labels at dt / 2, "" where not confirmed)."""
     tol = chaos_threshold(result)
+    at_dt = _labels(result.period, result.lle, result.status, tol)
+    at_half = _labels(result.confirm_period, result.confirm_lle, result.confirm_status, tol)
+    return at_dt, np.where(result.confirmed, at_half, "")
+
+
+def _labels(periods: np.ndarray, lles: np.ndarray, statuses: np.ndarray, tol: float) -> np.ndarray:
+    """G labels of the periods, LLEs (1/s) and statuses G of one step's runs (module docstring),
+    chaos threshold tol (1/s)."""
     labels = []
-    for k, lle, status in zip(period.flat, result.lle.flat, result.status.flat, strict=True):
+    for k, lle, status in zip(periods.flat, lles.flat, statuses.flat, strict=True):
         if status != "ok":
             labels.append("failed")
             continue
@@ -57,7 +88,7 @@ def classify(result: SweepResult, period: np.ndarray | None = None) -> np.ndarra
             labels.append("quasi-periodic")
         else:
             labels.append("periodic-slow")
-    return np.array(labels).reshape(result.status.shape)
+    return np.array(labels).reshape(np.shape(statuses))
 
 
 UNCERTAIN_LABELS = ("periodic-slow", "quasi-periodic", "aperiodic")  # no period found
@@ -65,8 +96,8 @@ UNCERTAIN_RULE = f"{', '.join(UNCERTAIN_LABELS)}, or chaotic with LLE <= twice t
 
 
 def uncertain(result: SweepResult) -> np.ndarray:
-    """G bool: the points whose label is uncertain (module docstring)."""
-    labels = classify(result)
+    """G bool: the points whose label at the sweep's step is uncertain (module docstring)."""
+    labels = _labels(result.period, result.lle, result.status, chaos_threshold(result))
     near_threshold = (labels == "chaotic") & (result.lle <= 2 * chaos_threshold(result))
     return np.isin(labels, UNCERTAIN_LABELS) | near_threshold
 
@@ -77,7 +108,8 @@ def chaos_threshold(result: SweepResult) -> float:
 
 
 def category(labels: np.ndarray) -> np.ndarray:
-    """Coarse categories: periodic (any period-k or periodic-slow), chaotic, quasi-periodic, failed."""
+    """Coarse categories: periodic (any period-k or periodic-slow), chaotic, quasi-periodic,
+    step-dependent, failed."""
     return np.array([CATEGORY.get(label, "periodic") for label in labels])
 
 

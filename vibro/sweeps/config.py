@@ -103,6 +103,10 @@ class SweepConfig:
     categories: the names of a categorical second axis (``mujoco.integrator``,
       ``vibro.engines.mujoco.options.CATEGORICAL``), in the sweep's order; its values are then the
       indices 0, 1, ... into them (``axis_values``).
+    confirm: re-run the points whose label is uncertain at half the engine's step, and label
+      those whose label changes "step-dependent" (the confirmation pass, ``vibro.sweeps.run``).
+      Only a stepped engine's sweep that is not a hysteresis sweep has one: elsewhere (the exact
+      engine has no step, and a hysteresis sweep's points start from each other) it is set False.
     follow: None, or "up" / "down": a hysteresis sweep (``vibro.sweeps.hysteresis``), each omega in
       that order starting from the previous one's final state.
     chunk: frequencies per batch; nthread: cores (0: all): worker processes, or the batch's
@@ -122,6 +126,7 @@ class SweepConfig:
     min_time: float | None = None
     extend: int = EXTEND
     settle: bool = False
+    confirm: bool = True
     follow: str | None = None
     chunk: int = 64
     nthread: int = 0
@@ -170,6 +175,8 @@ class SweepConfig:
             raise VibroError(f"follow: {self.follow!r}; accepted: up, down")
         if self.follow and self.param is not None:
             raise VibroError("follow: a hysteresis sweep is 1-D (omega only); drop the --param range")
+        if ENGINE_KINDS[self.run.engine].exact or self.follow is not None:  # no step, or no pass
+            object.__setattr__(self, "confirm", False)
         if self.extend < 1:
             raise VibroError(f"extend: must be >= 1 (1: no extension), got {self.extend}")
         if self.chunk < 1:
@@ -218,6 +225,7 @@ class SweepConfig:
             run["coarse_dt"] = d.pop("coarse_dt")
         d.setdefault("extend", 1)  # written before undecided runs were extended
         d.setdefault("follow", None)
+        d.setdefault("confirm", False)  # written before the confirmation pass
         d["run"] = RunConfig.from_dict(run)
         d["omega"], d["values"] = tuple(d["omega"]), tuple(d["values"])
         d["categories"] = tuple(d.get("categories", ()))  # written before categorical axes

@@ -79,13 +79,50 @@ class PointArrays:
 ARRAYS = tuple(f.name for f in dataclasses.fields(PointArrays))
 
 
+# the confirmation pass's arrays (``SweepResult``): confirm_NAME holds a chunk's NAME at dt / 2
+CONFIRMED = ("status", "period", "lle", "dt", "sim_time")
+CONFIRM_ARRAYS = tuple(f"confirm_{name}" for name in CONFIRMED)
+
+
 @dataclass(frozen=True, kw_only=True)
 class SweepResult(PointArrays):
     """Sweep results: the ``PointArrays`` of grid G = (n,) or (m, n) (``SweepConfig.shape``) with
-    the configuration that made them; wall_time: s of the whole sweep."""
+    the configuration that made them; wall_time: s of the whole sweep.
+
+    confirm_status, confirm_period, confirm_lle, confirm_dt, confirm_sim_time: G, each uncertain
+    point's run at half the step (the confirmation pass, ``vibro.sweeps.run``): its status ("" where
+    not confirmed), period (0: none found, or not confirmed), LLE (1/s; NaN), dt (s; NaN) and s
+    simulated (0). None: no point confirmed.
+    """
 
     config: SweepConfig
     wall_time: float
+    confirm_status: np.ndarray | None = None
+    confirm_period: np.ndarray | None = None
+    confirm_lle: np.ndarray | None = None
+    confirm_dt: np.ndarray | None = None
+    confirm_sim_time: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        unconfirmed = PointArrays.pending(self.status.shape, 0, 0, status="")
+        for name in CONFIRMED:
+            if getattr(self, f"confirm_{name}") is None:
+                object.__setattr__(self, f"confirm_{name}", unconfirmed[name])
+
+    @property
+    def confirmed(self) -> np.ndarray:
+        """G bool: the points the confirmation pass has re-run at dt / 2."""
+        return self.confirm_status != ""
+
+    def store_confirmed(self, done: ChunkResult) -> None:
+        """Write a chunk's arrays at dt / 2 into the confirm arrays, at ``done.chunk.index``."""
+        for name in CONFIRMED:
+            getattr(self, f"confirm_{name}")[done.chunk.index] = getattr(done, name)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays as a result file holds them, the confirmation's included, by field name."""
+        confirm = {name: getattr(self, name) for name in CONFIRM_ARRAYS}
+        return super().arrays() | confirm | {"confirm_status": self.confirm_status.astype("<U8")}
 
     @property
     def omega(self) -> np.ndarray:
@@ -118,6 +155,8 @@ class SweepResult(PointArrays):
                 "lle": (grid, self.lle, {"units": "1/s"}),
                 "period": (grid, self.period),
                 "status": (grid, self.status),
+                "confirm_period": (grid, self.confirm_period),
+                "confirm_lle": (grid, self.confirm_lle, {"units": "1/s"}),
             },
             coords=coords,
             attrs={"config": json.dumps(self.config.to_dict()), "vibro": __version__},
@@ -189,8 +228,14 @@ def load_sweep(path: Path | str) -> SweepResult:
     try:
         meta = a["meta"]
         config = SweepConfig.from_dict(meta["config"])
-        result = SweepResult(config=config, wall_time=float(meta["wall_time"]), **PointArrays.read(a))
-        if result.status.shape != config.shape or result.poincare.shape[:-2] != config.shape:
+        confirm = {name: a[name] for name in CONFIRM_ARRAYS if name in a}  # none before 0.3.0
+        if "confirm_status" in confirm:
+            confirm["confirm_status"] = confirm["confirm_status"].astype("<U8")
+        result = SweepResult(
+            config=config, wall_time=float(meta["wall_time"]), **PointArrays.read(a), **confirm
+        )
+        shapes = {result.status.shape, result.poincare.shape[:-2], result.confirm_status.shape}
+        if shapes != {config.shape}:
             raise ValueError("array shapes do not match the configuration")
         return result
     except (ValueError, KeyError, TypeError, OverflowError) as exc:

@@ -27,6 +27,7 @@ from vibro.engines.base import Engine, period
 from vibro.errors import VibroError
 from vibro.jobs.checkpoint import checkpointed, progress_bar, resumable
 from vibro.jobs.pool import in_processes
+from vibro.sweeps.classify import uncertain
 from vibro.sweeps.config import SweepConfig
 from vibro.sweeps.result import (
     ChunkResult,
@@ -38,6 +39,7 @@ from vibro.sweeps.result import (
 )
 
 CHUNK_SPREAD = 1.25  # largest omega ratio within a chunk
+CONFIRM_REFINE = 2  # the confirmation pass's steps per step of the sweep: dt / 2
 
 
 @dataclass(frozen=True)
@@ -87,19 +89,45 @@ def run_sweep(
     total = int(np.prod(config.shape))
     out = Path(out) if out is not None else None
     result = starting_result(config, out, resume=resume, force=force)
-
-    chunks = sweep_chunks(config, np.flatnonzero(result.status.reshape(-1) == "pending"))
     start = time.perf_counter() - result.wall_time
-    bar = progress_bar(total, total - sum(c.cols.size for c in chunks), enabled=progress, estimate=seconds)
-
-    def store(done: ChunkResult) -> None:
-        nonlocal result
-        result.store(done)
-        result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
-
     save = None if out is None else (lambda: save_sweep(result, out))
-    checkpointed(_computed(config, chunks, bar, client), store=store, save=save, bar=bar)
+
+    def run_pass(
+        config: SweepConfig, todo: np.ndarray, keep: Callable, desc: str, size: int, estimate: float | None
+    ) -> None:
+        """Compute the points todo (G bool) of ``config``, each chunk's result kept by
+        ``keep(result, chunk result)`` and checkpointed; size: the pass's points, done or not;
+        estimate: its cost (s of one core) to print first, or None."""
+
+        def store(done: ChunkResult) -> None:
+            nonlocal result
+            keep(result, done)
+            result = dataclasses.replace(result, wall_time=time.perf_counter() - start)
+
+        chunks = sweep_chunks(config, np.flatnonzero(todo.reshape(-1)))
+        bar = progress_bar(size, size - int(todo.sum()), enabled=progress, desc=desc, estimate=estimate)
+        checkpointed(_computed(config, chunks, bar, client), store=store, save=save, bar=bar)
+
+    run_pass(config, result.status == "pending", SweepResult.store, "sweep", total, seconds)
+    if config.confirm:
+        selected = to_confirm(result)
+        todo = selected & ~result.confirmed
+        run_pass(refined(config), todo, SweepResult.store_confirmed, "confirm", int(selected.sum()), None)
     return result
+
+
+def refined(config: SweepConfig) -> SweepConfig:
+    """The sweep at half its engine's step: every step of each point's stepping (dt and the
+    coarse step) split in CONFIRM_REFINE, no confirmation pass of its own."""
+    model = config.run.model
+    model = dataclasses.replace(model, refine=CONFIRM_REFINE * model.refine)
+    return dataclasses.replace(config, run=dataclasses.replace(config.run, model=model), confirm=False)
+
+
+def to_confirm(result: SweepResult) -> np.ndarray:
+    """G bool: the points the confirmation pass re-runs at dt / 2 (module docstring): those whose
+    label at the sweep's step is uncertain (``vibro.sweeps.classify.uncertain``)."""
+    return uncertain(result)
 
 
 def starting_result(config: SweepConfig, out: Path | None, *, resume: bool, force: bool) -> SweepResult:

@@ -124,7 +124,7 @@ class MujocoEngine:
       omega: (n,) excitation frequencies, rad/s.
       options: obstacle variant, target timestep (s) and integrator. The timestep
         used is the largest T / N <= options.timestep with N a multiple of
-        4 * samples_per_period / gcd.
+        4 * samples_per_period / gcd, divided by options.refine.
       samples_per_period: the finest sampling ``advance`` will be asked for.
       coarse_dt: free-flight timestep, s, for impact-refined stepping (module
         docstring); None steps at dt throughout.
@@ -195,7 +195,9 @@ class MujocoEngine:
             4 * GRAIN_STEPS * self.coarse_factor if self.coarse_factor > 1 else 4, samples_per_period
         )
         T = period(self.omega)
-        self.steps_per_period = grain * np.ceil(T / (grain * options.timestep)).astype(np.int64)
+        self.steps_per_period = (
+            options.refine * grain * np.ceil(T / (grain * options.timestep)).astype(np.int64)
+        )
         self.dt = T / self.steps_per_period
         self.batch = Batch(self.model, nsim=len(self.omega), nthread=nthread)
         self.batch.expand("opt.timestep")[:] = self.dt

@@ -97,6 +97,9 @@ class ModelOptions:
     timestep: MuJoCo's target step, s; None for the system's
     (``vibro.engines.mujoco.mjcf.system_stepping``: 2.5e-5 s for the paper's oscillator), resolved by
     ``RunConfig`` and ``MujocoEngine``.
+    refine: every step of the stepping the timestep makes (``MujocoEngine``: dt = T / N, and the
+      coarse step) split into this many: 2 is exactly dt / 2 and coarse dt / 2 at every omega (a
+      sweep's confirmation pass, ``vibro.sweeps.run``).
 
     solref, solimp: MuJoCo solver parameters of every stop ("contact", "limit",
     "mujoco-default"), replacing the variant's own. solref is (timeconst s, dampratio),
@@ -110,6 +113,7 @@ class ModelOptions:
     obstacle: str = "contact"
     timestep: float | None = None
     integrator: str = "Euler"
+    refine: int = 1
     contact_damping: float = 0.0  # direct-format solref damping, 1/s
     solref: tuple[float, float] | None = None
     solimp: tuple[float, float, float, float, float] | None = None
@@ -125,6 +129,8 @@ class ModelOptions:
             isinstance(self.timestep, (int, float)) and math.isfinite(self.timestep) and self.timestep > 0
         ):
             raise VibroError(f"dt: must be a finite number > 0 s, got {self.timestep}")
+        if isinstance(self.refine, bool) or not isinstance(self.refine, int) or self.refine < 1:
+            raise VibroError(f"refine: must be an integer >= 1, got {self.refine!r}")
         if not (math.isfinite(self.contact_damping) and self.contact_damping >= 0):
             raise VibroError(f"contact_damping: must be >= 0, got {self.contact_damping}")
         if self.solref is not None:

@@ -1,0 +1,142 @@
+"""The confirmation pass of MuJoCo sweeps: uncertain points re-run at exactly dt / 2, recorded per
+point, step-dependent labels, bit-identity alone, batched, chunked and resumed, and its switches."""
+
+import dataclasses
+import importlib
+
+import numpy as np
+import pytest
+
+from vibro.cli.main import main
+from vibro.dynamics.simulate import RunConfig
+from vibro.engines.mujoco.options import ModelOptions
+from vibro.sweeps.classify import STEP_DEPENDENT, category, classify, step_labels, uncertain
+from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.result import CONFIRM_ARRAYS, load_sweep
+from vibro.sweeps.run import refined, run_sweep
+
+sweep_module = importlib.import_module("vibro.sweeps.run")
+pytestmark = pytest.mark.filterwarnings("ignore::vibro.errors.VibroWarning")  # dt 16x: deliberately
+
+# at a deliberately coarse dt = 4e-4 s (16x the system's), 20 s transient and 16 kept points
+# without the LLE: 3.2 finds no period at dt and period 6 at dt / 2; 3.4 none at either step;
+# 3.6 is period-1 at dt (not re-run)
+COARSE = 4e-4
+OMEGA = (3.2, 3.4, 3.6)
+
+
+def coarse_config(omega=OMEGA, **kw) -> SweepConfig:
+    run = RunConfig(model=ModelOptions(timestep=COARSE), coarse_dt=None, transient=20, periods=16)
+    return SweepConfig(run=run, omega=tuple(omega), **{"nthread": 1, **kw})
+
+
+@pytest.fixture(scope="module")
+def confirmed():
+    return run_sweep(coarse_config(), progress=False)
+
+
+def test_uncertain_points_are_rerun_at_half_the_step_and_recorded(confirmed):
+    r = confirmed
+    assert r.config.confirm
+    np.testing.assert_array_equal(r.confirmed, uncertain(r))
+    np.testing.assert_array_equal(r.confirmed, [True, True, False])
+    # exactly half of each point's own step (T / N -> T / 2N), the same settle options
+    np.testing.assert_array_equal(r.confirm_dt[:2], r.dt[:2] / 2)
+    assert np.isnan(r.confirm_dt[2]) and r.confirm_period[2] == 0 and r.confirm_status[2] == ""
+    assert r.confirm_period.tolist() == [6, 0, 0] and (r.confirm_sim_time[:2] > 0).all()
+    # the record is that of a sweep of those points at dt / 2, bit for bit
+    half = run_sweep(refined(coarse_config(omega=OMEGA[:2])), progress=False)
+    assert not half.config.confirm and half.config.run.model.refine == 2
+    for name in ("period", "lle", "dt", "sim_time", "status"):
+        np.testing.assert_array_equal(getattr(r, f"confirm_{name}")[:2], getattr(half, name))
+
+
+def test_a_label_that_changes_at_half_the_step_is_step_dependent(confirmed):
+    at_dt, at_half = step_labels(confirmed)
+    assert at_dt.tolist() == ["aperiodic", "aperiodic", "period-1"]
+    assert at_half.tolist() == ["period-6", "aperiodic", ""]
+    labels = classify(confirmed)
+    assert labels.tolist() == [STEP_DEPENDENT, "aperiodic", "period-1"]
+    assert category(labels).tolist() == ["step-dependent", "periodic", "periodic"]
+
+
+def test_confirmed_results_are_bit_identical_alone_batched_chunked_and_in_processes(confirmed):
+    results = [run_sweep(coarse_config(omega=(w,)), progress=False) for w in OMEGA]
+    results += [
+        run_sweep(coarse_config(chunk=1, nthread=2), progress=False),  # 3 chunks, 2 worker processes
+        run_sweep(coarse_config(chunk=2, nthread=1), progress=False),
+    ]
+    alone = {name: np.concatenate([getattr(r, name) for r in results[:3]]) for name in CONFIRM_ARRAYS}
+    for name in CONFIRM_ARRAYS:
+        np.testing.assert_array_equal(alone[name], getattr(confirmed, name))
+        for other in results[3:]:
+            np.testing.assert_array_equal(getattr(other, name), getattr(confirmed, name))
+
+
+def test_an_interrupted_confirmation_resumes(confirmed, tmp_path, monkeypatch):
+    cfg = coarse_config(chunk=1)
+    out = tmp_path / "s.npz"
+    real = sweep_module.compute_chunk
+    calls = []
+
+    def interrupted(config, *args, **kw):
+        if config.run.model.refine == 2:  # the confirmation pass: stop in its second chunk
+            calls.append(1)
+            if len(calls) == 2:
+                raise KeyboardInterrupt
+        return real(config, *args, **kw)
+
+    monkeypatch.setattr(sweep_module, "compute_chunk", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(cfg, out=out, progress=False)
+    partial = load_sweep(out)
+    assert (partial.status == "ok").all()  # the sweep's points all done and saved
+    assert partial.confirmed.sum() == 1 and partial.confirmed[0]  # the first chunk's confirmation
+    monkeypatch.setattr(sweep_module, "compute_chunk", real)
+    resumed = run_sweep(cfg, out=out, resume=True, progress=False)
+    for name in ("poincare", "period", *CONFIRM_ARRAYS):
+        np.testing.assert_array_equal(getattr(resumed, name), getattr(confirmed, name))
+    assert load_sweep(out).confirmed.tolist() == [True, True, False]
+
+
+def test_confirm_switches_the_fingerprint_and_the_exact_engine_has_none(tmp_path):
+    cfg = coarse_config()
+    assert cfg.fingerprint() != dataclasses.replace(cfg, confirm=False).fingerprint()
+    exact = SweepConfig(run=RunConfig(engine="reference", transient=20, periods=16), omega=OMEGA)
+    assert not exact.confirm  # no step to halve
+    assert not dataclasses.replace(cfg, follow="up").confirm  # points start from each other
+    r = run_sweep(coarse_config(omega=OMEGA[:1], confirm=False), out=tmp_path / "s.npz", progress=False)
+    assert not r.confirmed.any() and classify(r).tolist() == ["aperiodic"]
+    again = load_sweep(tmp_path / "s.npz")
+    assert not again.config.confirm and not again.confirmed.any()
+
+
+def test_cli_no_confirm(capsys, tmp_path, monkeypatch):
+    seen = []
+    monkeypatch.setattr("vibro.cli.sweep.run_sweep", lambda config, **kw: seen.append(config) or 1 / 0)
+    for flag, expected in ((["--no-confirm"], False), ([], True)):
+        with pytest.raises(ZeroDivisionError):
+            main(["sweep", "--omega", "3.2", "--out", str(tmp_path / "s.npz"), "--quiet", "--force", *flag])
+        assert seen.pop().confirm is expected
+
+
+def test_step_dependent_points_in_the_plot_the_summary_and_the_windows(confirmed, capsys, tmp_path):
+    legend = confirmed.plot().axes[0].get_legend()
+    assert "1 step-dependent (the label changes at dt/2)" in [t.get_text() for t in legend.get_texts()]
+    argv = ["sweep", "--omega", "3.2", "--dt", str(COARSE), "--coarse-dt", "none", "--transient", "20"]
+    windows = tmp_path / "w.csv"
+    argv += [
+        "--periods",
+        "16",
+        "--threads",
+        "1",
+        "--out",
+        str(tmp_path / "s.npz"),
+        "--classify",
+        str(windows),
+    ]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "confirmation at dt/2: 1 uncertain re-run, 1 step-dependent:" in err
+    assert "omega=3.2: aperiodic at dt, period-6 at dt/2" in err
+    assert "step-dependent,step-dependent,3.2000,3.2000,1" in windows.read_text()
