@@ -7,6 +7,7 @@ import importlib
 import numpy as np
 import pytest
 
+import vibro
 from vibro.cli.main import main
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import ModelOptions
@@ -111,12 +112,17 @@ def test_confirm_switches_the_fingerprint_and_the_exact_engine_has_none(tmp_path
     assert not again.config.confirm and not again.confirmed.any()
 
 
-def test_cli_no_confirm(capsys, tmp_path, monkeypatch):
+def test_cli_no_confirm_and_the_api_default(tmp_path, monkeypatch):
     seen = []
-    monkeypatch.setattr("vibro.cli.sweep.run_sweep", lambda config, **kw: seen.append(config) or 1 / 0)
+    for module in ("vibro.cli.sweep", "vibro._api"):
+        monkeypatch.setattr(f"{module}.run_sweep", lambda config, **kw: seen.append(config) or 1 / 0)
     for flag, expected in ((["--no-confirm"], False), ([], True)):
         with pytest.raises(ZeroDivisionError):
             main(["sweep", "--omega", "3.2", "--out", str(tmp_path / "s.npz"), "--quiet", "--force", *flag])
+        assert seen.pop().confirm is expected
+    for options, expected in (({"confirm": False}, False), ({}, True)):
+        with pytest.raises(ZeroDivisionError):
+            vibro.sweep(omega="3.2", **options)
         assert seen.pop().confirm is expected
 
 
