@@ -11,9 +11,16 @@ import vibro
 from vibro.cli.main import main
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import ModelOptions
-from vibro.sweeps.classify import STEP_DEPENDENT, category, classify, step_labels, uncertain
+from vibro.sweeps.classify import (
+    STEP_DEPENDENT,
+    category,
+    classify,
+    label_tolerances,
+    step_labels,
+    uncertain,
+)
 from vibro.sweeps.config import SweepConfig
-from vibro.sweeps.result import CONFIRM_ARRAYS, load_sweep
+from vibro.sweeps.result import CONFIRM_ARRAYS, PointArrays, SweepResult, load_sweep
 from vibro.sweeps.run import refined, run_sweep
 
 sweep_module = importlib.import_module("vibro.sweeps.run")
@@ -146,3 +153,20 @@ def test_step_dependent_points_in_the_plot_the_summary_and_the_windows(confirmed
     assert "confirmation at dt/2: 1 uncertain re-run, 1 step-dependent:" in err
     assert "omega=3.2: aperiodic at dt, period-6 at dt/2" in err
     assert "step-dependent,step-dependent,3.2000,3.2000,1" in windows.read_text()
+
+
+def test_a_period_split_within_a_few_label_tolerances_is_uncertain():
+    # period-4 orbits split from period-2 by 2 and by 10 label tolerances (MuJoCo at 5.08: 2.1,
+    # period-2 at dt / 2), and a period-2 one: only the first is uncertain, by its own points
+    cfg = SweepConfig(run=RunConfig(engine="reference"), omega=(1.0, 2.0, 3.0), lyapunov=True)
+    empty = SweepResult(config=cfg, wall_time=0.0, **PointArrays.pending((3,), 8, 4))
+    tol = label_tolerances(empty)
+    a, b = np.array([0.01, 0.1, 0.02, 0.1]), np.array([-0.01, 0.2, -0.02, 0.3])
+    poincare = np.zeros((3, 8, 4))
+    for i, split in enumerate((2.0, 10.0, 0.0)):
+        poincare[i] = [a, b, a + split * tol[i], b] * 2
+    arrays = PointArrays.pending((3,), 8, 4) | dict(poincare=poincare, count=np.full(3, 8))
+    arrays |= dict(period=np.array([4, 4, 2]), lle=np.full(3, -0.5), status=np.full(3, "ok"))
+    result = SweepResult(config=cfg, wall_time=0.0, **arrays)
+    assert classify(result).tolist() == ["period-4", "period-4", "period-2"]
+    assert uncertain(result).tolist() == [True, False, False]

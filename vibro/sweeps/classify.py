@@ -19,7 +19,10 @@ merges the pairs of a period-10 orbit that split by less).
 
 Uncertain points (``uncertain``), whose label a longer run or a finer step could change: the
 labels "periodic-slow", "quasi-periodic" and "aperiodic" (no period found within the kept points),
-and "chaotic" points with LLE <= 2 tol (within tol of the chaos threshold), at the sweep's step.
+"chaotic" points with LLE <= 2 tol (within tol of the chaos threshold), and period-k points whose
+k points repeat with a divisor of k to NEAR_SPLIT label tolerances (a split of the size of the
+engine's own error, which a finer step can close: MuJoCo at omega = 5.08 rad/s, period-4 split by
+2.1 tolerances, is period-2 at dt / 2), all at the sweep's step and of the point's own result.
 A stepped engine's sweep re-runs them at dt / 2 (the confirmation pass, ``vibro.sweeps.run``); a
 point whose label at dt / 2 differs is labelled "step-dependent" (category "step-dependent"): its
 label at either step is the engine's discretisation error, not a property of the dynamics.
@@ -92,14 +95,34 @@ def _labels(periods: np.ndarray, lles: np.ndarray, statuses: np.ndarray, tol: fl
 
 
 UNCERTAIN_LABELS = ("periodic-slow", "quasi-periodic", "aperiodic")  # no period found
-UNCERTAIN_RULE = f"{', '.join(UNCERTAIN_LABELS)}, or chaotic with LLE <= twice the chaos threshold"
+NEAR_SPLIT = 4  # label tolerances: a period-k orbit split from a divisor's by less is near the step's error
+UNCERTAIN_RULE = (
+    f"{', '.join(UNCERTAIN_LABELS)}, chaotic with LLE <= twice the chaos threshold, or period-k "
+    f"within {NEAR_SPLIT} label tolerances of a divisor of k"
+)
 
 
 def uncertain(result: SweepResult) -> np.ndarray:
     """G bool: the points whose label at the sweep's step is uncertain (module docstring)."""
     labels = _labels(result.period, result.lle, result.status, chaos_threshold(result))
     near_threshold = (labels == "chaotic") & (result.lle <= 2 * chaos_threshold(result))
-    return np.isin(labels, UNCERTAIN_LABELS) | near_threshold
+    near_split = (
+        (result.status == "ok")
+        & (result.period > 1)
+        & (coarsened_period(result, NEAR_SPLIT * label_tolerances(result)) != result.period)
+    )
+    return np.isin(labels, UNCERTAIN_LABELS) | near_threshold | near_split
+
+
+def label_tolerances(result: SweepResult) -> np.ndarray:
+    """G + (d,) each point's label tolerance (``vibro.dynamics.poincare.label_tolerance``), m and m/s."""
+    from vibro.dynamics.poincare import label_tolerance
+    from vibro.dynamics.simulate import make_engine
+
+    cfg = result.config
+    runs = [cfg.run] if cfg.param is None else [cfg.run_at(float(v)) for v in cfg.values]
+    tol = [label_tolerance(make_engine(run, result.omega, nthread=1)) for run in runs]
+    return tol[0] if cfg.param is None else np.stack(tol)
 
 
 def chaos_threshold(result: SweepResult) -> float:
@@ -114,14 +137,16 @@ def category(labels: np.ndarray) -> np.ndarray:
 
 
 def coarsened_period(result: SweepResult, tol: np.ndarray) -> np.ndarray:
-    """G periods of a 1-D or 2-D sweep at a coarser tolerance tol (4,), m and m/s: each period k
-    becomes its smallest divisor d with which the latest 2k kept points repeat to tol."""
+    """G periods of a 1-D or 2-D sweep at a coarser tolerance tol ((d,) or G + (d,) per point), m
+    and m/s: each period k becomes its smallest divisor d with which the latest 2k kept points
+    repeat to tol (over at least one pair)."""
     period = result.period.copy()
     for index in zip(*np.nonzero(period > 1), strict=True):
         k = period[index]
         points = result.poincare[index][: result.count[index]][-2 * k :]
+        within = tol if np.ndim(tol) == 1 else tol[index]
         for d in (d for d in range(1, k) if k % d == 0):
-            if (np.abs(points[d:] - points[:-d]) < tol).all():
+            if len(points) > d and (np.abs(points[d:] - points[:-d]) < within).all():
                 period[index] = d
                 break
     return period
