@@ -119,7 +119,7 @@ def map_grid(result: SweepResult) -> MapGrid:
     if cfg.early_stop and cfg.lyapunov and cfg.extend > 1:  # the extension of ``vibro.sweeps.run``
         notes.append(f"undecided ones go on to {cfg.extend * run.periods} periods")
     if cfg.confirm:
-        notes.append(f"{int(result.confirmed.sum())} uncertain ones re-run at dt/2")
+        notes.append(f"uncertain points re-run at dt/2: {int(result.confirmed.sum())}")
     title = (
         f"{run.system}: LLE and label over omega x {cfg.param}, {result.values.size} x "
         f"{result.omega.size} points; "

@@ -6,6 +6,12 @@ finished and ``resume`` continues it.
 Each point's runs settle as ``vibro.dynamics.settle`` describes, and a point's result depends
 only on its own configuration: not on the other points of its chunk, the chunk size, the
 thread count or the backend.
+
+The confirmation pass (``SweepConfig.confirm``): once every point is settled, the points whose
+label is uncertain (``vibro.sweeps.classify.uncertain``, a rule of the point's own result) run
+again at exactly half their step (``refined``), chunked, checkpointed and resumed like the sweep;
+their results at dt / 2 are the result's confirm arrays, and a point whose label differs there is
+"step-dependent" (``vibro.sweeps.classify``).
 """
 
 from __future__ import annotations
@@ -110,7 +116,7 @@ def run_sweep(
 
     run_pass(config, result.status == "pending", SweepResult.store, "sweep", total, seconds)
     if config.confirm:
-        selected = to_confirm(result)
+        selected = uncertain(result)  # of each point's own result: chunking changes nothing
         todo = selected & ~result.confirmed
         run_pass(refined(config), todo, SweepResult.store_confirmed, "confirm", int(selected.sum()), None)
     return result
@@ -122,12 +128,6 @@ def refined(config: SweepConfig) -> SweepConfig:
     model = config.run.model
     model = dataclasses.replace(model, refine=CONFIRM_REFINE * model.refine)
     return dataclasses.replace(config, run=dataclasses.replace(config.run, model=model), confirm=False)
-
-
-def to_confirm(result: SweepResult) -> np.ndarray:
-    """G bool: the points the confirmation pass re-runs at dt / 2 (module docstring): those whose
-    label at the sweep's step is uncertain (``vibro.sweeps.classify.uncertain``)."""
-    return uncertain(result)
 
 
 def starting_result(config: SweepConfig, out: Path | None, *, resume: bool, force: bool) -> SweepResult:
