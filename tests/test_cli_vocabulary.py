@@ -4,10 +4,12 @@ state names on every command that takes one."""
 
 import argparse
 import re
+from pathlib import Path
 
 import pytest
 
 from vibro.cli import main as cli
+from vibro.cli.args import path_arg
 from vibro.cli.main import FOLDER_FILES, OUTPUTS, build_parser, main
 
 # concept -> its one option name, on every command that has the concept
@@ -63,7 +65,8 @@ def test_outputs_are_named_by_their_kind(command):
     for option, kind in OUTPUTS[command].items():
         assert f"--{option}" == OUTPUT_NAMES[kind], (command, option, kind)
         assert f"--{option}" in opts, (command, option)
-    written = {name for name, a in opts.items() if a.type is not None and a.type.__name__ == "Path"} - INPUTS
+    assert not [name for name, a in opts.items() if a.type is Path], "path options are path_arg: '' refused"
+    written = {name for name, a in opts.items() if a.type is path_arg} - INPUTS
     assert written == {f"--{option}" for option in OUTPUTS[command]}, command
     for name, action in opts.items():
         if action.metavar == "DIR":

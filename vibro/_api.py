@@ -97,6 +97,8 @@ def sweep(
         categories=axis[1],
         **swept,
     )
+    if client is not None and not callable(getattr(client, "submit", None)):
+        raise VibroError(f"client: expected a distributed.Client, got {type(client).__name__}")
     plan = {"resume": resume, "force": force, "progress": progress, "yes": yes}
     if config.follow is not None:
         from vibro.sweeps.hysteresis import follow_sweeps

@@ -7,10 +7,12 @@
   the trajectory held in memory;
 - the run's cost (``sweep_seconds``): estimated seconds of one core, refused above
   MAX_SECONDS_WITHOUT_YES without ``yes`` (``check_cost``);
-- NAME=VALUE inputs (``assignments``): parameter overrides and state components, by name.
+- NAME=VALUE inputs (``assignments``): parameter overrides and state components, by name;
+- the kinds of a config's fields: ``vibro._kinds.check_types`` (a module of its own, which the
+  config types import without the engines this one imports).
 
-The config types (``RunConfig``, ``SweepConfig``, ``BasinConfig``) call the size rules in their
-checks, so that a config that exists is one these rules accept.
+The config types (``RunConfig``, ``SweepConfig``, ``BasinConfig``, ``ModelOptions``) call the
+size and kind rules in their checks, so that a config that exists is one these rules accept.
 """
 
 from __future__ import annotations
@@ -79,17 +81,25 @@ def check_output(path: Path | str | None, field: str, kind: str) -> None:
         return
     if str(path).strip() == "":
         raise VibroError(f"{field}: an empty path; give a file name")
-    p = Path(path).expanduser()
+    try:
+        _check_writable(Path(path).expanduser(), str(path), field, kind)
+    except OSError as exc:  # a name the file system refuses (too long, ...)
+        raise VibroError(f"{field}: cannot write {str(path)[:60]!r}: {exc.strerror}") from None
+
+
+def _check_writable(p: Path, path: str, field: str, kind: str) -> None:
+    """``check_output``'s checks of the path ``p`` (given as ``path``); the file system's own
+    refusals raise OSError."""
     if kind == "dir":
         if p.exists() and not p.is_dir():
-            raise VibroError(f"{field}: cannot write in {str(path)!r}: it is a file, not a folder")
+            raise VibroError(f"{field}: cannot write in {path!r}: it is a file, not a folder")
     elif p.is_dir():
-        raise VibroError(f"{field}: cannot write {str(path)!r}: it is a folder")
+        raise VibroError(f"{field}: cannot write {path!r}: it is a folder")
     elif p.suffix.lower() not in SUFFIXES[kind]:
-        raise VibroError(f"{field}: {str(path)!r} must end in {', '.join(SUFFIXES[kind])}")
+        raise VibroError(f"{field}: {path!r} must end in {', '.join(SUFFIXES[kind])}")
     parent = p.resolve().parent
     if not parent.is_dir():
-        raise VibroError(f"{field}: cannot write {str(path)!r}: folder {str(parent)!r} does not exist")
+        raise VibroError(f"{field}: cannot write {path!r}: folder {str(parent)!r} does not exist")
     if p.exists() and not p.is_dir():
         writable = os.access(p, os.W_OK)
     else:  # a file made in its folder tells what permissions alone do not (root, /proc, read-only mounts)
@@ -99,7 +109,7 @@ def check_output(path: Path | str | None, field: str, kind: str) -> None:
         except OSError:
             writable = False
     if not writable:
-        raise VibroError(f"{field}: cannot write {str(path)!r}: its folder is not writable")
+        raise VibroError(f"{field}: cannot write {path!r}: its folder is not writable")
 
 
 def check_new(
@@ -138,13 +148,31 @@ def check_periods(periods: Any) -> None:
 
 
 def check_steps(run: RunConfig, omega: float) -> None:
-    """Refuse a MuJoCo run of ``run`` at omega (rad/s) that would take more than MAX_STEPS steps at
-    dt (transient, kept periods and LLE time)."""
+    """Refuse a run of ``run`` at omega (rad/s) whose simulated time (transient, kept periods and
+    LLE time) takes more than MAX_STEPS MuJoCo steps (of dt, or of a quarter period where that is
+    shorter: the fewest samples a period has), or, with the exact engine, more than MAX_PERIODS
+    forcing periods; or whose coarse MuJoCo step is longer than a forcing period."""
+    period = 2 * math.pi / omega
+    parts = {"transient": run.transient, "periods": run.periods * period, "lyapunov-time": run.lyapunov_time}
+    simulated = sum(parts.values())
+    field = max(parts, key=parts.__getitem__)  # the longest part is the one to shorten
+    if ENGINE_KINDS[run.engine].exact and simulated / period > MAX_PERIODS:
+        raise VibroError(
+            f"{field}: {simulated:.3g} s simulated is {simulated / period:.2g} forcing periods at "
+            f"omega = {omega:g} rad/s; at most {MAX_PERIODS:.0e}"
+        )
     if not ENGINE_KINDS[run.engine].mujoco_model:
         return
-    steps = (run.transient + run.periods * 2 * math.pi / omega + run.lyapunov_time) / run.model.timestep
+    if isinstance(run.coarse_dt, int | float) and run.coarse_dt > period:
+        raise VibroError(f"coarse-dt: {run.coarse_dt:g} s is longer than a forcing period, {period:.3g} s")
+    step = min(run.model.timestep, period / 4)
+    steps = simulated / step
     if steps > MAX_STEPS:
-        raise VibroError(f"dt: {run.model.timestep:.3g} s makes {steps:.2g} steps; at most {MAX_STEPS:.0e}")
+        where = "dt" if step == run.model.timestep else "omega"
+        raise VibroError(
+            f"{where}: {simulated:.3g} s simulated in steps of {step:.3g} s is {steps:.2g} steps; "
+            f"at most {MAX_STEPS:.0e}"
+        )
 
 
 def check_result_size(points: int, periods: int, dim: int) -> None:
@@ -159,9 +187,12 @@ def check_result_size(points: int, periods: int, dim: int) -> None:
 
 
 def check_trajectory_size(run: RunConfig) -> None:
-    """Refuse a run whose kept trajectory (its periods sampled every sample_dt s) exceeds
-    MAX_TRAJECTORY_BYTES."""
-    samples = run.periods * 2 * math.pi / run.omega / run.sample_dt
+    """Refuse a run whose samples are more than a forcing period apart, or whose kept trajectory
+    (its periods sampled every sample_dt s) exceeds MAX_TRAJECTORY_BYTES."""
+    period = 2 * math.pi / run.omega
+    if run.sample_dt > period:  # a period has 4 samples at least: T / 4 is the longest spacing
+        raise VibroError(f"sample-dt: {run.sample_dt:g} s is longer than a forcing period, {period:.3g} s")
+    samples = run.periods * period / run.sample_dt
     if samples * (run.dim + 2) * 8 > MAX_TRAJECTORY_BYTES:
         raise VibroError(
             f"periods: {run.periods} periods every {run.sample_dt:g} s is {samples:.3g} samples; "

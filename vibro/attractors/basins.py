@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from vibro._files import read_npz, write_npz
+from vibro._kinds import check_types
 from vibro._plan import check_cost, sweep_seconds
 from vibro._version import __version__, made_by
 from vibro.attractors.identify import Identification, continue_attractors, identify
@@ -75,6 +76,7 @@ class BasinConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.sweep.param is not None:
             raise VibroError("param: basins sweep no parameter; give fixed --param NAME=VALUE")
         if bool(self.axes) == bool(self.box):
@@ -93,6 +95,8 @@ class BasinConfig:
         else:
             if self.samples < 1:
                 raise VibroError(f"samples: must be >= 1, got {self.samples}")
+            if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+                raise VibroError(f"seed: must be an integer >= 0, got {self.seed!r}")
             names = [name for name, _, _ in self.box]
             for name, low, high in self.box:
                 component(self.system, name, "box")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import warnings
 from collections.abc import Iterable
+from pathlib import Path
 from typing import Any
 
 from vibro._plan import assignments
@@ -20,6 +21,23 @@ def number(text: str) -> float:
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def path_arg(text: str) -> Path:
+    """A file or folder option: empty text is refused (``Path("")`` would be the working folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give a file or folder name")
+    return Path(text)
+
+
+def names(text: str, what: str) -> tuple[str, ...]:
+    """A comma-separated list of ``what`` ("variants", ...): at least one, each at most once."""
+    items = tuple(n.strip() for n in text.split(","))
+    if not all(items):
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of {what}, got {text!r}")
+    if len(set(items)) != len(items):
+        raise argparse.ArgumentTypeError(f"each of the {what} at most once, got {text!r}")
+    return items
 
 
 def integer(text: str) -> int:

@@ -18,6 +18,7 @@ from vibro.cli.args import (
     integer,
     model_options,
     number,
+    path_arg,
     renamed,
     system_params,
 )
@@ -95,9 +96,11 @@ def add_parsers(sub) -> None:
     )
     bs.add_argument("--chunk", type=integer, default=CHUNK, help=f"runs per batch (default: {CHUNK})")
     bs.add_argument("--threads", type=integer, default=0, help="cores, worker processes (default: 0, all)")
-    bs.add_argument("--out", type=Path, default=Path("basins.npz"), help="results (default: basins.npz)")
-    bs.add_argument("--figure", type=Path, default=Path("basins.png"), help="figure (default: basins.png)")
-    bs.add_argument("--rrd", type=Path, help="also write a map for the Rerun viewer (.rrd)")
+    bs.add_argument("--out", type=path_arg, default=Path("basins.npz"), help="results (default: basins.npz)")
+    bs.add_argument(
+        "--figure", type=path_arg, default=Path("basins.png"), help="figure (default: basins.png)"
+    )
+    bs.add_argument("--rrd", type=path_arg, help="also write a map for the Rerun viewer (.rrd)")
     bs.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     add_quiet_arg(bs)
     add_force_arg(bs)

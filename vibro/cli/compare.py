@@ -12,14 +12,15 @@ several omegas).
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from vibro.cli.args import (
     add_force_arg,
     add_quiet_arg,
     add_system_args,
     integer,
+    names,
     number,
+    path_arg,
     renamed,
     system_params,
 )
@@ -29,10 +30,7 @@ from vibro.sweeps.config import parse_range
 
 
 def _names(text: str) -> tuple[str, ...]:
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    if not names:
-        raise argparse.ArgumentTypeError(f"expected a comma-separated list of variants, got {text!r}")
-    return names
+    return names(text, "variants")
 
 
 def add_parsers(sub) -> None:
@@ -57,10 +55,12 @@ def add_parsers(sub) -> None:
         out,
         "--out",
         out.add_argument(
-            "--out-dir", type=Path, metavar="DIR", help="write compare.csv and the figures into DIR"
+            "--out-dir", type=path_arg, metavar="DIR", help="write compare.csv and the figures into DIR"
         ),
     )
-    cmp.add_argument("--rrd", type=Path, metavar="FILE", help="write all runs to one Rerun recording (.rrd)")
+    cmp.add_argument(
+        "--rrd", type=path_arg, metavar="FILE", help="write all runs to one Rerun recording (.rrd)"
+    )
     cmp.add_argument(
         "--transient",
         type=number,

@@ -18,6 +18,7 @@ from vibro.cli.args import (
     add_system_args,
     integer,
     number,
+    path_arg,
     renamed,
     system_params,
 )
@@ -49,7 +50,7 @@ def add_parsers(sub) -> None:
     renamed(along, "--param-range", param)
     start = co.add_mutually_exclusive_group(required=True)
     start.add_argument(
-        "--from-sweep", type=Path, metavar="SWEEP.npz", help="start at the sweep's first period-k point"
+        "--from-sweep", type=path_arg, metavar="SWEEP.npz", help="start at the sweep's first period-k point"
     )
     start.add_argument(
         "--omega", type=number, help="start at this omega (with --param-bounds: the fixed omega), rad/s"
@@ -77,7 +78,9 @@ def add_parsers(sub) -> None:
     )
     add_system_args(co)
     out = co.add_mutually_exclusive_group(required=True)
-    renamed(out, "--out", out.add_argument("--out-dir", type=Path, metavar="DIR", help="folder (created)"))
+    renamed(
+        out, "--out", out.add_argument("--out-dir", type=path_arg, metavar="DIR", help="folder (created)")
+    )
     add_quiet_arg(co)
     add_force_arg(co)
 

@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import os
+import re
 import signal
 import sys
 import threading
@@ -33,7 +34,9 @@ from vibro.cli.args import (
     add_system_args,
     integer,
     model_options,
+    names,
     number,
+    path_arg,
     renamed,
     system_params,
 )
@@ -44,9 +47,18 @@ from vibro.engines.registry import ENGINE_KINDS, ENGINES
 from vibro.errors import VibroError, VibroWarning
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 
+NUMBER = r"-?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+NEGATIVE_NUMBERS = re.compile(rf"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,{NUMBER})*$")
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # a value that starts with "-" and is numbers (--solref -1000,-10: the direct form) is a
+        # value, not an option
+        self._negative_number_matcher = NEGATIVE_NUMBERS
 
     def error(self, message: str):  # type: ignore[override]
         raise VibroError(message)
@@ -129,12 +141,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_state_args(sim)
     sim.add_argument(
         "--model",
-        type=Path,
+        type=path_arg,
         help="an MJCF file (as `vibro model` writes) to step instead of the generated one",
     )
-    sim.add_argument("--out", type=Path, help="save trajectory, section points and config (.npz)")
+    sim.add_argument("--out", type=path_arg, help="save trajectory, section points and config (.npz)")
     sim.add_argument("--json", action="store_true", help="print one JSON object to stdout")
-    sim.add_argument("--rrd", type=Path, help="also write the run for the Rerun viewer (.rrd)")
+    sim.add_argument("--rrd", type=path_arg, help="also write the run for the Rerun viewer (.rrd)")
     add_quiet_arg(sim)
     add_force_arg(sim)
     _add_replay_parser(sub)
@@ -144,7 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--obstacle", default="contact", choices=OBSTACLES, help="stop variant (default: contact)"
     )
     out = mod.add_mutually_exclusive_group(required=True)
-    renamed(out, "--out", out.add_argument("--out-dir", type=Path, metavar="DIR", help="folder (created)"))
+    renamed(
+        out, "--out", out.add_argument("--out-dir", type=path_arg, metavar="DIR", help="folder (created)")
+    )
     add_force_arg(mod)
     cli_sweep.add_parsers(sub)
     cli_compare.add_parsers(sub)
@@ -222,13 +236,11 @@ def _print_summary(result, summary: dict) -> None:
 
 
 def _engines(text: str) -> tuple[str, ...]:
-    names = tuple(name.strip() for name in text.split(","))
-    for name in names:
+    engines = names(text, "engines")
+    for name in engines:
         if name not in ENGINES:
             raise argparse.ArgumentTypeError(f"unknown engine {name!r}; accepted: {', '.join(ENGINES)}")
-    if len(set(names)) != len(names):
-        raise argparse.ArgumentTypeError(f"each engine at most once, got {text!r}")
-    return names
+    return engines
 
 
 def _add_replay_parser(sub) -> None:
@@ -257,7 +269,7 @@ def _add_replay_parser(sub) -> None:
         "--integrator", default="Euler", choices=list(INTEGRATORS), help="MuJoCo integrator (default: Euler)"
     )
     _add_state_args(rep)
-    rep.add_argument("--rrd", type=Path, metavar="FILE", help="write the recording to this .rrd file")
+    rep.add_argument("--rrd", type=path_arg, metavar="FILE", help="write the recording to this .rrd file")
     rep.add_argument(
         "--spawn",
         action="store_true",
@@ -269,7 +281,7 @@ def _add_replay_parser(sub) -> None:
         "--out",
         out.add_argument(
             "--out-dir",
-            type=Path,
+            type=path_arg,
             metavar="DIR",
             help="also save each run to DIR/<engine>.npz (full resolution)",
         ),

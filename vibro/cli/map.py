@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from vibro.cli.args import add_force_arg, renamed
+from vibro.cli.args import add_force_arg, path_arg, renamed
 from vibro.errors import VibroError
 
 VIEWER_FORMATS = (".png", ".jpg", ".jpeg")  # figure files the Rerun viewer decodes
@@ -14,12 +14,14 @@ VIEWER_FORMATS = (".png", ".jpg", ".jpeg")  # figure files the Rerun viewer deco
 def add_parsers(sub) -> None:
     """Register ``map`` on the ``vibro`` subparsers."""
     mp = sub.add_parser("map", help="draw a 2-D sweep (omega x a parameter): LLE and period/chaos label")
-    mp.add_argument("sweep", type=Path, metavar="SWEEP.npz", help="a file written by vibro sweep --param")
-    figure = mp.add_argument("--figure", type=Path, default=Path("map.png"), help="figure (default: map.png)")
+    mp.add_argument("sweep", type=path_arg, metavar="SWEEP.npz", help="a file written by vibro sweep --param")
+    figure = mp.add_argument(
+        "--figure", type=path_arg, default=Path("map.png"), help="figure (default: map.png)"
+    )
     renamed(mp, "--out", figure)
     mp.add_argument(
         "--rrd",
-        type=Path,
+        type=path_arg,
         help="also write the map and its grids for the Rerun viewer (the figure too if PNG or JPEG)",
     )
     add_force_arg(mp)

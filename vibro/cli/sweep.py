@@ -23,6 +23,7 @@ from vibro.cli.args import (
     contact_settings,
     integer,
     number,
+    path_arg,
     renamed,
 )
 from vibro.cli.config_file import load_config, range_text
@@ -72,7 +73,9 @@ DEFAULTS: dict[str, Any] = {
 def add_parsers(sub) -> None:
     """Register ``sweep`` and ``figures`` on the ``vibro`` subparsers."""
     sw = sub.add_parser("sweep", help="bifurcation diagram and LLE over omega (and one more parameter)")
-    sw.add_argument("--config", type=Path, help="a TOML file with the same keys (see vibro.cli.config_file)")
+    sw.add_argument(
+        "--config", type=path_arg, help="a TOML file with the same keys (see vibro.cli.config_file)"
+    )
     sw.add_argument(
         "--system",
         metavar="NAME|FILE",
@@ -148,13 +151,17 @@ def add_parsers(sub) -> None:
         "batched, into OUT_up.npz, OUT_down.npz, OUT_hysteresis.png and the multistable windows",
     )
     add_initial_state_arg(sw, "the state at t = 0 (default: at rest)")
-    sw.add_argument("--out", type=Path, help="results file, written after every chunk (default: sweep.npz)")
-    sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
-    sw.add_argument("--classify", type=Path, help="also write the periodic/chaotic windows (CSV)")
     sw.add_argument(
-        "--figure", type=Path, help="also draw a 1-D sweep: bifurcation diagram and LLE (.png, .pdf, .svg)"
+        "--out", type=path_arg, help="results file, written after every chunk (default: sweep.npz)"
     )
-    sw.add_argument("--rrd", type=Path, help="also log the bifurcation diagram for the Rerun viewer")
+    sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
+    sw.add_argument("--classify", type=path_arg, help="also write the periodic/chaotic windows (CSV)")
+    sw.add_argument(
+        "--figure",
+        type=path_arg,
+        help="also draw a 1-D sweep: bifurcation diagram and LLE (.png, .pdf, .svg)",
+    )
+    sw.add_argument("--rrd", type=path_arg, help="also log the bifurcation diagram for the Rerun viewer")
     add_quiet_arg(sw)
     add_force_arg(sw)
     sw.add_argument(
@@ -165,11 +172,11 @@ def add_parsers(sub) -> None:
 
     fig = sub.add_parser("figures", help="reproduce the seed's figures 2-7, 9-10 as PNG files")
     out = fig.add_argument(
-        "--out-dir", type=Path, default=Path("figures"), metavar="DIR", help="folder (default: figures/)"
+        "--out-dir", type=path_arg, default=Path("figures"), metavar="DIR", help="folder (default: figures/)"
     )
     renamed(fig, "--out", out)
     fig.add_argument("--quick", action="store_true", help="coarse grids and short runs (a smoke test)")
-    fig.add_argument("--rrd", type=Path, help="also log the bifurcation diagrams for the Rerun viewer")
+    fig.add_argument("--rrd", type=path_arg, help="also log the bifurcation diagrams for the Rerun viewer")
     add_quiet_arg(fig)
     fig.add_argument(
         "--force",
@@ -320,6 +327,10 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     config, merged = sweep_config(args)
     out = Path(merged["out"])
     check_output(out, "out", "npz")  # the config file may name it
+    if config.param and args.figure is not None:
+        raise VibroError("figure: a 2-D sweep's figure is `vibro map`")
+    if config.param and args.classify is not None:
+        raise VibroError("classify: the windows table is for 1-D sweeps")
     if merged["follow"] is not None and (args.scheduler is not None or args.workers is not None):
         raise VibroError("follow: a hysteresis sweep runs here (each omega needs the one before)")
     plan = {"resume": args.resume, "force": args.force, "progress": not args.quiet, "yes": args.yes}
@@ -346,14 +357,10 @@ def run_sweep_command(args: argparse.Namespace) -> int:
 
         log_sweeps(args.rrd, {config.run.engine: result})
     if args.figure is not None:
-        if config.param:
-            raise VibroError("figure: a 2-D sweep's figure is `vibro map`")
         from vibro.plots.paper import plot_sweep
 
         plot_sweep(args.figure, result)
     if args.classify is not None:
-        if config.param:
-            raise VibroError("classify: the windows table is for 1-D sweeps")
         write_windows_csv(args.classify, result.omega, classify(result), config.run.engine)
     if not args.quiet:
         _print_sweep_summary(result, out)

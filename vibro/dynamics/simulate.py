@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vibro._files import read_npz
+from vibro._kinds import check_types
 from vibro._plan import check_periods, check_steps, check_trajectory_size
 from vibro._version import __version__, made_by
 from vibro.dynamics import lyapunov
@@ -85,6 +86,7 @@ class RunConfig:
     model_path: str | None = None
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.description is None:
             object.__setattr__(self, "description", load_system(self.system))
         if self.params is None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import os
 import re
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -29,6 +30,7 @@ from vibro.errors import VibroError
 
 CONNECT_TIMEOUT = 10.0  # s to reach a scheduler and see its first worker
 WORKER_GRACE = 30.0  # s a sweep waits on a cluster with no workers before it stops
+MAX_WORKERS_PER_CORE = 4  # a LocalCluster's processes per core, at most
 POLL = 1.0  # s between checks of the cluster while waiting on chunks
 IN_FLIGHT_PER_WORKER = 4  # tasks queued per worker
 ADDRESS = re.compile(r"((tcp|tls)://)?(?P<host>\[[0-9a-fA-F:.]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]{1,5})")
@@ -59,6 +61,9 @@ def connect(
     if scheduler is None:
         if workers is None or workers < 1:
             raise VibroError(f"workers: must be an integer >= 1, got {workers}")
+        most = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
+        if workers > most:
+            raise VibroError(f"workers: {workers} processes on {os.cpu_count()} cores; at most {most}")
         cluster = LocalCluster(
             n_workers=workers,
             threads_per_worker=1,

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vibro._plan import check_range, check_result_size, check_steps
+from vibro._kinds import check_types
+from vibro._plan import MAX_PERIODS, check_range, check_result_size, check_steps
 from vibro.dynamics.lyapunov import DEFAULT_D0
 from vibro.dynamics.settle import EARLY_STOP_RTOL, EXTEND
 from vibro.dynamics.simulate import RunConfig
@@ -128,9 +129,11 @@ class SweepConfig:
     d0: float = DEFAULT_D0
 
     def __post_init__(self) -> None:
+        check_types(self)
         omega = np.asarray(self.omega, dtype=float)
         if omega.size == 0:
             raise VibroError("omega: the range is empty")
+        check_range(omega.size, f"{omega.size} values", "omega")
         if not (np.isfinite(omega).all() and (omega > 0).all()):
             raise VibroError("omega: every value must be a finite number > 0 rad/s")
         names = self.run.params.names
@@ -145,6 +148,7 @@ class SweepConfig:
                 )
             if len(self.values) == 0:
                 raise VibroError(f"param {self.param}: the range is empty")
+            check_range(len(self.values), f"{len(self.values)} values", f"param {self.param}")
             object.__setattr__(self, "categories", tuple(self.categories))
             categorical = self.param.removeprefix(SWEEP_PREFIX) in CATEGORICAL and setting
             if categorical and tuple(self.values) != tuple(range(len(self.categories))):
@@ -172,6 +176,11 @@ class SweepConfig:
             raise VibroError("follow: a hysteresis sweep is 1-D (omega only); drop the --param range")
         if self.extend < 1:
             raise VibroError(f"extend: must be >= 1 (1: no extension), got {self.extend}")
+        if self.extend * self.run.periods > MAX_PERIODS:
+            raise VibroError(
+                f"extend: {self.extend} x {self.run.periods} periods is {self.extend * self.run.periods:.3g} "
+                f"periods of one run; at most {MAX_PERIODS:.0e}"
+            )
         if self.chunk < 1:
             raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
         if self.nthread < 0:

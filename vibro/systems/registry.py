@@ -29,4 +29,6 @@ def load_system(name_or_path: str | Path) -> SystemDescription:
             f"system: unknown {str(name_or_path)!r}; accepted: {', '.join(SYSTEM_FILES)} "
             "or a system .toml file"
         )
+    if exists and not path.is_file():  # a folder, a device (/dev/zero never ends), a pipe
+        raise VibroError(f"system: {str(name_or_path)!r} is not a file")
     return load_system_file(path)

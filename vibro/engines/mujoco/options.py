@@ -16,6 +16,7 @@ from pathlib import Path
 
 import mujoco
 
+from vibro._kinds import check_types
 from vibro.errors import VibroError
 
 # MuJoCo settings a sweep can vary by number (``--param mujoco.NAME=START:STOP:STEP``): name -> unit
@@ -117,6 +118,7 @@ class ModelOptions:
     stop_solimp: tuple[tuple[str, tuple[float, float, float, float, float]], ...] = ()
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.obstacle not in OBSTACLES:
             raise VibroError(f"obstacle: unknown {self.obstacle!r}; accepted: {', '.join(OBSTACLES)}")
         if self.integrator not in INTEGRATORS:
