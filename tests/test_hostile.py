@@ -231,3 +231,117 @@ def test_workers_die_with_a_killed_coordinator(tmp_path):
     proc.wait(timeout=10)
     gone, alive = psutil.wait_procs(workers, timeout=5)
     assert not alive, [p.pid for p in alive]
+
+
+# -- the campaign of issue #23 on main after the plan phase: each class it found ------------------
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["simulate", "--omega", "1.3", *SHORT, "--out", "a" * 300 + ".npz"], "out"),  # was ENAMETOOLONG
+        (["model", "--out-dir", "a" * 300], "out-dir"),
+        (["model", "--out-dir", ""], "out-dir"),  # was the working folder: Path("") is "."
+        (["continue", "--omega-bounds", "3.6:3.62", "--omega", "3.61", "--out-dir", " "], "out-dir"),
+        (["compare", "--omega", "3.6", "--variants", "reference", "--out-dir", ""], "out-dir"),
+        (
+            ["replay", "--omega", "1.3", "--engines", "reference", "--rrd", "r.rrd", "--out-dir", ""],
+            "out-dir",
+        ),
+        (
+            ["sweep", "--omega", "1:2:0.5", *SHORT, "--param", "B=0.02:0.03:0.01", "--figure", "f.png"],
+            "figure",
+        ),
+        (
+            ["sweep", "--omega", "1:2:0.5", *SHORT, "--param", "B=0.02:0.03:0.01", "--classify", "f.csv"],
+            "classify",
+        ),
+    ],
+)
+def test_an_output_path_is_refused_before_any_work(argv, field, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    start = time.perf_counter()
+    one_line_error(capsys, argv, field)
+    assert time.perf_counter() - start < 2.0 and not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["simulate", "--omega", "1.3", "--engine", "reference", "--transient", "1e12"], "transient"),
+        (["simulate", "--omega", "1.3", *SHORT, "--lyapunov", "--lyapunov-time", "1e12"], "lyapunov-time"),
+        (["simulate", "--omega", "1e9", "--transient", "1", "--periods", "2"], "omega"),  # steps of T / 4
+        (["simulate", "--omega", "1.3", *SHORT, "--sample-dt", "1e300"], "sample-dt"),
+        (
+            ["simulate", "--omega", "1.3", "--transient", "1", "--periods", "2", "--coarse-dt", "1e300"],
+            "coarse-dt",
+        ),
+        (["sweep", "--omega", "3.6", *SHORT, "--extend", "999999999"], "extend"),
+        (["basins", "--omega", "6", "--samples", "4", *SHORT, "--extend", "999999999"], "extend"),
+        (["sweep", "--omega", "3.6:3.7:0.05", "--param", "mujoco.dt=1e-9:1e-5:1e-9"], "dt"),
+        (["sweep", "--omega", "3.6", *SHORT, "--workers", "99999"], "workers"),
+    ],
+)
+def test_a_run_longer_than_its_bounds(argv, field, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    start = time.perf_counter()
+    one_line_error(capsys, argv, field)
+    assert time.perf_counter() - start < 5.0
+
+
+def test_a_sequence_of_frequencies_is_bounded_as_a_range():
+    import vibro
+
+    with pytest.raises(VibroError, match="omega: range"):
+        vibro.sweep(omega=np.linspace(1, 2, 10**7 + 1), engine="reference", progress=False)
+
+
+def test_a_system_that_is_not_a_file(capsys):
+    one_line_error(capsys, ["simulate", "--omega", "1.3", "--system", "/dev/zero", *SHORT], "not a file")
+
+
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (
+            ["basins", "--omega", "6", "--samples", "2", *SHORT, "--seed", "-1"],
+            "seed",
+        ),  # was numpy's ValueError
+        (["compare", "--omega", "3.6", "--variants", "reference,reference"], "variants"),
+        (["replay", "--omega", "1.3", "--engines", "reference,", "--rrd", "r.rrd"], "engines"),
+    ],
+)
+def test_a_value_the_options_accepted_and_the_work_refused(argv, field, capsys):
+    one_line_error(capsys, argv, field)
+
+
+def test_the_direct_solref_form_is_a_value_not_an_option(capsys):
+    # --solref -1000,-10 (the documented -STIFFNESS,-DAMPING) was "expected one argument"
+    argv = ["simulate", "--omega", "1.3", "--transient", "0.5", "--periods", "1", "--json"]
+    assert main([*argv, "--solref", "-1000,-10"]) == 0
+    assert main([*argv, "--solref", "obstacle=-1000,-10", "--initial-state", "-0.01,0,0,0"]) == 0
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda v: v.RunConfig(periods=1.5), "periods"),
+        (lambda v: v.RunConfig(transient="1"), "transient"),
+        (lambda v: v.RunConfig(omega=True), "omega"),
+        (lambda v: v.ModelOptions(contact_damping="x"), "contact-damping"),
+        (lambda v: v.ModelOptions(solref="0.02,1"), "solref"),
+        (lambda v: v.SweepConfig(run=v.RunConfig(engine="reference"), omega=(1.0,), chunk="x"), "chunk"),
+        (lambda v: v.SweepConfig(run="x", omega=(1.0,)), "run"),
+        (lambda v: v.simulate(omega="1.3", engine="reference"), "omega"),
+        (lambda v: v.sweep(omega="3.6", engine="reference", client="tcp://x:8786", progress=False), "client"),
+        (lambda v: v.continue_orbits(v.Family(), np.zeros(3), 3.61, bounds=(3.6, 3.62)), "state"),
+        (
+            lambda v: v.continue_orbits(v.Family(), np.zeros(4), 3.61, bounds=(3.6, 3.62), max_step=0),
+            "max-step",
+        ),
+    ],
+)
+def test_a_python_value_of_the_wrong_kind_is_one_line(make, field):
+    import vibro
+
+    with pytest.raises(VibroError, match=field) as info:
+        make(vibro)
+    assert "\n" not in str(info.value)

@@ -16,7 +16,15 @@ NUMBERS = st.sampled_from(
     ["", " ", "0", "-1", "1e-300", "1e300", "1e400", "nan", "inf", "-inf", "abc", "1,", ",", "1:2", "1:0:0.1",
      "1:2:0", "1:2:-1", "0:1:1e-20", "1e999:2:1", "１", "1_0", "0x10", "True", "--", "1" * 400]
 )  # fmt: skip
-TEXTS = st.one_of(NUMBERS, st.text(max_size=20))
+# and where a MuJoCo setting, a stop's setting, a state by names or a name goes
+SETTINGS = st.sampled_from(
+    ["-1000,-10", "0.02,1", "obstacle=0.02,1", "nostop=0.02,1", "=0.02,1", "obstacle=", "1e-6,1",
+     "0.9,0.95,0.001,0.5,2", "obstacle=0.9,0.95,0.001,0.5,2", "mujoco.timeconst=0.001:0.002:0.001",
+     "mujoco.timeconst=1e-6:1e-5:1e-6", "mujoco.integrator=Euler,RK4", "mujoco.integrator=Euler,Euler",
+     "mujoco.dt=1e-9:1e-5:1e-9", "mujoco.foo=1:2:1", "x2=0.01,v2=0.1", "x2'=0.1", "x9=1", "x2=nan",
+     "x2=1,x2=2", "discrete", "Euler", "RK4", "é", "a" * 300]
+)  # fmt: skip
+TEXTS = st.one_of(NUMBERS, SETTINGS, st.text(max_size=20))
 SAFE = ["--engine", "reference", "--transient", "0.5", "--periods", "2"]  # a legal run stays short
 
 OPTIONS = {
@@ -34,6 +42,8 @@ OPTIONS = {
         "--obstacle",
         "--integrator",
         "--speed",
+        "--solref",
+        "--solimp",
     ],
     "sweep": [
         "--omega",
@@ -52,6 +62,10 @@ OPTIONS = {
         "--system",
         "--follow",
         "--speed",
+        "--solref",
+        "--solimp",
+        "--integrator",
+        "--extend",
     ],
     "basins": [
         "--omega",
@@ -64,6 +78,9 @@ OPTIONS = {
         "--seed",
         "--dt",
         "--chunk",
+        "--solref",
+        "--integrator",
+        "--extend",
     ],
     "continue": [
         "--omega-bounds",

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from vibro._files import read_npz
+from vibro._kinds import path_of
 from vibro._plan import initial_state
 from vibro.dynamics.simulate import DEFAULT_LYAPUNOV_TIME, RunConfig, RunResult, load_run
 from vibro.dynamics.simulate import simulate as _simulate
@@ -88,6 +89,8 @@ def sweep(
     sweep_fields = set(SweepConfig.__dataclass_fields__) - {"run", "omega", "param", "values", "categories"}
     swept = {k: options.pop(k) for k in list(options) if k in sweep_fields}
     run = _run_config(system, engine, params, {"periods": periods, **options}, omega=1.0)
+    if param is None and len(values):
+        raise VibroError("values: given without param, the parameter they are values of")
     axis = axis_values(param, values) if param is not None else ((), ())
     config = SweepConfig(
         run=run,
@@ -114,7 +117,7 @@ def load(path: Path | str) -> RunResult | SweepResult | Any:
     basins (``vibro basins``)."""
     from vibro.attractors.basins import load_basins
 
-    kind = _kind(Path(path))
+    kind = _kind(path_of(path, "result file"))
     if kind == "run":
         return load_run(path)
     if kind == "basins":
@@ -160,7 +163,9 @@ def _run_config(
     if unknown:
         raise VibroError(f"{sorted(unknown)[0]}: unknown option")
     name = str(system)
-    description = load_system(name)
+    description = load_system(system)
+    if params is not None and not isinstance(params, Mapping):
+        raise VibroError(f"params: expected a mapping name -> value, got {type(params).__name__}")
     parameters: Parameters = description.parameters.replace(**dict(params or {}))
     if "initial_state" in options:  # by name as --initial-state NAME=VALUE takes them, or all values
         options["initial_state"] = initial_state(
@@ -181,4 +186,10 @@ def _values(values: str | Sequence[float] | np.ndarray, name: str) -> np.ndarray
     """(n,) floats from "start:stop:step", "a,b,c", one number or a sequence."""
     if isinstance(values, str):
         return parse_range(values, name=name)
-    return np.atleast_1d(np.asarray(values, dtype=float))
+    try:
+        out = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError):
+        out = np.zeros((0, 0))
+    if out.ndim != 1:
+        raise VibroError(f"{name}: expected numbers, start:stop:step or a,b,c, got {values!r:.60}")
+    return out

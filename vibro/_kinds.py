@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import functools
 import numbers
+import os
 import types
 import typing
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -44,7 +46,11 @@ def _is(value: Any, kind: Any) -> bool:
         number = numbers.Integral if kind is int else numbers.Real
         return isinstance(value, number) and not isinstance(value, bool | np.bool_)
     if typing.get_origin(kind) is tuple:
-        return isinstance(value, Sequence | Mapping | np.ndarray) and not isinstance(value, str)
+        if not isinstance(value, Sequence | Mapping | np.ndarray) or isinstance(value, str):
+            return False
+        items = typing.get_args(kind)  # tuple[float, ...], tuple[str, ...]: each item of that kind
+        simple = len(items) == 2 and items[1] is Ellipsis and items[0] in (float, str)
+        return not simple or isinstance(value, Mapping) or all(_is(item, items[0]) for item in value)
     return isinstance(value, typing.get_origin(kind) or kind)
 
 
@@ -52,9 +58,23 @@ def _kind_name(kind: Any) -> str:
     names = {int: "an integer", float: "a number", bool: "true or false", str: "a text", type(None): "None"}
     if kind in names:
         return names[kind]
-    return "a sequence" if typing.get_origin(kind) is tuple else f"a {kind.__name__}"
+    if typing.get_origin(kind) is tuple:
+        items = typing.get_args(kind)
+        return (
+            f"a sequence of {_kind_name(items[0]).removeprefix('a ')}s"
+            if items[1:] == (Ellipsis,)
+            else "a sequence"
+        )
+    return f"a {kind.__name__}"
 
 
 def _short(value: Any) -> str:
     text = repr(value)
     return f"{type(value).__name__} {text[:40]}{'...' if len(text) > 40 else ''}"
+
+
+def path_of(value: Any, field: str) -> Path:
+    """``value`` (a text or an os.PathLike) as a Path; anything else is one line naming ``field``."""
+    if not isinstance(value, str | os.PathLike):
+        raise VibroError(f"{field}: expected a path, got {_short(value)}")
+    return Path(value)

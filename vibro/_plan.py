@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vibro._kinds import path_of
 from vibro.engines.registry import ENGINE_KINDS
 from vibro.errors import VibroError
 from vibro.systems.oscillator import component
@@ -79,6 +80,7 @@ def check_output(path: Path | str | None, field: str, kind: str) -> None:
     read-only file, or a suffix other than ``kind``'s (``Output``). None: no output."""
     if path is None:
         return
+    path_of(path, field)
     if str(path).strip() == "":
         raise VibroError(f"{field}: an empty path; give a file name")
     try:
@@ -164,7 +166,10 @@ def check_steps(run: RunConfig, omega: float) -> None:
     if not ENGINE_KINDS[run.engine].mujoco_model:
         return
     if isinstance(run.coarse_dt, int | float) and run.coarse_dt > period:
-        raise VibroError(f"coarse-dt: {run.coarse_dt:g} s is longer than a forcing period, {period:.3g} s")
+        raise VibroError(
+            f"coarse-dt: {run.coarse_dt:g} s is longer than a forcing period at omega = {omega:g} rad/s, "
+            f"{period:.3g} s"
+        )
     step = min(run.model.timestep, period / 4)
     steps = simulated / step
     if steps > MAX_STEPS:
@@ -191,7 +196,10 @@ def check_trajectory_size(run: RunConfig) -> None:
     (its periods sampled every sample_dt s) exceeds MAX_TRAJECTORY_BYTES."""
     period = 2 * math.pi / run.omega
     if run.sample_dt > period:  # a period has 4 samples at least: T / 4 is the longest spacing
-        raise VibroError(f"sample-dt: {run.sample_dt:g} s is longer than a forcing period, {period:.3g} s")
+        raise VibroError(
+            f"sample-dt: {run.sample_dt:g} s is longer than a forcing period at omega = {run.omega:g} rad/s, "
+            f"{period:.3g} s"
+        )
     samples = run.periods * period / run.sample_dt
     if samples * (run.dim + 2) * 8 > MAX_TRAJECTORY_BYTES:
         raise VibroError(
@@ -264,6 +272,34 @@ def check_cost(seconds: float, what: str, *, yes: bool) -> None:
             f"{core_time(MAX_SECONDS_WITHOUT_YES)} run without --yes; give --yes to run it, "
             "or fewer points"
         )
+
+
+# -- a continuation --------------------------------------------------------------------------
+def check_continuation(
+    *, period: Any, max_period: Any, max_step: Any, bounds: Any, max_points: Any = 1
+) -> tuple[float, float]:
+    """Refuse a continuation's options that are not: integers 1 <= period <= max_period, a finite
+    max_step > 0, an integer max_points >= 1, and bounds two finite numbers LO < HI (returned)."""
+    for name, value, low in (
+        ("period", period, 1),
+        ("max-period", max_period, period),
+        ("max-points", max_points, 1),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise VibroError(f"{name}: must be an integer >= {low}, got {value!r}")
+    if (
+        isinstance(max_step, bool)
+        or not isinstance(max_step, int | float)
+        or not (math.isfinite(max_step) and max_step > 0)
+    ):
+        raise VibroError(f"max-step: must be a finite number > 0, got {max_step!r}")
+    try:
+        low, high = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise VibroError(f"bounds: expected (LO, HI), got {bounds!r}") from None
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise VibroError(f"bounds: expected finite LO < HI, got {bounds!r}")
+    return low, high
 
 
 # -- NAME=VALUE inputs --------------------------------------------------------------------------

@@ -32,7 +32,7 @@ import numpy as np
 
 from vibro._files import read_npz, write_npz
 from vibro._kinds import check_types
-from vibro._plan import check_cost, sweep_seconds
+from vibro._plan import check_cost, check_range, sweep_seconds
 from vibro._version import __version__, made_by
 from vibro.attractors.identify import Identification, continue_attractors, identify
 from vibro.dynamics.poincare import first_section, label_tolerance
@@ -90,6 +90,8 @@ class BasinConfig:
                 component(self.system, name, "grid")
                 if len(values) < 2:
                     raise VibroError(f"grid: {name} needs at least 2 values")
+                if not np.isfinite(np.asarray(values, dtype=float)).all():
+                    raise VibroError(f"grid: {name} needs finite values")
             if self.axes[0][0] == self.axes[1][0]:
                 raise VibroError(f"grid: {self.axes[0][0]} twice; give two different components")
         else:
@@ -104,6 +106,8 @@ class BasinConfig:
                     raise VibroError(f"box: {name} needs finite low < high, got {low:g}:{high:g}")
             if len(set(names)) != len(names):
                 raise VibroError(f"box: each component at most once, got {', '.join(names)}")
+        runs = self.runs_per_omega * len(self.omega)
+        check_range(runs, f"{runs} initial states", "grid" if self.axes else "samples")
 
     @property
     def omega(self) -> np.ndarray:
@@ -231,6 +235,8 @@ def run_basins(
     ``out`` atomically as batches finish (like ``vibro.sweeps.run.run_sweep``). Refused before any
     work, as ``vibro basins`` refuses it: an ``out`` that exists, but with ``force`` or ``resume``;
     an estimated cost (``vibro._plan.sweep_seconds``) above an hour of one core, but with ``yes``."""
+    if not isinstance(config, BasinConfig):
+        raise VibroError(f"config: expected a BasinConfig, got {type(config).__name__}")
     seconds = sweep_seconds(config.sweep, config.runs_per_omega)
     check_cost(seconds, "basins", yes=yes)
     total = int(np.prod(config.shape))

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro._plan import initial_state
+from vibro._plan import check_continuation, initial_state
 from vibro.cli.args import (
     add_force_arg,
     add_initial_state_arg,
@@ -129,12 +129,7 @@ def run_continue(args: argparse.Namespace) -> int:
         bounds = parse_bounds(text, name="param-bounds")
     else:
         bounds = parse_bounds(args.omega_bounds, name="omega-bounds", positive=True)
-    if args.period < 1:
-        raise VibroError(f"period: must be >= 1, got {args.period}")
-    if args.max_period < args.period:
-        raise VibroError(f"max-period: must be >= --period ({args.period}), got {args.max_period}")
-    if not (math.isfinite(args.max_step) and args.max_step > 0):
-        raise VibroError(f"max-step: must be > 0, got {args.max_step}")
+    check_continuation(period=args.period, max_period=args.max_period, max_step=args.max_step, bounds=bounds)
     sweep = None
     if args.from_sweep is not None:
         if args.initial_state is not None or args.param:

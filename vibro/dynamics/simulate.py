@@ -334,8 +334,8 @@ def sampled_engines(config: RunConfig, sample_dt: float) -> tuple[Engine, Engine
 
 def simulate(config: RunConfig) -> RunResult:
     """Run ``config``: transient, kept periods sampled every ~sample_dt, optional LLE."""
-    check_trajectory_size(config)
     check_steps(config, config.omega)
+    check_trajectory_size(config)
     start = time.perf_counter()
     omega = np.array([config.omega])
     T = float(period(omega)[0])

@@ -158,8 +158,8 @@ class SweepConfig:
                 )
             if self.categories and not categorical:
                 raise VibroError(f"param {self.param}: takes numbers, not categories {self.categories}")
-            for v in self.values:  # each value must make a valid run
-                self.run_at(float(v))
+            for v in self.values:  # each value must make a valid run, of a length one run may have
+                check_steps(self.run_at(float(v)), float(omega.min()))
         elif self.categories:
             raise VibroError("categories: a 1-D sweep has no second axis to name")
         if not (self.tol > 0 and math.isfinite(self.tol)):
@@ -181,6 +181,8 @@ class SweepConfig:
                 f"extend: {self.extend} x {self.run.periods} periods is {self.extend * self.run.periods:.3g} "
                 f"periods of one run; at most {MAX_PERIODS:.0e}"
             )
+        if not (math.isfinite(self.d0) and self.d0 > 0):
+            raise VibroError(f"d0: the LLE's initial separation must be > 0, got {self.d0}")
         if self.chunk < 1:
             raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
         if self.nthread < 0:

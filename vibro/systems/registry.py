@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from vibro._kinds import path_of
 from vibro.errors import VibroError
 from vibro.systems.description import SystemDescription, load_system_file
 
@@ -17,6 +18,7 @@ SYSTEM_FILES: dict[str, Path] = {
 
 def load_system(name_or_path: str | Path) -> SystemDescription:
     """A shipped system by name, or a system file by path."""
+    path_of(name_or_path, "system")
     if str(name_or_path) in SYSTEM_FILES:
         return load_system_file(SYSTEM_FILES[str(name_or_path)])
     path = Path(name_or_path)

@@ -187,6 +187,8 @@ def _solimp(name: str, values) -> tuple[float, float, float, float, float]:
 def _numbers(name: str, values, count: int) -> tuple[float, ...]:
     """``values`` as a tuple of ``count`` finite floats, or a one-line VibroError."""
     try:
+        if isinstance(values, str) or any(isinstance(v, bool) for v in values):
+            raise TypeError
         out = tuple(float(v) for v in values)
     except (TypeError, ValueError):
         raise VibroError(f"{name}: expected {count} numbers, got {values!r}") from None

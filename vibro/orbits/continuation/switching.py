@@ -9,6 +9,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from vibro._plan import check_continuation
 from vibro.errors import VibroError
 from vibro.orbits.continuation.follow import follow
 from vibro.orbits.continuation.problem import (
@@ -42,7 +43,18 @@ def continue_orbits(
     log: called with a line per finished branch.
     """
     start = time.perf_counter()
-    lo, hi = bounds
+    if not isinstance(family, Family):
+        raise VibroError(f"family: expected a Family, got {type(family).__name__}")
+    lo, hi = check_continuation(
+        period=period, max_period=max_period, max_step=max_step, bounds=bounds, max_points=max_points
+    )
+    try:
+        state = np.asarray(state, dtype=float)
+    except (TypeError, ValueError):
+        state = np.zeros(0)
+    dim = 2 * len(family.description.masses)
+    if state.shape != (dim,) or not np.isfinite(state).all():
+        raise VibroError(f"state: expected {dim} finite numbers, got {state.tolist()}")
     if not (lo < hi and lo <= value <= hi):
         raise VibroError(f"range: {family.param} = {value:g} is not inside [{lo:g}, {hi:g}]")
     options = dict(bounds=bounds, max_step=max_step, max_points=max_points)
