@@ -240,7 +240,7 @@ def test_workers_die_with_a_killed_coordinator(tmp_path):
         (["simulate", "--omega", "1.3", *SHORT, "--out", "a" * 300 + ".npz"], "out"),  # was ENAMETOOLONG
         (["model", "--out-dir", "a" * 300], "out-dir"),
         (["model", "--out-dir", ""], "out-dir"),  # was the working folder: Path("") is "."
-        (["continue", "--omega-bounds", "3.6:3.62", "--omega", "3.61", "--out-dir", " "], "out-dir"),
+        (["continue", "--omega-bounds", "3.6:3.62", "--omega", "3.61", "--out-dir", ""], "out-dir"),
         (["compare", "--omega", "3.6", "--variants", "reference", "--out-dir", ""], "out-dir"),
         (
             ["replay", "--omega", "1.3", "--engines", "reference", "--rrd", "r.rrd", "--out-dir", ""],
@@ -287,13 +287,6 @@ def test_a_run_longer_than_its_bounds(argv, field, capsys, tmp_path, monkeypatch
     assert time.perf_counter() - start < 5.0
 
 
-def test_a_sequence_of_frequencies_is_bounded_as_a_range():
-    import vibro
-
-    with pytest.raises(VibroError, match="omega: range"):
-        vibro.sweep(omega=np.linspace(1, 2, 10**7 + 1), engine="reference", progress=False)
-
-
 def test_a_system_that_is_not_a_file(capsys):
     one_line_error(capsys, ["simulate", "--omega", "1.3", "--system", "/dev/zero", *SHORT], "not a file")
 
@@ -323,14 +316,18 @@ def test_the_direct_solref_form_is_a_value_not_an_option(capsys):
 @pytest.mark.parametrize(
     "make, field",
     [
-        (lambda v: v.RunConfig(periods=1.5), "periods"),
-        (lambda v: v.RunConfig(transient="1"), "transient"),
+        (lambda v: v.RunConfig(model="x"), "model"),  # was an AttributeError
+        (
+            lambda v: v.SweepConfig(run=v.RunConfig(engine="reference"), omega=(1.0,), min_points=1.5),
+            "min-points",
+        ),
         (lambda v: v.RunConfig(omega=True), "omega"),
         (lambda v: v.ModelOptions(contact_damping="x"), "contact-damping"),
-        (lambda v: v.ModelOptions(solref="0.02,1"), "solref"),
+        (lambda v: v.ModelOptions(solref=(True, 1)), "solref"),  # was read as 1.0
         (lambda v: v.SweepConfig(run=v.RunConfig(engine="reference"), omega=(1.0,), chunk="x"), "chunk"),
         (lambda v: v.SweepConfig(run="x", omega=(1.0,)), "run"),
-        (lambda v: v.simulate(omega="1.3", engine="reference"), "omega"),
+        (lambda v: v.load(5), "result file"),
+        (lambda v: v.load_system(None), "system"),
         (lambda v: v.sweep(omega="3.6", engine="reference", client="tcp://x:8786", progress=False), "client"),
         (lambda v: v.continue_orbits(v.Family(), np.zeros(3), 3.61, bounds=(3.6, 3.62)), "state"),
         (

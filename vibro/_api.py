@@ -16,7 +16,7 @@ import numpy as np
 
 from vibro._files import read_npz
 from vibro._kinds import path_of
-from vibro._plan import initial_state
+from vibro._plan import check_range, initial_state
 from vibro.dynamics.simulate import DEFAULT_LYAPUNOV_TIME, RunConfig, RunResult, load_run
 from vibro.dynamics.simulate import simulate as _simulate
 from vibro.engines.mujoco.options import ModelOptions
@@ -89,6 +89,10 @@ def sweep(
     sweep_fields = set(SweepConfig.__dataclass_fields__) - {"run", "omega", "param", "values", "categories"}
     swept = {k: options.pop(k) for k in list(options) if k in sweep_fields}
     run = _run_config(system, engine, params, {"periods": periods, **options}, omega=1.0)
+    if param is not None and not isinstance(param, str):
+        raise VibroError(f"param: expected a parameter's name, got {type(param).__name__}")
+    if out is not None:
+        path_of(out, "out")
     if param is None and len(values):
         raise VibroError("values: given without param, the parameter they are values of")
     axis = axis_values(param, values) if param is not None else ((), ())
@@ -192,4 +196,5 @@ def _values(values: str | Sequence[float] | np.ndarray, name: str) -> np.ndarray
         out = np.zeros((0, 0))
     if out.ndim != 1:
         raise VibroError(f"{name}: expected numbers, start:stop:step or a,b,c, got {values!r:.60}")
+    check_range(out.size, f"{out.size} values", name)
     return out

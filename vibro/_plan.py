@@ -276,10 +276,11 @@ def check_cost(seconds: float, what: str, *, yes: bool) -> None:
 
 # -- a continuation --------------------------------------------------------------------------
 def check_continuation(
-    *, period: Any, max_period: Any, max_step: Any, bounds: Any, max_points: Any = 1
+    *, period: Any, max_period: Any, max_step: Any, bounds: Any, max_points: Any = 1, positive: bool = False
 ) -> tuple[float, float]:
     """Refuse a continuation's options that are not: integers 1 <= period <= max_period, a finite
-    max_step > 0, an integer max_points >= 1, and bounds two finite numbers LO < HI (returned)."""
+    max_step > 0, an integer max_points >= 1, and bounds two finite numbers LO < HI (returned;
+    ``positive``, a continuation in omega: 0 < LO)."""
     for name, value, low in (
         ("period", period, 1),
         ("max-period", max_period, period),
@@ -297,8 +298,8 @@ def check_continuation(
         low, high = (float(b) for b in bounds)
     except (TypeError, ValueError):
         raise VibroError(f"bounds: expected (LO, HI), got {bounds!r}") from None
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        raise VibroError(f"bounds: expected finite LO < HI, got {bounds!r}")
+    if not (math.isfinite(low) and math.isfinite(high) and low < high) or (positive and not low > 0):
+        raise VibroError(f"bounds: expected finite {'0 < ' if positive else ''}LO < HI, got {bounds!r}")
     return low, high
 
 

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vibro._plan import check_steps, check_trajectory_size
 from vibro.dynamics.poincare import stroboscopic
 from vibro.dynamics.simulate import RunConfig, RunResult, make_engine, simulate
 from vibro.engines.mujoco.engine import MujocoEngine
@@ -453,13 +454,12 @@ def compare(
     params = params or load_system(system).parameters
     measured_stop(ImpactOscillator(load_system(system), params), stop)  # before any run
     everything = {REFERENCE: variants()[REFERENCE], **chosen}
-    rows, runs = [], {}
+    configs = {}  # every run's config, and each run's length checked, before the first run
     for omega in omegas:
-        runs[omega] = {}
         for name, variant in everything.items():
             exact = ENGINE_KINDS[variant.engine].exact
             sample_dt = REFERENCE_SAMPLE_DT if exact else variant.model.timestep
-            config = variant.config(
+            configs[omega, name] = config = variant.config(
                 omega,
                 params,
                 system=system,
@@ -469,7 +469,13 @@ def compare(
                 lyapunov_time=lyapunov_time,
                 initial_state=initial_state,
             )
-            runs[omega][name] = result = simulate(config)
+            check_steps(config, omega)
+            check_trajectory_size(config)
+    rows, runs = [], {}
+    for omega in omegas:
+        runs[omega] = {}
+        for name in everything:
+            runs[omega][name] = result = simulate(configs[omega, name])
             if name not in chosen:
                 continue
             row = measure(name, result, runs[omega][REFERENCE], stop)

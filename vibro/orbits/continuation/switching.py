@@ -46,7 +46,12 @@ def continue_orbits(
     if not isinstance(family, Family):
         raise VibroError(f"family: expected a Family, got {type(family).__name__}")
     lo, hi = check_continuation(
-        period=period, max_period=max_period, max_step=max_step, bounds=bounds, max_points=max_points
+        period=period,
+        max_period=max_period,
+        max_step=max_step,
+        bounds=bounds,
+        max_points=max_points,
+        positive=family.param == "omega",
     )
     try:
         state = np.asarray(state, dtype=float)
