@@ -327,6 +327,7 @@ def test_the_direct_solref_form_is_a_value_not_an_option(capsys):
         (lambda v: v.SweepConfig(run=v.RunConfig(engine="reference"), omega=(1.0,), chunk="x"), "chunk"),
         (lambda v: v.SweepConfig(run="x", omega=(1.0,)), "run"),
         (lambda v: v.load(5), "result file"),
+        (lambda v: v.simulate(omega=1.3, engine="reference", initial_state=5), "initial-state"),
         (lambda v: v.load_system(None), "system"),
         (lambda v: v.sweep(omega="3.6", engine="reference", client="tcp://x:8786", progress=False), "client"),
         (lambda v: v.continue_orbits(v.Family(), np.zeros(3), 3.61, bounds=(3.6, 3.62)), "state"),

@@ -358,7 +358,14 @@ def initial_state(
     """The state at t = 0 that ``given`` names (``state_components``; the components it does not
     name 0), all its values (a sequence, as is), or None without one."""
     if given is None or not isinstance(given, str | Mapping):
-        return None if given is None else tuple(given)
+        if given is None:
+            return None
+        try:
+            return tuple(given)
+        except TypeError:
+            raise VibroError(
+                f"initial-state: expected NAME=VALUE,..., a mapping or values, got {given!r}"
+            ) from None
     state = [0.0] * system.dim
     for i, value in state_components(given, system).items():
         state[i] = value
