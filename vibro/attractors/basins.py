@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from vibro._files import read_npz, write_npz
-from vibro._plan import check_cost, sweep_seconds
+from vibro._kinds import check_types
+from vibro._plan import check_cost, check_range, sweep_seconds
 from vibro._version import __version__, made_by
 from vibro.attractors.identify import Identification, continue_attractors, identify
 from vibro.dynamics.poincare import first_section, label_tolerance
@@ -75,6 +76,7 @@ class BasinConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.sweep.param is not None:
             raise VibroError("param: basins sweep no parameter; give fixed --param NAME=VALUE")
         if bool(self.axes) == bool(self.box):
@@ -88,11 +90,15 @@ class BasinConfig:
                 component(self.system, name, "grid")
                 if len(values) < 2:
                     raise VibroError(f"grid: {name} needs at least 2 values")
+                if not np.isfinite(np.asarray(values, dtype=float)).all():
+                    raise VibroError(f"grid: {name} needs finite values")
             if self.axes[0][0] == self.axes[1][0]:
                 raise VibroError(f"grid: {self.axes[0][0]} twice; give two different components")
         else:
             if self.samples < 1:
                 raise VibroError(f"samples: must be >= 1, got {self.samples}")
+            if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+                raise VibroError(f"seed: must be an integer >= 0, got {self.seed!r}")
             names = [name for name, _, _ in self.box]
             for name, low, high in self.box:
                 component(self.system, name, "box")
@@ -100,6 +106,8 @@ class BasinConfig:
                     raise VibroError(f"box: {name} needs finite low < high, got {low:g}:{high:g}")
             if len(set(names)) != len(names):
                 raise VibroError(f"box: each component at most once, got {', '.join(names)}")
+        runs = self.runs_per_omega * len(self.omega)
+        check_range(runs, f"{runs} initial states", "grid" if self.axes else "samples")
 
     @property
     def omega(self) -> np.ndarray:
@@ -227,6 +235,8 @@ def run_basins(
     ``out`` atomically as batches finish (like ``vibro.sweeps.run.run_sweep``). Refused before any
     work, as ``vibro basins`` refuses it: an ``out`` that exists, but with ``force`` or ``resume``;
     an estimated cost (``vibro._plan.sweep_seconds``) above an hour of one core, but with ``yes``."""
+    if not isinstance(config, BasinConfig):
+        raise VibroError(f"config: expected a BasinConfig, got {type(config).__name__}")
     seconds = sweep_seconds(config.sweep, config.runs_per_omega)
     check_cost(seconds, "basins", yes=yes)
     total = int(np.prod(config.shape))

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro._plan import initial_state
+from vibro._plan import check_continuation, initial_state
 from vibro.cli.args import (
     add_force_arg,
     add_initial_state_arg,
@@ -18,6 +18,7 @@ from vibro.cli.args import (
     add_system_args,
     integer,
     number,
+    path_arg,
     renamed,
     system_params,
 )
@@ -49,7 +50,7 @@ def add_parsers(sub) -> None:
     renamed(along, "--param-range", param)
     start = co.add_mutually_exclusive_group(required=True)
     start.add_argument(
-        "--from-sweep", type=Path, metavar="SWEEP.npz", help="start at the sweep's first period-k point"
+        "--from-sweep", type=path_arg, metavar="SWEEP.npz", help="start at the sweep's first period-k point"
     )
     start.add_argument(
         "--omega", type=number, help="start at this omega (with --param-bounds: the fixed omega), rad/s"
@@ -77,7 +78,9 @@ def add_parsers(sub) -> None:
     )
     add_system_args(co)
     out = co.add_mutually_exclusive_group(required=True)
-    renamed(out, "--out", out.add_argument("--out-dir", type=Path, metavar="DIR", help="folder (created)"))
+    renamed(
+        out, "--out", out.add_argument("--out-dir", type=path_arg, metavar="DIR", help="folder (created)")
+    )
     add_quiet_arg(co)
     add_force_arg(co)
 
@@ -126,12 +129,7 @@ def run_continue(args: argparse.Namespace) -> int:
         bounds = parse_bounds(text, name="param-bounds")
     else:
         bounds = parse_bounds(args.omega_bounds, name="omega-bounds", positive=True)
-    if args.period < 1:
-        raise VibroError(f"period: must be >= 1, got {args.period}")
-    if args.max_period < args.period:
-        raise VibroError(f"max-period: must be >= --period ({args.period}), got {args.max_period}")
-    if not (math.isfinite(args.max_step) and args.max_step > 0):
-        raise VibroError(f"max-step: must be > 0, got {args.max_step}")
+    check_continuation(period=args.period, max_period=args.max_period, max_step=args.max_step, bounds=bounds)
     sweep = None
     if args.from_sweep is not None:
         if args.initial_state is not None or args.param:

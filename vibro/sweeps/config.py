@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vibro._plan import check_range, check_result_size, check_steps
+from vibro._kinds import check_types
+from vibro._plan import MAX_PERIODS, check_range, check_result_size, check_steps
 from vibro.dynamics.lyapunov import DEFAULT_D0
 from vibro.dynamics.settle import EARLY_STOP_RTOL, EXTEND
 from vibro.dynamics.simulate import RunConfig
@@ -133,9 +134,11 @@ class SweepConfig:
     d0: float = DEFAULT_D0
 
     def __post_init__(self) -> None:
+        check_types(self)
         omega = np.asarray(self.omega, dtype=float)
         if omega.size == 0:
             raise VibroError("omega: the range is empty")
+        check_range(omega.size, f"{omega.size} values", "omega")
         if not (np.isfinite(omega).all() and (omega > 0).all()):
             raise VibroError("omega: every value must be a finite number > 0 rad/s")
         names = self.run.params.names
@@ -150,6 +153,7 @@ class SweepConfig:
                 )
             if len(self.values) == 0:
                 raise VibroError(f"param {self.param}: the range is empty")
+            check_range(len(self.values), f"{len(self.values)} values", f"param {self.param}")
             object.__setattr__(self, "categories", tuple(self.categories))
             categorical = self.param.removeprefix(SWEEP_PREFIX) in CATEGORICAL and setting
             if categorical and tuple(self.values) != tuple(range(len(self.categories))):
@@ -159,8 +163,8 @@ class SweepConfig:
                 )
             if self.categories and not categorical:
                 raise VibroError(f"param {self.param}: takes numbers, not categories {self.categories}")
-            for v in self.values:  # each value must make a valid run
-                self.run_at(float(v))
+            for v in self.values:  # each value must make a valid run, of a length one run may have
+                check_steps(self.run_at(float(v)), float(omega.min()))
         elif self.categories:
             raise VibroError("categories: a 1-D sweep has no second axis to name")
         if not (self.tol > 0 and math.isfinite(self.tol)):
@@ -179,6 +183,13 @@ class SweepConfig:
             object.__setattr__(self, "confirm", False)
         if self.extend < 1:
             raise VibroError(f"extend: must be >= 1 (1: no extension), got {self.extend}")
+        if self.extend * self.run.periods > MAX_PERIODS:
+            raise VibroError(
+                f"extend: {self.extend} x {self.run.periods} periods is {self.extend * self.run.periods:.3g} "
+                f"periods of one run; at most {MAX_PERIODS:.0e}"
+            )
+        if not (math.isfinite(self.d0) and self.d0 > 0):
+            raise VibroError(f"d0: the LLE's initial separation must be > 0, got {self.d0}")
         if self.chunk < 1:
             raise VibroError(f"chunk: must be >= 1, got {self.chunk}")
         if self.nthread < 0:

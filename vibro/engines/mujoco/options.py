@@ -16,6 +16,7 @@ from pathlib import Path
 
 import mujoco
 
+from vibro._kinds import check_types
 from vibro.errors import VibroError
 
 # MuJoCo settings a sweep can vary by number (``--param mujoco.NAME=START:STOP:STEP``): name -> unit
@@ -121,6 +122,7 @@ class ModelOptions:
     stop_solimp: tuple[tuple[str, tuple[float, float, float, float, float]], ...] = ()
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.obstacle not in OBSTACLES:
             raise VibroError(f"obstacle: unknown {self.obstacle!r}; accepted: {', '.join(OBSTACLES)}")
         if self.integrator not in INTEGRATORS:
@@ -191,6 +193,8 @@ def _solimp(name: str, values) -> tuple[float, float, float, float, float]:
 def _numbers(name: str, values, count: int) -> tuple[float, ...]:
     """``values`` as a tuple of ``count`` finite floats, or a one-line VibroError."""
     try:
+        if isinstance(values, str) or any(isinstance(v, bool) for v in values):
+            raise TypeError
         out = tuple(float(v) for v in values)
     except (TypeError, ValueError):
         raise VibroError(f"{name}: expected {count} numbers, got {values!r}") from None
