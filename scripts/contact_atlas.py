@@ -68,6 +68,7 @@ AGREEING = 0.99  # the share of the grid a setting must label as the exact engin
 LOCATED = 3  # cells whose period doublings are located
 LOCATE_APART = 0.5  # rad/s: of the exact period doublings, those this far apart are located
 NEAR = 4.0  # the cells within this factor of the matched timeconst x dampratio are computed first
+NEAR_OTHER = 2.0  # and within this factor in the other planes (dt, integrators), next
 
 
 @dataclass(frozen=True)
@@ -125,10 +126,11 @@ def reference_path(cache: Path, atlas: Atlas) -> Path:
 
 
 def cells() -> list[tuple[Atlas, str, float | None, float, float]]:
-    """Every cell, in the order they are computed: first each plane's cells within NEAR of the
-    matched contact (``matched_product``) and the oscillator's at MuJoCo's default solref, plane by
-    plane, then the rest nearest first (the absorber at the default solref, a contact of 80 ms in a
-    forcing period of 0.2 s, costs more than 20 min of CPU)."""
+    """Every cell, in the order they are computed: first each atlas's first plane's cells within
+    NEAR of the matched contact (``matched_product``) and the oscillator's at MuJoCo's default
+    solref, then the other planes' within NEAR_OTHER, then the rest, nearest first (the absorber
+    at the default solref, a contact of 80 ms in a forcing period of 0.2 s, costs more than 20 min
+    of CPU)."""
     ranked = []
     for atlas in ATLASES:
         for rank, (integrator, dt, zetas) in enumerate(atlas.planes):
@@ -137,8 +139,9 @@ def cells() -> list[tuple[Atlas, str, float | None, float, float]]:
                     distance = abs(math.log(tc * zeta / matched_product(atlas)))
                     if (tc, zeta) == DEFAULT_SOLREF and atlas is ATLASES[0]:  # MuJoCo's default: first
                         distance = 0.0
-                    cell = (atlas, integrator, dt, tc, zeta)
-                    ranked.append((distance > math.log(NEAR), rank, distance, cell))
+                    near = distance <= math.log(NEAR if rank == 0 else NEAR_OTHER)
+                    group = 0 if near and rank == 0 else 1 if near else 2
+                    ranked.append((group, rank, distance, (atlas, integrator, dt, tc, zeta)))
     return [cell for *_, cell in sorted(ranked, key=lambda r: r[:3])]
 
 
@@ -171,7 +174,10 @@ def run_cell(args: tuple[Atlas, str, float | None, float, float, Path]) -> tuple
     if not claim(path.with_suffix(".claim")):
         return str(path), None
     cpu, wall = time.process_time(), time.perf_counter()
-    options = dict(obstacle="mujoco-default", solref=(tc, zeta), integrator=integrator, nthread=1)
+    # labels at the cell's own step: no confirmation pass (the atlas measures what each step gives)
+    options = dict(
+        obstacle="mujoco-default", solref=(tc, zeta), integrator=integrator, nthread=1, confirm=False
+    )
     if dt is not None:
         options["dt"] = dt
     resume = path.exists()
@@ -179,7 +185,8 @@ def run_cell(args: tuple[Atlas, str, float | None, float, float, Path]) -> tuple
         atlas.system, omega=atlas.omega, lyapunov=True, progress=False, out=path, resume=resume, **options
     )
     cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
-    timing.write_text(json.dumps({"cpu_s": cpu, "wall_s": wall}))
+    # a resumed cell's time is its last run's alone: a lower bound of its cost
+    timing.write_text(json.dumps({"cpu_s": cpu, "wall_s": wall, "resumed": resume}))
     path.with_suffix(".claim").unlink()
     return str(path), cpu
 
@@ -324,10 +331,13 @@ class Cell:
     agreement: float  # share of the n omegas with the exact label
     categories: float  # share with the exact category (periodic, chaotic, quasi-periodic, failed)
     section_rms: float  # state scales, over the omegas periodic in both with one period; NaN: none
+    section_median: float  # state scales, the same points' median
+    section_worst: float  # rad/s, the omega of the largest of them
     periodic_both: int
     differ: tuple[float, ...]  # rad/s, the omegas whose label differs
     labels: tuple[str, ...]
-    cpu_s: float
+    cpu_s: float  # of its last run: a lower bound where it was resumed
+    resumed: bool
     sim_time_s: float
 
 
@@ -359,10 +369,13 @@ def measure_cell(path: Path, reference, integrator: str, tc: float, zeta: float)
         agreement=float((labels == exact).mean()),
         categories=float((category(labels) == category(exact)).mean()),
         section_rms=float(np.sqrt(np.mean(error[both] ** 2))) if both.any() else math.nan,
+        section_median=float(np.median(error[both])) if both.any() else math.nan,
+        section_worst=float(result.omega[both][np.argmax(error[both])]) if both.any() else math.nan,
         periodic_both=int(both.sum()),
         differ=tuple(float(w) for w in result.omega[labels != exact]),
         labels=tuple(str(x) for x in labels),
         cpu_s=float(timing["cpu_s"]),
+        resumed=bool(timing.get("resumed", False)),
         sim_time_s=float(result.sim_time.sum()),
     )
 
@@ -401,16 +414,17 @@ def plane_stem(name: str) -> str:
 
 # -- figures -------------------------------------------------------------------------------
 def plot_plane(path: Path, atlas: Atlas, plane: str, found: list[Cell]) -> Path:
-    """Three maps over (timeconst, dampratio): label agreement, section error, CPU time."""
+    """Three maps over (timeconst, dampratio): label agreement, the median section error (the RMS
+    is the largest point's where one dominates: the tables give both), CPU time."""
     tcs, zetas = atlas.timeconsts, atlas.dampratios
-    grids = {k: np.full((len(zetas), len(tcs)), np.nan) for k in ("agreement", "section_rms", "cpu_s")}
+    grids = {k: np.full((len(zetas), len(tcs)), np.nan) for k in ("agreement", "section_median", "cpu_s")}
     for c in found:
         for k, grid in grids.items():
             grid[zetas.index(c.dampratio), tcs.index(c.timeconst)] = getattr(c, k)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
     specs = (
         ("agreement", "label agreement with the exact engine", "RdYlGn", dict(vmin=0, vmax=1), "{:.0%}"),
-        ("section_rms", "RMS section error (state scales)", "viridis_r", dict(norm="log"), "{:.0e}"),
+        ("section_median", "median section error (state scales)", "viridis_r", dict(norm="log"), "{:.0e}"),
         ("cpu_s", "CPU time of the sweep, s (one core)", "magma_r", dict(), "{:.0f}"),
     )
     for ax, (key, title, cmap, scale, fmt) in zip(axes, specs, strict=True):
@@ -423,7 +437,9 @@ def plot_plane(path: Path, atlas: Atlas, plane: str, found: list[Cell]) -> Path:
         fig.colorbar(image, ax=ax)
         for (i, j), value in np.ndenumerate(grid):
             if np.isfinite(value):
-                ax.text(j, i, fmt.format(value), ha="center", va="center", fontsize=7)
+                r, g, b, _ = image.cmap(image.norm(value))
+                ink = "k" if 0.3 * r + 0.6 * g + 0.1 * b > 0.5 else "w"  # readable on the cell
+                ax.text(j, i, fmt.format(value), ha="center", va="center", fontsize=7, color=ink)
             else:
                 ax.text(j, i, "-", ha="center", va="center", fontsize=7, color="grey")
         if key == "agreement":
@@ -524,6 +540,11 @@ def _fmt_omegas(omegas: tuple[float, ...], limit: int = 12) -> str:
     return text + (f" (+{len(omegas) - limit} more)" if len(omegas) > limit else "") if omegas else "none"
 
 
+def _cpu(c: Cell) -> str:
+    """The cell's CPU seconds, ">= N" where it was resumed (its last run's alone)."""
+    return f"{'>= ' if c.resumed else ''}{c.cpu_s:.0f}"
+
+
 def _setting(c: Cell) -> str:
     return f"({c.timeconst:g}, {c.dampratio:g})"
 
@@ -546,15 +567,16 @@ def answers(data: dict[str, dict], cache: Path) -> list[str]:
                 lines.append(
                     f"- Euler at {where}: {len(good)} of {len(found)} computed settings label every point as "
                     f"the exact engine does: {', '.join(_setting(c) for c in good)}; the cheapest "
-                    f"{_setting(good[0])}, {good[0].cpu_s:.0f} s of CPU, RMS section error "
+                    f"{_setting(good[0])}, {_cpu(good[0])} s of CPU, RMS section error "
                     f"{good[0].section_rms:.1e}."
                 )
             else:
                 lines.append(
                     f"- Euler at {where}: none of {len(found)} computed settings; the best {_setting(best)} "
-                    f"labels {best.agreement:.0%} ({best.cpu_s:.0f} s of CPU), differing at omega = "
+                    f"labels {best.agreement:.0%} ({_cpu(best)} s of CPU), differing at omega = "
                     f"{_fmt_omegas(best.differ)}."
                 )
+        lines += _across_planes(atlas, d)
         default = [c for c in euler[0][1] if (c.timeconst, c.dampratio) == DEFAULT_SOLREF]
         if default:
             c = default[0]
@@ -565,6 +587,27 @@ def answers(data: dict[str, dict], cache: Path) -> list[str]:
         lines.append("")
     lines += bifurcation_answers(cache)
     return lines
+
+
+def _across_planes(atlas: Atlas, d: dict) -> list[str]:
+    """The best setting of the first plane in every plane that computed it: how it scales with dt
+    and the integrator."""
+    first = d["planes"][plane_name(*atlas.planes[0][:2])]
+    if not first or len(atlas.planes) < 2:
+        return []
+    best = max(first, key=lambda c: (c.agreement, -c.cpu_s))
+    rows = []
+    for integrator, dt, _ in atlas.planes:
+        for c in d["planes"][plane_name(integrator, dt)]:
+            if (c.timeconst, c.dampratio) == (best.timeconst, best.dampratio):
+                rows.append(
+                    f"{integrator} at dt = {c.dt:.3g} s: {c.agreement:.0%} of the labels, "
+                    f"{c.sim_time_s:.0f} s simulated, {_cpu(c)} s of CPU, "
+                    f"median section error {c.section_median:.1e}"
+                )
+    if len(rows) < 2:
+        return []
+    return [f"- The best setting {_setting(best)} across the planes: " + "; ".join(rows) + "."]
 
 
 def bifurcation_answers(cache: Path) -> list[str]:
@@ -633,18 +676,19 @@ def report(cache: Path) -> None:
             good = sorted((c for c in found if c.agreement >= AGREEING), key=lambda c: c.cpu_s)
             lines += [f"#### {plane}", "", f"![{atlas.key}, {plane}](figures/contact-atlas/{name})", ""]
             lines += [
-                "| timeconst s | dampratio | labels | categories | RMS section error | CPU s "
-                "| differs at omega |",
+                "| timeconst s | dampratio | labels | categories | section error: RMS (points), median, "
+                "largest at omega | simulated s | CPU s | differs at omega |",
                 "|---|---|---|---|---|---|---|",
             ]
             for c in sorted(found, key=lambda c: (-c.agreement, c.cpu_s)):
                 lines.append(
                     f"| {c.timeconst:g} | {c.dampratio:g} | {c.agreement:.1%} | {c.categories:.1%} | "
-                    f"{c.section_rms:.1e} ({c.periodic_both}) | {c.cpu_s:.0f} | {_fmt_omegas(c.differ, 8)} |"
+                    f"{c.section_rms:.1e} ({c.periodic_both}), {c.section_median:.1e}, {c.section_worst:g} | "
+                    f"{c.sim_time_s:.0f} | {_cpu(c)} | {_fmt_omegas(c.differ, 8)} |"
                 )
             cheapest = (
                 f"the cheapest: timeconst {good[0].timeconst:g} s, dampratio {good[0].dampratio:g}, "
-                f"{good[0].cpu_s:.0f} s CPU"
+                f"{_cpu(good[0])} s CPU"
                 if good
                 else "none"
             )
@@ -652,8 +696,9 @@ def report(cache: Path) -> None:
                 "",
                 f"At least {AGREEING:.0%} of the labels ({math.ceil(AGREEING * n)} of {n}): "
                 f"{len(good)} of the "
-                f"{len(found)} computed cells; {cheapest}. The RMS section error is over the points periodic "
-                "in both with the same period (their count in brackets), in state scales.",
+                f"{len(found)} computed cells; {cheapest}. The section error is over the points periodic "
+                "in both with the same period (their count in brackets), in state scales; simulated s: the "
+                "sweep's simulated time, all points.",
                 "",
             ]
             if plane.endswith("fine step"):
