@@ -125,6 +125,12 @@ def reference_path(cache: Path, atlas: Atlas) -> Path:
     return cache / atlas.key / "reference.npz"
 
 
+def tuned_path(cache: Path, atlas: Atlas) -> Path:
+    """The baseline: vibro's own MuJoCo contact (obstacle "contact", the CLI's default: direct-format
+    solref (-stiffness / mass, 0) at the minimal impedance, the penalty spring itself)."""
+    return cache / atlas.key / "tuned-contact.npz"
+
+
 def cells() -> list[tuple[Atlas, str, float | None, float, float]]:
     """Every cell, in the order they are computed: first each atlas's first plane's cells within
     NEAR of the matched contact (``matched_product``) and the oscillator's at MuJoCo's default
@@ -210,8 +216,17 @@ def claim(path: Path) -> bool:
 
 
 def stage_reference(cache: Path, workers: int) -> None:
+    """The exact sweeps, then the baselines (``tuned_path``), timed like a cell."""
     for atlas in ATLASES:
         run_reference(atlas, cache)
+    for atlas in ATLASES:
+        path = tuned_path(cache, atlas)
+        if path.with_suffix(".json").exists():
+            continue
+        cpu = time.process_time()
+        options = dict(lyapunov=True, progress=False, nthread=1, confirm=False)
+        vibro.sweep(atlas.system, omega=atlas.omega, out=path, resume=path.exists(), **options)
+        path.with_suffix(".json").write_text(json.dumps({"cpu_s": time.process_time() - cpu}))
 
 
 def stage_cells(cache: Path, workers: int) -> None:
@@ -577,6 +592,15 @@ def answers(data: dict[str, dict], cache: Path) -> list[str]:
                     f"{_fmt_omegas(best.differ)}."
                 )
         lines += _across_planes(atlas, d)
+        if (tuned := tuned_path(cache, atlas)).with_suffix(".json").exists():
+            c = measure_cell(tuned, vibro.load(reference_path(cache, atlas)), "Euler", math.nan, math.nan)
+            lines.append(
+                "- The baseline, vibro's own MuJoCo contact (`--obstacle contact`, the default: a "
+                "direct-format solref, the penalty spring itself, restitution 1): "
+                f"{c.agreement:.0%} of the labels, differing at omega = {_fmt_omegas(c.differ)}; "
+                f"median section error {c.section_median:.1e}; "
+                f"{c.sim_time_s:.0f} s simulated, {_cpu(c)} s of CPU."
+            )
         default = [c for c in euler[0][1] if (c.timeconst, c.dampratio) == DEFAULT_SOLREF]
         if default:
             c = default[0]
