@@ -11,15 +11,9 @@ import vibro
 from vibro.cli.main import main
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.options import ModelOptions
-from vibro.sweeps.classify import (
-    STEP_DEPENDENT,
-    category,
-    classify,
-    label_tolerances,
-    step_labels,
-    uncertain,
-)
+from vibro.sweeps.classify import category, classify, label_tolerances, uncertain
 from vibro.sweeps.config import SweepConfig
+from vibro.sweeps.labels import STEP_DEPENDENT, step_labels
 from vibro.sweeps.result import CONFIRM_ARRAYS, PointArrays, SweepResult, load_sweep
 from vibro.sweeps.run import refined, run_sweep
 

@@ -38,8 +38,9 @@ from vibro.engines.mujoco.options import (
 )
 from vibro.engines.registry import ENGINES
 from vibro.errors import VibroError
-from vibro.sweeps.classify import category, classify, step_dependent, step_labels, write_windows_csv
+from vibro.sweeps.classify import category, classify, write_windows_csv
 from vibro.sweeps.config import SWEEP_PERIODS, SweepConfig, axis_values, parse_range
+from vibro.sweeps.labels import step_dependent, step_labels
 from vibro.sweeps.run import run_sweep
 from vibro.systems.oscillator import OBSTACLE_FORCES, speed_to_omega
 from vibro.systems.registry import SYSTEM_FILES, load_system

@@ -23,7 +23,8 @@ from matplotlib.ticker import MaxNLocator
 
 from vibro.errors import VibroError
 from vibro.plots.results import STEP_COLOR, sweep_label
-from vibro.sweeps.classify import UNCERTAIN_RULE, chaos_threshold, classify, uncertain
+from vibro.sweeps.classify import UNCERTAIN_RULE, classify, uncertain
+from vibro.sweeps.labels import chaos_threshold
 from vibro.sweeps.result import SweepResult
 
 # period 1, 2, 3, ... in order of the periods found; the last colour is "period >= k" when more occur

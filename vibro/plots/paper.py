@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vibro.plots.results import bifurcation_diagram, engine_color, lle_curve, mark_step_dependent, sweep_label
-from vibro.sweeps.classify import chaos_threshold
+from vibro.sweeps.labels import chaos_threshold
 from vibro.sweeps.result import SweepResult
 
 # the seed's attractor figures: figure number -> frequencies, rad/s

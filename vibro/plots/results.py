@@ -81,8 +81,8 @@ def bifurcation_diagram(result: SweepResult, *, ax: Axes | None = None) -> Figur
 
 def mark_step_dependent(ax: Axes, result: SweepResult, y: float) -> None:
     """Mark at height y (m) the omegas of a 1-D sweep whose label changes at dt / 2
-    (``vibro.sweeps.classify.step_dependent``), labelled for the legend."""
-    from vibro.sweeps.classify import step_dependent  # this module imports no result module
+    (``vibro.sweeps.labels.step_dependent``), labelled for the legend."""
+    from vibro.sweeps.labels import step_dependent
 
     changed = step_dependent(result)
     if changed.any():

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from vibro.dynamics.poincare import PERIOD_RTOL
-from vibro.sweeps.classify import Agreement, agreement, category, chaos_threshold, classify, windows
+from vibro.sweeps.classify import Agreement, agreement, category, classify, windows
+from vibro.sweeps.labels import chaos_threshold
 from vibro.sweeps.result import SweepResult
 
 

@@ -34,13 +34,16 @@ import csv
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vibro.sweeps.result import SweepResult
-from vibro.systems.scales import lle_tolerance
+from vibro.sweeps.labels import STEP_DEPENDENT, chaos_threshold, point_labels, step_dependent
 
-STEP_DEPENDENT = "step-dependent"
+if TYPE_CHECKING:
+    from vibro.sweeps.result import SweepResult
+
+
 CATEGORY = {
     "chaotic": "chaotic",
     "quasi-periodic": "quasi-periodic",
@@ -54,44 +57,8 @@ def classify(result: SweepResult, period: np.ndarray | None = None) -> np.ndarra
     period (G): the periods to label with, if not the sweep's own. A point whose label changes
     at dt / 2 (``step_dependent``) is "step-dependent"."""
     period = result.period if period is None else period
-    labels = _labels(period, result.lle, result.status, chaos_threshold(result))
+    labels = point_labels(period, result.lle, result.status, chaos_threshold(result))
     return np.where(step_dependent(result), STEP_DEPENDENT, labels)
-
-
-def step_dependent(result: SweepResult) -> np.ndarray:
-    """G bool: the points the confirmation pass re-ran at dt / 2 whose label there differs from
-    their label at the sweep's step."""
-    at_dt, at_half = step_labels(result)
-    return result.confirmed & (at_dt != at_half)
-
-
-def step_labels(result: SweepResult) -> tuple[np.ndarray, np.ndarray]:
-    """(G labels at the sweep's step, G labels at dt / 2, "" where not confirmed)."""
-    tol = chaos_threshold(result)
-    at_dt = _labels(result.period, result.lle, result.status, tol)
-    at_half = _labels(result.confirm_period, result.confirm_lle, result.confirm_status, tol)
-    return at_dt, np.where(result.confirmed, at_half, "")
-
-
-def _labels(periods: np.ndarray, lles: np.ndarray, statuses: np.ndarray, tol: float) -> np.ndarray:
-    """G labels of the periods, LLEs (1/s) and statuses G of one step's runs (module docstring),
-    chaos threshold tol (1/s)."""
-    labels = []
-    for k, lle, status in zip(periods.flat, lles.flat, statuses.flat, strict=True):
-        if status != "ok":
-            labels.append("failed")
-            continue
-        if k:
-            labels.append(f"period-{k}")
-        elif not np.isfinite(lle):
-            labels.append("aperiodic")
-        elif lle > tol:
-            labels.append("chaotic")
-        elif lle >= -tol:
-            labels.append("quasi-periodic")
-        else:
-            labels.append("periodic-slow")
-    return np.array(labels).reshape(np.shape(statuses))
 
 
 UNCERTAIN_LABELS = ("periodic-slow", "quasi-periodic", "aperiodic")  # no period found
@@ -104,7 +71,7 @@ UNCERTAIN_RULE = (
 
 def uncertain(result: SweepResult) -> np.ndarray:
     """G bool: the points whose label at the sweep's step is uncertain (module docstring)."""
-    labels = _labels(result.period, result.lle, result.status, chaos_threshold(result))
+    labels = point_labels(result.period, result.lle, result.status, chaos_threshold(result))
     near_threshold = (labels == "chaotic") & (result.lle <= 2 * chaos_threshold(result))
     near_split = (
         (result.status == "ok")
@@ -123,11 +90,6 @@ def label_tolerances(result: SweepResult) -> np.ndarray:
     runs = [cfg.run] if cfg.param is None else [cfg.run_at(float(v)) for v in cfg.values]
     tol = [label_tolerance(make_engine(run, result.omega, nthread=1)) for run in runs]
     return tol[0] if cfg.param is None else np.stack(tol)
-
-
-def chaos_threshold(result: SweepResult) -> float:
-    """The chaos threshold on the LLE of a sweep's system, 1/s (module docstring)."""
-    return lle_tolerance(result.config.run.make_system())
 
 
 def category(labels: np.ndarray) -> np.ndarray:
