@@ -82,6 +82,7 @@ class Atlas:
     timeconsts: tuple[float, ...]
     dampratios: tuple[float, ...]
     planes: tuple[tuple[str, float | None, tuple[float, ...]], ...]  # (integrator, dt, dampratios)
+    mapped: bool  # the first plane in full; else, like the other planes, only its band (``cells``)
 
 
 TIMECONSTS = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5)  # s
@@ -101,6 +102,7 @@ ATLASES = (
             ("implicitfast", None, DAMPRATIOS[:3]),
             ("discrete", None, DAMPRATIOS[:3]),
         ),
+        mapped=True,
     ),
     Atlas(
         key="absorber",
@@ -109,6 +111,7 @@ ATLASES = (
         timeconsts=TIMECONSTS[1:],
         dampratios=DAMPRATIOS,
         planes=(("Euler", None, DAMPRATIOS), ("Euler", 4e-4, DAMPRATIOS[:3])),
+        mapped=False,
     ),
 )
 
@@ -132,11 +135,12 @@ def tuned_path(cache: Path, atlas: Atlas) -> Path:
 
 
 def cells() -> list[tuple[Atlas, str, float | None, float, float]]:
-    """Every cell, in the order they are computed: first each atlas's first plane's cells within
-    NEAR of the matched contact (``matched_product``) and the oscillator's at MuJoCo's default
-    solref, then the other planes' within NEAR_OTHER, then the rest, nearest first (the absorber
-    at the default solref, a contact of 80 ms in a forcing period of 0.2 s, costs more than 20 min
-    of CPU)."""
+    """The planned cells, in the order they are computed: each atlas's band, nearest the matched
+    contact (``matched_product``) first: its first plane's cells within NEAR of it (and the
+    oscillator's at MuJoCo's default solref), then the other planes' within NEAR_OTHER; then the
+    rest of a mapped atlas's first plane, which shows where the agreeing settings lie. The other
+    planes and the absorber (whose default solref, a contact of 80 ms in a forcing period of
+    0.2 s, costs more than 20 min of CPU) are computed only within the band."""
     ranked = []
     for atlas in ATLASES:
         for rank, (integrator, dt, zetas) in enumerate(atlas.planes):
@@ -147,7 +151,8 @@ def cells() -> list[tuple[Atlas, str, float | None, float, float]]:
                         distance = 0.0
                     near = distance <= math.log(NEAR if rank == 0 else NEAR_OTHER)
                     group = 0 if near and rank == 0 else 1 if near else 2
-                    ranked.append((group, rank, distance, (atlas, integrator, dt, tc, zeta)))
+                    if group < 2 or (rank == 0 and atlas.mapped):
+                        ranked.append((group, rank, distance, (atlas, integrator, dt, tc, zeta)))
     return [cell for *_, cell in sorted(ranked, key=lambda r: r[:3])]
 
 
