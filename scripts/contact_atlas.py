@@ -67,6 +67,7 @@ IMPACT_DT = 2.5e-5  # s, the oscillator's fine step
 AGREEING = 0.99  # the share of the grid a setting must label as the exact engine does
 LOCATED = 3  # cells whose period doublings are located
 LOCATE_APART = 0.5  # rad/s: of the exact period doublings, those this far apart are located
+BASELINE = "baseline"  # the locate stage's name of vibro's own contact (``tuned_path``)
 NEAR = 4.0  # the cells within this factor of the matched timeconst x dampratio are computed first
 NEAR_OTHER = 2.0  # and within this factor in the other planes (dt, integrators), next
 
@@ -292,8 +293,8 @@ def located_cells(cache: Path) -> list[tuple[float, float]]:
 
 
 def stage_locate(cache: Path, workers: int) -> None:
-    """Each period doubling located on the MuJoCo map of the best cells (``located_cells``), from
-    the exact orbit there; resumable."""
+    """Each period doubling located on the MuJoCo map of the best cells (``located_cells``) and of
+    the baseline (vibro's own contact, the CLI's default), from the exact orbit there; resumable."""
     path = cache / "locate.json"
     done = json.loads(path.read_text()) if path.exists() else {}
     system = ImpactOscillator(load_system(ATLASES[0].system))
@@ -301,11 +302,14 @@ def stage_locate(cache: Path, workers: int) -> None:
         reference = ReferenceEngine(system, [omega])
         start = reference.advance(np.zeros((1, 4)), np.ones(1, dtype=np.int64), 160).last
         state = shoot(reference, start).state[0]
-        for tc, zeta in located_cells(cache):
-            key = f"{tc:g},{zeta:g} {omega:.9f}"
+        settings = {BASELINE: ModelOptions()} | {
+            f"{tc:g},{zeta:g}": ModelOptions(obstacle="mujoco-default", solref=(tc, zeta))
+            for tc, zeta in located_cells(cache)
+        }
+        for setting, model in settings.items():
+            key = f"{setting} {omega:.9f}"
             if key in done:
                 continue
-            model = ModelOptions(obstacle="mujoco-default", solref=(tc, zeta))
             cpu = time.process_time()
             try:
                 found = locate(MujocoEngine(system, [omega], options=model), "period-doubling", omega, state)
@@ -657,8 +661,8 @@ def bifurcation_answers(cache: Path) -> list[str]:
         return lines
     located = json.loads(path.read_text())
     lines += [
-        "The exact period doublings located on the best cells' maps (`vibro.orbits.locate`, Euler at "
-        "the fine step), shift = MuJoCo - exact, rad/s:",
+        "The exact period doublings located on the best cells' maps and on the baseline's (vibro's own "
+        "contact; `vibro.orbits.locate`, Euler at the fine step), shift = MuJoCo - exact, rad/s:",
         "",
         "| omega exact | " + " | ".join(sorted({k.split()[0] for k in located})) + " |",
         "|---|" + "---|" * len({k.split()[0] for k in located}),

@@ -7,6 +7,7 @@ from conftest import free_generator, vibro_impact, vibro_impact_params
 from vibro.dynamics import lyapunov
 from vibro.dynamics.poincare import stroboscopic
 from vibro.engines.mujoco.engine import MujocoEngine
+from vibro.engines.mujoco.mjcf import system_stepping
 from vibro.engines.mujoco.options import ModelOptions
 from vibro.engines.reference import ReferenceEngine
 from vibro.systems.description import Parameters
@@ -21,7 +22,10 @@ def linear_lle(p: Parameters) -> float:
 def test_lle_of_damped_linear_system(engine_cls):
     p = vibro_impact_params(B=1.0)  # no impact: a damped linear 2-DOF oscillator
     expected = linear_lle(p)  # -0.396 1/s; its mode is underdamped
-    engine = engine_cls(vibro_impact(p), [2.0])
+    system = vibro_impact(p)
+    # MuJoCo at a sweep's default stepping (all RK4 at the coarse step: the stop is 1 m away)
+    options = {"coarse_dt": system_stepping(system)[1]} if engine_cls is MujocoEngine else {}
+    engine = engine_cls(system, [2.0], **options)
     state = np.array([[0.001, 0.0, 0.002, 0.0]])
     result = lyapunov.benettin(engine, state, np.zeros(1, dtype=int), 60)
     # over 188 s, the O(1) offset of log|projection on the slowest mode| and the
