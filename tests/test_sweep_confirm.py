@@ -3,6 +3,8 @@ point, step-dependent labels, bit-identity alone, batched, chunked and resumed, 
 
 import dataclasses
 import importlib
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -164,3 +166,12 @@ def test_a_period_split_within_a_few_label_tolerances_is_uncertain():
     result = SweepResult(config=cfg, wall_time=0.0, **arrays)
     assert classify(result).tolist() == ["period-4", "period-4", "period-2"]
     assert uncertain(result).tolist() == [True, False, False]
+
+
+def test_a_step_far_above_the_systems_is_warned_once(tmp_path):
+    """The confirmation pass (dt / 2 of the same step) adds no second warning line."""
+    argv = ["sweep", "--omega", "3", "--dt", "4e-4", "--transient", "4", "--periods", "4", "--quiet"]
+    command = [sys.executable, "-m", "vibro", *argv, "--out", str(tmp_path / "s.npz")]
+    done = subprocess.run(command, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.count("vibro: warning: dt = 0.0004 s is 16x the system's step") == 1, done.stderr

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +31,7 @@ from vibro._plan import check_cost, sweep_seconds
 from vibro.dynamics.settle import orbit_points
 from vibro.dynamics.simulate import RunConfig, make_engine
 from vibro.engines.base import Engine, period
-from vibro.errors import VibroError
+from vibro.errors import VibroError, VibroWarning
 from vibro.jobs.checkpoint import checkpointed, progress_bar, resumable
 from vibro.jobs.pool import in_processes
 from vibro.sweeps.classify import uncertain
@@ -124,10 +125,14 @@ def run_sweep(
 
 def refined(config: SweepConfig) -> SweepConfig:
     """The sweep at half its engine's step: every step of each point's stepping (dt and the
-    coarse step) split in CONFIRM_REFINE, no confirmation pass of its own."""
+    coarse step) split in CONFIRM_REFINE, no confirmation pass of its own; it warns nothing that
+    ``config`` did not (a step far above the system's was said once, of the sweep's own)."""
     model = config.run.model
     model = dataclasses.replace(model, refine=CONFIRM_REFINE * model.refine)
-    return dataclasses.replace(config, run=dataclasses.replace(config.run, model=model), confirm=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VibroWarning)
+        run = dataclasses.replace(config.run, model=model)
+    return dataclasses.replace(config, run=run, confirm=False)
 
 
 def starting_result(config: SweepConfig, out: Path | None, *, resume: bool, force: bool) -> SweepResult:
