@@ -129,10 +129,16 @@ def reference_path(cache: Path, atlas: Atlas) -> Path:
     return cache / atlas.key / "reference.npz"
 
 
-def tuned_path(cache: Path, atlas: Atlas) -> Path:
-    """The baseline: vibro's own MuJoCo contact (obstacle "contact", the CLI's default: direct-format
-    solref (-stiffness / mass, 0) at the minimal impedance, the penalty spring itself)."""
-    return cache / atlas.key / "tuned-contact.npz"
+def tuned_path(cache: Path, atlas: Atlas, dt: float | None = None) -> Path:
+    """The baseline at dt (s; None: the system's fine step): vibro's own MuJoCo contact (obstacle
+    "contact", the CLI's default: direct-format solref (-stiffness / mass, 0) at the minimal
+    impedance, the penalty spring itself)."""
+    return cache / atlas.key / ("tuned-contact.npz" if dt is None else f"tuned-contact-dt{dt:g}.npz")
+
+
+def euler_steps(atlas: Atlas) -> list[float | None]:
+    """The dt (s; None: the system's fine step) of the atlas's Euler planes, in their order."""
+    return [dt for integrator, dt, _ in atlas.planes if integrator == "Euler"]
 
 
 def cells() -> list[tuple[Atlas, str, float | None, float, float]]:
@@ -222,17 +228,21 @@ def claim(path: Path) -> bool:
 
 
 def stage_reference(cache: Path, workers: int) -> None:
-    """The exact sweeps, then the baselines (``tuned_path``), timed like a cell."""
+    """The exact sweeps, then the baselines (``tuned_path``) at every Euler plane's dt, timed like a
+    cell."""
     for atlas in ATLASES:
         run_reference(atlas, cache)
     for atlas in ATLASES:
-        path = tuned_path(cache, atlas)
-        if path.with_suffix(".json").exists():
-            continue
-        cpu = time.process_time()
-        options = dict(lyapunov=True, progress=False, nthread=1, confirm=False)
-        vibro.sweep(atlas.system, omega=atlas.omega, out=path, resume=path.exists(), **options)
-        path.with_suffix(".json").write_text(json.dumps({"cpu_s": time.process_time() - cpu}))
+        for dt in euler_steps(atlas):
+            path = tuned_path(cache, atlas, dt)
+            if path.with_suffix(".json").exists():
+                continue
+            cpu = time.process_time()
+            options = dict(lyapunov=True, progress=False, nthread=1, confirm=False)
+            if dt is not None:
+                options["dt"] = dt
+            vibro.sweep(atlas.system, omega=atlas.omega, out=path, resume=path.exists(), **options)
+            path.with_suffix(".json").write_text(json.dumps({"cpu_s": time.process_time() - cpu}))
 
 
 def stage_cells(cache: Path, workers: int) -> None:
@@ -580,7 +590,7 @@ def answers(data: dict[str, dict], cache: Path) -> list[str]:
         d = data[atlas.key]
         n = len(d["omega"])
         lines += [f"**{atlas.key}** ({n} omegas; a setting is (timeconst s, dampratio)):", ""]
-        euler = [(dt, d["planes"][plane_name("Euler", dt)]) for i, dt, _ in atlas.planes if i == "Euler"]
+        euler = [(dt, d["planes"][plane_name("Euler", dt)]) for dt in euler_steps(atlas)]
         for dt, found in euler:
             if not found:
                 continue
@@ -601,15 +611,7 @@ def answers(data: dict[str, dict], cache: Path) -> list[str]:
                     f"{_fmt_omegas(best.differ)}."
                 )
         lines += _across_planes(atlas, d)
-        if (tuned := tuned_path(cache, atlas)).with_suffix(".json").exists():
-            c = measure_cell(tuned, vibro.load(reference_path(cache, atlas)), "Euler", math.nan, math.nan)
-            lines.append(
-                "- The baseline, vibro's own MuJoCo contact (`--obstacle contact`, the default: a "
-                "direct-format solref, the penalty spring itself, restitution 1): "
-                f"{c.agreement:.0%} of the labels, differing at omega = {_fmt_omegas(c.differ)}; "
-                f"median section error {c.section_median:.1e}; "
-                f"{c.sim_time_s:.0f} s simulated, {_cpu(c)} s of CPU."
-            )
+        lines += _baseline(atlas, cache)
         default = [c for c in euler[0][1] if (c.timeconst, c.dampratio) == DEFAULT_SOLREF]
         if default:
             c = default[0]
@@ -620,6 +622,28 @@ def answers(data: dict[str, dict], cache: Path) -> list[str]:
         lines.append("")
     lines += bifurcation_answers(cache)
     return lines
+
+
+def _baseline(atlas: Atlas, cache: Path) -> list[str]:
+    """The baseline (``tuned_path``) at each Euler plane's dt that was computed."""
+    reference = vibro.load(reference_path(cache, atlas))
+    rows = []
+    for dt in euler_steps(atlas):
+        if (tuned := tuned_path(cache, atlas, dt)).with_suffix(".json").exists():
+            c = measure_cell(tuned, reference, "Euler", math.nan, math.nan)
+            where = "the system's fine step" if dt is None else f"dt = {dt:g} s"
+            rows.append(
+                f"at {where}, {c.agreement:.0%} of the labels"
+                + (f", differing at omega = {_fmt_omegas(c.differ)}" if c.differ else "")
+                + f", median section error {c.section_median:.1e}, {c.sim_time_s:.0f} s simulated, "
+                f"{_cpu(c)} s of CPU"
+            )
+    if not rows:
+        return []
+    return [
+        "- The baseline, vibro's own MuJoCo contact (`--obstacle contact`, the default: a "
+        "direct-format solref, the penalty spring itself, restitution 1): " + "; ".join(rows) + "."
+    ]
 
 
 def _across_planes(atlas: Atlas, d: dict) -> list[str]:
