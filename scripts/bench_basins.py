@@ -97,7 +97,8 @@ def main() -> None:
         axes=(("x2", tuple(axis[0].tolist())), ("v2", tuple(axis[1].tolist()))),
     )
     start = time.perf_counter()
-    result = run_basins(config, out=args.out, progress=False)
+    # a benchmark: its --out is written over, and its size is its own choice (no estimate refusal)
+    result = run_basins(config, out=args.out, force=True, progress=False, yes=True)
     wall = time.perf_counter() - start
     sim = float(result.sim_time.sum())
     rate = result.steps() / wall
