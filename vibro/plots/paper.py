@@ -46,7 +46,7 @@ def plot_bifurcation(path: Path, results: list[SweepResult]) -> Path:
             )
         mark_step_dependent(ax, result, float(np.nanmax(x2, initial=0.0)))
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="upper left", fontsize=8)
+            ax.legend(loc="best", fontsize=8)
         for position in system.plotted_stops:
             ax.axhline(position, color="0.6", lw=0.6, ls="--")
         ax.set_ylabel(f"{system.state_labels[system.plotted]} at section (m)")

@@ -73,7 +73,7 @@ def bifurcation_diagram(result: SweepResult, *, ax: Axes | None = None) -> Figur
         )
     mark_step_dependent(ax, result, float(np.nanmax(points, initial=0.0)))
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc="best", fontsize=8)
     ax.set_xlabel("omega (rad/s)")
     ax.set_ylabel(f"{label} at the section (m)")
     return ax.figure
