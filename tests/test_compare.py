@@ -169,12 +169,19 @@ def test_vibro_compare_writes_the_csv(tmp_path, capsys):
         (["--omega", "1.3", "--variants", "nope"], "variants: unknown 'nope'"),
         (["--omega", "1.3", "--out-dir", "/nonexistent/dir/x"], "out-dir: cannot write"),
         (["--omega", "1.3", "--periods", "x"], "expected an integer"),
+        # 65001 omegas x 10 runs: the cost, estimated before any config of a run is built
+        (["--omega", "0.5:7:0.0001"], "compare: estimated 764 h of one core, above the 1 h run"),
     ],
 )
 def test_vibro_compare_bad_input_is_one_line_exit_2(argv, message, capsys):
     assert main(["compare", *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
+
+
+def test_compare_in_python_refuses_an_hour_without_yes():
+    with pytest.raises(VibroError, match="compare: estimated .* h of one core"):
+        compare.compare(np.arange(0.5, 7, 0.001), compare.variants())  # 6500 omegas x 10 runs: 76 h
 
 
 def test_a_diverged_row_does_not_read_like_a_measured_one():

@@ -102,6 +102,12 @@ def add_force_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="write over existing outputs")
 
 
+def add_yes_arg(parser: argparse.ArgumentParser, what: str) -> None:
+    """--yes: run a job (``what``: "a sweep") estimated above an hour of one core (``vibro._plan``)."""
+    help = f"run {what} estimated above an hour of one core (refused otherwise)"
+    parser.add_argument("--yes", action="store_true", help=help)
+
+
 def parameter_names(system: str | None = None) -> str:
     """The --param names from the system files: "m1 m2 ..." of one system, or of each shipped one
     ("vibro-impact: m1 m2 ...; quarter-car: ...")."""

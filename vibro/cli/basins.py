@@ -15,6 +15,7 @@ from vibro.cli.args import (
     add_initial_state_arg,
     add_quiet_arg,
     add_system_args,
+    add_yes_arg,
     integer,
     model_options,
     number,
@@ -104,11 +105,7 @@ def add_parsers(sub) -> None:
     bs.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     add_quiet_arg(bs)
     add_force_arg(bs)
-    bs.add_argument(
-        "--yes",
-        action="store_true",
-        help="run basins estimated above an hour of one core (refused otherwise)",
-    )
+    add_yes_arg(bs, "basins")
 
 
 def _components(text: str, field: str, system: ImpactOscillator) -> dict[str, str]:

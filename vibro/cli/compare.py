@@ -17,6 +17,7 @@ from vibro.cli.args import (
     add_force_arg,
     add_quiet_arg,
     add_system_args,
+    add_yes_arg,
     integer,
     names,
     number,
@@ -76,6 +77,7 @@ def add_parsers(sub) -> None:
     add_system_args(cmp)
     add_quiet_arg(cmp)
     add_force_arg(cmp)
+    add_yes_arg(cmp, "a comparison")
 
 
 def folder_files(args: argparse.Namespace) -> list[str]:
@@ -110,6 +112,7 @@ def run_compare(args: argparse.Namespace) -> int:
         periods=args.periods,
         lyapunov_time=args.lyapunov_time,
         stop=args.stop,
+        yes=args.yes,
     )
     if not args.quiet:
         print(compare.format_table(rows, plotted=description.plotted))

@@ -20,6 +20,7 @@ from vibro.cli.args import (
     add_force_arg,
     add_initial_state_arg,
     add_quiet_arg,
+    add_yes_arg,
     contact_settings,
     integer,
     number,
@@ -174,11 +175,7 @@ def add_parsers(sub) -> None:
     sw.add_argument("--rrd", type=path_arg, help="also log the bifurcation diagram for the Rerun viewer")
     add_quiet_arg(sw)
     add_force_arg(sw)
-    sw.add_argument(
-        "--yes",
-        action="store_true",
-        help="run a sweep estimated above an hour of one core (refused otherwise)",
-    )
+    add_yes_arg(sw, "a sweep")
 
     fig = sub.add_parser("figures", help="reproduce the seed's figures 2-7, 9-10 as PNG files")
     out = fig.add_argument(

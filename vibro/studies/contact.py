@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibro._plan import check_steps, check_trajectory_size
+from vibro._plan import check_cost, check_steps, check_trajectory_size, run_seconds
 from vibro.dynamics.poincare import stroboscopic
 from vibro.dynamics.simulate import RunConfig, RunResult, make_engine, simulate
 from vibro.engines.mujoco.engine import MujocoEngine
@@ -440,6 +440,7 @@ def compare(
     initial_state: tuple[float, ...] | None = None,
     stop: str | None = None,
     on_run: Callable[[Row], None] | None = None,
+    yes: bool = False,
 ) -> tuple[list[Row], dict[float, dict[str, RunResult]]]:
     """Run every variant at every omega (rad/s) from ``initial_state`` (None: rest) and measure it.
 
@@ -449,28 +450,41 @@ def compare(
     Trajectories are sampled at every MuJoCo step (every REFERENCE_SAMPLE_DT s for
     the reference); ``lyapunov_time`` s of LLE averaging, 0 for none. The reference
     runs whether chosen or not (the differences need it). on_run(row) is called after
-    each run. Returns the rows and the runs, by omega then variant name.
+    each run. Refused before any work, as ``vibro compare`` refuses it: an estimated cost above an
+    hour of one core (``vibro._plan.run_seconds``), unless ``yes``. Returns the rows and the runs, by
+    omega then variant name.
     """
     params = params or load_system(system).parameters
     measured_stop(ImpactOscillator(load_system(system), params), stop)  # before any run
     everything = {REFERENCE: variants()[REFERENCE], **chosen}
+
+    def config(omega: float, variant: Variant) -> RunConfig:
+        exact = ENGINE_KINDS[variant.engine].exact
+        return variant.config(
+            omega,
+            params,
+            system=system,
+            transient=transient,
+            periods=periods,
+            sample_dt=REFERENCE_SAMPLE_DT if exact else variant.model.timestep,
+            lyapunov_time=lyapunov_time,
+            initial_state=initial_state,
+        )
+
+    # the cost, from one config per variant (a run's length depends on omega only through its
+    # periods), before the configs of every run
+    everywhere = np.asarray(omegas, dtype=float)
+    check_cost(
+        sum(float(run_seconds(config(omegas[0], v), everywhere).sum()) for v in everything.values()),
+        "compare",
+        yes=yes,
+    )
     configs = {}  # every run's config, and each run's length checked, before the first run
     for omega in omegas:
         for name, variant in everything.items():
-            exact = ENGINE_KINDS[variant.engine].exact
-            sample_dt = REFERENCE_SAMPLE_DT if exact else variant.model.timestep
-            configs[omega, name] = config = variant.config(
-                omega,
-                params,
-                system=system,
-                transient=transient,
-                periods=periods,
-                sample_dt=sample_dt,
-                lyapunov_time=lyapunov_time,
-                initial_state=initial_state,
-            )
-            check_steps(config, omega)
-            check_trajectory_size(config)
+            configs[omega, name] = run = config(omega, variant)
+            check_steps(run, omega)
+            check_trajectory_size(run)
     rows, runs = [], {}
     for omega in omegas:
         runs[omega] = {}
