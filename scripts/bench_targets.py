@@ -1,7 +1,7 @@
 """The speed targets of issue #21, each job run as a user runs it (the CLI at its defaults, in a
 subprocess), against the issue's measurements and raw MuJoCo stepping measured in the same run.
 
-    python scripts/bench_targets.py                 # every job (about 35 min on 2 cores)
+    python scripts/bench_targets.py                 # every job (about 40 min on 2 cores)
     python scripts/bench_targets.py --skip figures  # leave out jobs by name (repeatable)
 
 Prints the machine, the raw ``Batch.step`` throughput (Euler and RK4 on the contact model, 2
@@ -35,8 +35,9 @@ SMALL = 41  # the MuJoCo basin map's side (4 batches of runs), timed and extrapo
 
 @dataclass(frozen=True)
 class Job:
-    """One row of the issue's table: name, what it runs (vibro's CLI arguments; {tmp} is a fresh
-    folder), the issue's time today and its target (s), and the factor its time is scaled by."""
+    """One row of the issue's table: name, what it runs (the interpreter's arguments, ``cli``; {tmp}
+    is a fresh folder), the issue's time today and its target (s), and the factor its time is
+    scaled by."""
 
     name: str
     title: str
@@ -46,46 +47,60 @@ class Job:
     scale: float = 1.0
 
 
+def cli(*args: str) -> tuple[str, ...]:
+    """The interpreter's arguments of ``vibro ARGS --quiet``."""
+    return ("-m", "vibro", *args, "--quiet")
+
+
+# the quarter car's Fig. 9 and Fig. 10 (both engines, 79 speeds), as ``vibro figures`` draws them
+QUARTER_CAR = (
+    "from pathlib import Path; import sys; from vibro.plots.quarter_car import quarter_car_figures; "
+    "quarter_car_figures(Path(sys.argv[1]))"
+)
+
 JOBS = (
     Job(
         "simulate-mujoco",
         "vibro simulate --omega 1.3, MuJoCo",
-        ("simulate", "--omega", "1.3", "--engine", "mujoco", "--out", "{tmp}/sim.npz"),
+        cli("simulate", "--omega", "1.3", "--engine", "mujoco", "--out", "{tmp}/sim.npz"),
         16.6,
         2.0,
     ),
     Job(
         "simulate-reference",
         "vibro simulate --omega 1.3, exact",
-        ("simulate", "--omega", "1.3", "--engine", "reference", "--out", "{tmp}/sim.npz"),
+        cli("simulate", "--omega", "1.3", "--engine", "reference", "--out", "{tmp}/sim.npz"),
         33.6,
         2.0,
     ),
     Job(
         "sweep-mujoco",
         f"MuJoCo vibro sweep --omega {PAPER_OMEGA} --lyapunov",
-        ("sweep", "--omega", PAPER_OMEGA, "--lyapunov", "--engine", "mujoco", "--out", "{tmp}/mj.npz"),
+        cli("sweep", "--omega", PAPER_OMEGA, "--lyapunov", "--engine", "mujoco", "--out", "{tmp}/mj.npz"),
         298.0,
         90.0,
     ),
     Job(
         "sweep-reference",
         "exact sweep, same grid",
-        ("sweep", "--omega", PAPER_OMEGA, "--lyapunov", "--engine", "reference", "--out", "{tmp}/ref.npz"),
+        cli("sweep", "--omega", PAPER_OMEGA, "--lyapunov", "--engine", "reference", "--out", "{tmp}/ref.npz"),
         7.0,
         3.0,
     ),
     Job(
         "continue",
         "vibro continue --omega-bounds 0.5:7 (from the exact sweep)",
-        ("continue", "--omega-bounds", "0.5:7", "--from-sweep", "{tmp}/ref.npz", "--out-dir", "{tmp}/orbits"),
+        cli(
+            "continue", "--omega-bounds", "0.5:7",
+            "--from-sweep", "{tmp}/ref.npz", "--out-dir", "{tmp}/orbits",
+        ),
         658.0,
         180.0,
     ),
     Job(
         "basins-reference",
         "exact 201 x 201 basin map at omega = 6",
-        (
+        cli(
             "basins", "--omega", "6", "--engine", "reference",
             "--grid", "x2=-0.05:0.03:0.0004,v2=-0.5:0.5:0.005", "--out", "{tmp}/bref.npz",
         ),
@@ -95,7 +110,7 @@ JOBS = (
     Job(
         "basins-mujoco",
         f"MuJoCo 100 x 100 basin map at omega = 6 ({SMALL} x {SMALL}, extrapolated)",
-        (
+        cli(
             "basins", "--omega", "6", "--engine", "mujoco",
             "--grid", f"x2=-0.05:0.03:{0.08 / (SMALL - 1):g},v2=-0.5:0.5:{1 / (SMALL - 1):g}",
             "--out", "{tmp}/bmj.npz",
@@ -104,7 +119,14 @@ JOBS = (
         600.0,
         scale=100**2 / SMALL**2,
     ),
-    Job("figures", "vibro figures from scratch", ("figures", "--out-dir", "{tmp}/figures"), 495.0, 180.0),
+    Job(
+        "quarter-car",
+        "quarter car, Fig. 9 and 10 (79 speeds, both engines)",
+        ("-c", QUARTER_CAR, "{tmp}/car"),
+        120.0,
+        20.0,
+    ),
+    Job("figures", "vibro figures from scratch", cli("figures", "--out-dir", "{tmp}/figures"), 495.0, 180.0),
 )  # fmt: skip
 
 
@@ -112,7 +134,7 @@ def run_job(job: Job, tmp: Path) -> float:
     """The job's wall time (s), scaled by job.scale; raises if the command fails."""
     argv = [a.replace("{tmp}", str(tmp)) for a in job.argv]
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "vibro", *argv, "--quiet"], check=True)
+    subprocess.run([sys.executable, *argv], check=True)
     return (time.perf_counter() - start) * job.scale
 
 
