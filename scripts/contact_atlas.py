@@ -758,7 +758,7 @@ def report(cache: Path) -> None:
                 "sweep's simulated time, all points.",
                 "",
             ]
-            if plane.endswith("fine step"):
+            if plane == plane_name(*atlas.planes[0][:2]):  # the first plane alone: one file per atlas
                 for title, rows in softening_paths(atlas, found).items():
                     if len(rows) < 2:
                         continue
