@@ -62,14 +62,14 @@ JOBS = (
     Job(
         "simulate-mujoco",
         "vibro simulate --omega 1.3, MuJoCo",
-        cli("simulate", "--omega", "1.3", "--engine", "mujoco", "--out", "{tmp}/sim.npz"),
+        cli("simulate", "--omega", "1.3", "--engine", "mujoco", "--out", "{tmp}/sim-mujoco.npz"),
         16.6,
         2.0,
     ),
     Job(
         "simulate-reference",
         "vibro simulate --omega 1.3, exact",
-        cli("simulate", "--omega", "1.3", "--engine", "reference", "--out", "{tmp}/sim.npz"),
+        cli("simulate", "--omega", "1.3", "--engine", "reference", "--out", "{tmp}/sim-reference.npz"),
         33.6,
         2.0,
     ),
