@@ -102,7 +102,8 @@ JOBS = (
         "exact 201 x 201 basin map at omega = 6",
         cli(
             "basins", "--omega", "6", "--engine", "reference",
-            "--grid", "x2=-0.05:0.03:0.0004,v2=-0.5:0.5:0.005", "--out", "{tmp}/bref.npz",
+            "--grid", "x2=-0.05:0.03:0.0004,v2=-0.5:0.5:0.005",
+            "--out", "{tmp}/bref.npz", "--figure", "{tmp}/bref.png",
         ),
         190.0,
         60.0,
@@ -113,7 +114,7 @@ JOBS = (
         cli(
             "basins", "--omega", "6", "--engine", "mujoco",
             "--grid", f"x2=-0.05:0.03:{0.08 / (SMALL - 1):g},v2=-0.5:0.5:{1 / (SMALL - 1):g}",
-            "--out", "{tmp}/bmj.npz",
+            "--out", "{tmp}/bmj.npz", "--figure", "{tmp}/bmj.png",
         ),
         1800.0,
         600.0,
