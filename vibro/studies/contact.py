@@ -474,11 +474,9 @@ def compare(
     # the cost, from one config per variant (a run's length depends on omega only through its
     # periods), before the configs of every run
     everywhere = np.asarray(omegas, dtype=float)
-    check_cost(
-        sum(float(run_seconds(config(omegas[0], v), everywhere).sum()) for v in everything.values()),
-        "compare",
-        yes=yes,
-    )
+    if everywhere.size:  # no omegas: no runs, nothing to refuse
+        seconds = sum(float(run_seconds(config(omegas[0], v), everywhere).sum()) for v in everything.values())
+        check_cost(seconds, "compare", yes=yes)
     configs = {}  # every run's config, and each run's length checked, before the first run
     for omega in omegas:
         for name, variant in everything.items():
