@@ -5,11 +5,12 @@ subprocess), against the issue's measurements and raw MuJoCo stepping measured i
     python scripts/bench_targets.py --skip figures  # leave out jobs by name (repeatable)
 
 Prints the machine, the raw ``Batch.step`` throughput (Euler and RK4 on the contact model, 2
-threads: the same-run baseline that says how fast this machine steps MuJoCo today), then one
-row per job: the issue's "today" (quiet, 2026-12-16, MuJoCo 4.1.0), the target, and the time
-measured now. The MuJoCo basin map is timed at SMALL x SMALL and extrapolated to 100 x 100 by its
-time per run (its runs are independent and batched 500 at a time either way), as the issue did.
-Run it alone: on a 2-core machine a benchmark timed beside another job means little.
+threads: the same-run baseline that says how fast this machine steps MuJoCo today) and the exact
+engine's (its compiled loop on the paper's grid from rest, one core), then one row per job: the
+issue's "today" (quiet, 2026-12-16, MuJoCo 4.1.0), the target, and the time measured now. The
+MuJoCo basin map is timed at SMALL x SMALL and extrapolated to 100 x 100 by its time per run
+(its runs are independent and batched 500 at a time either way), as the issue did. Run it alone:
+on a 2-core machine a benchmark timed beside another job means little.
 """
 
 from __future__ import annotations
@@ -24,11 +25,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_sweep import cpu_name, raw_engine  # noqa: E402
+from bench_sweep import cpu_name, oscillator, raw_engine  # noqa: E402
 
+from vibro.engines.reference import ReferenceEngine  # noqa: E402
 from vibro.studies.figures import PAPER_OMEGA  # noqa: E402
+from vibro.sweeps.config import parse_range  # noqa: E402
 
 SMALL = 41  # the MuJoCo basin map's side (4 batches of runs), timed and extrapolated to 100 x 100
 
@@ -131,6 +135,17 @@ JOBS = (
 )  # fmt: skip
 
 
+def raw_exact(periods: int = 100) -> float:
+    """Forcing periods per second of the exact engine: every omega of the paper's grid advanced
+    ``periods`` periods from rest in one call, on one core (its compiled loop compiled first)."""
+    engine = ReferenceEngine(oscillator(), parse_range(PAPER_OMEGA, name="omega"))
+    n = len(engine.omega)
+    engine.with_omega(engine.omega[:1]).advance(np.zeros((1, 4)), np.zeros(1, dtype=int), 4)
+    start = time.perf_counter()
+    engine.advance(np.zeros((n, 4)), np.zeros(n, dtype=int), 4 * periods)
+    return n * periods / (time.perf_counter() - start)
+
+
 def run_job(job: Job, tmp: Path) -> float:
     """The job's wall time (s), scaled by job.scale; raises if the command fails."""
     argv = [a.replace("{tmp}", str(tmp)) for a in job.argv]
@@ -149,6 +164,7 @@ def main() -> None:
     euler = raw_engine(2)
     rk4 = raw_engine(2, integrator=mujoco.mjtIntegrator.mjINT_RK4, timestep=3e-3)
     print(f"raw Batch.step, 64 sims, 2 threads: Euler {euler / 1e6:.2f} M steps/s, RK4 {rk4 / 1e6:.2f} M/s")
+    print(f"exact engine, the paper's grid from rest, 1 core: {raw_exact() / 1e3:.1f} k periods/s")
     print(f"{'job':<66} {'today s':>8} {'target s':>9} {'now s':>8}  met")
     with tempfile.TemporaryDirectory() as tmp:
         for job in JOBS:

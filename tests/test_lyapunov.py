@@ -6,6 +6,7 @@ from conftest import free_generator, vibro_impact, vibro_impact_params
 
 from vibro.dynamics import lyapunov
 from vibro.dynamics.poincare import stroboscopic
+from vibro.engines import _exact
 from vibro.engines.mujoco.engine import MujocoEngine
 from vibro.engines.mujoco.mjcf import system_stepping
 from vibro.engines.mujoco.options import ModelOptions
@@ -65,11 +66,23 @@ def test_saltation_matters_for_the_literal_force():
     engine = ReferenceEngine(vibro_impact(p, "literal"), [1.3])
     z = np.zeros(7)
     z[2], z[3], z[6] = p["B"], 0.5, 1.0
-    s = engine._saltation(0, 0, 1, 0, z)
+    s = saltation_matrix(engine, z)
     c3 = vibro_impact(p).stops[0].stiffness
     assert s[3, 2] == pytest.approx(-c3 * p["B"] / p["m2"] / 0.5)
-    offset = ReferenceEngine(vibro_impact(p), [1.3])._saltation(0, 0, 1, 0, z)
+    offset = saltation_matrix(ReferenceEngine(vibro_impact(p), [1.3]), z)
     np.testing.assert_allclose(offset, np.eye(4), atol=1e-9)
+
+
+def saltation_matrix(engine, z):
+    """(4, 4) the compiled loop's map of tangents on entering the contact region at the augmented
+    state z (7,), column by column."""
+    columns = []
+    for c in range(4):
+        pair = np.zeros((7, 2))
+        pair[:, 0], pair[c, 1] = z, 1.0
+        _exact._saltate(engine.generator[0, 0], engine.generator[0, 1], engine.normals[0], pair)
+        columns.append(pair[:4, 1])
+    return np.stack(columns, axis=1)
 
 
 def test_mujoco_lle_positive_at_a_chaotic_frequency():

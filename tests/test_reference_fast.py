@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import quarter_car, quarter_car_params, steady_state, vibro_impact, vibro_impact_params
 
-from vibro.engines import reference
+from vibro.engines import _exact
 from vibro.engines.base import period
 from vibro.engines.reference import ReferenceEngine
 
@@ -194,9 +194,8 @@ def test_with_omega_keeps_the_settings(skip_clear):
 def test_a_switch_at_the_very_start_still_moves_on():
     # rounding can put a state that just switched on the far side of the surface again;
     # the root search then returns a point past the start, as the plain search did
-    weights, lam = np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]], dtype=complex), np.full((1, 7), -1.0 + 0j)
-    root = reference._root(weights, lam, np.array([0.5]), np.zeros(1), np.ones(1), np.zeros(1))
-    assert 0 < root[0] <= 4e-16
+    weights, lam = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], dtype=complex), np.full(7, -1.0 + 0j)
+    assert 0 < _exact._root(weights, lam, 0.5, 0.0, 1.0, 0.0) <= 4e-16
     # this batch (the literal force's short, stiff contacts) stalled there at zero progress once
     engine = ReferenceEngine(vibro_impact(obstacle_force="literal"), [4.64, 1.3])
     seg = engine.advance(np.zeros((2, 4)), np.zeros(2, dtype=int), np.array([297, 85]))

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from vibro.engines.base import Engine, Segment, period
 from vibro.systems.scales import state_scale
@@ -104,17 +105,38 @@ def detect_period(
     Returns (...) periods; 0 means none (chaotic, quasi-periodic, not converged, or NaN points).
     """
     p = np.asarray(points, dtype=float)
-    tol = np.broadcast_to(np.asarray(tol, dtype=float), p.shape[:-2] + p.shape[-1:])[..., None, :]
-    found = np.zeros(p.shape[:-2], dtype=np.int64)
-    count = p.shape[-2]
-    for k in range(max_period, 0, -1):  # the smallest qualifying k is written last
-        span = count - k if repeats is None else repeats * k
-        if span < k or span + k > count:
-            continue
-        recent = p[..., count - span - k :, :]
-        with np.errstate(invalid="ignore"):
-            same = (np.abs(recent[..., k:, :] - recent[..., :-k, :]) < tol).all(axis=(-2, -1))
-        found[same] = k
+    lead, count, d = p.shape[:-2], p.shape[-2], p.shape[-1]
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), lead + (d,))
+    found = _smallest_periods(
+        np.ascontiguousarray(p.reshape(-1, count, d)),
+        np.ascontiguousarray(tol.reshape(-1, d)),
+        max_period,
+        -1 if repeats is None else repeats,
+    )
+    return found.reshape(lead)
+
+
+@njit(cache=True)
+def _smallest_periods(points, tol, max_period, repeats):
+    """(m,) ``detect_period`` of m runs' points (m, P, d) with tol (m, d); repeats -1 for None."""
+    m, count, d = points.shape
+    found = np.zeros(m, dtype=np.int64)
+    for i in range(m):
+        for k in range(1, max_period + 1):
+            span = count - k if repeats < 0 else repeats * k
+            if span < k or span + k > count:
+                continue
+            same = True
+            for j in range(count - span - k, count - k):
+                for c in range(d):
+                    if not abs(points[i, j + k, c] - points[i, j, c]) < tol[i, c]:  # NaN: not the same
+                        same = False
+                        break
+                if not same:
+                    break
+            if same:
+                found[i] = k
+                break
     return found
 
 
