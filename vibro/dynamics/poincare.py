@@ -164,15 +164,39 @@ def distance_to_limit(
     matter: a period-1 orbit with a multiplier of -0.9 is approached alternating, and its change
     over 2 periods bounds its distance 17 times more tightly than its change over 1.
     """
+    points = np.ascontiguousarray(points, dtype=float)
+    m = points.shape[0]
+    return _distances(
+        points,
+        np.broadcast_to(np.asarray(k, dtype=np.int64), (m,)).copy(),
+        np.broadcast_to(np.asarray(rate, dtype=float), (m,)).copy(),
+        np.broadcast_to(np.asarray(T, dtype=float), (m,)).copy(),
+        np.ascontiguousarray(np.broadcast_to(error, points.shape[::2]), dtype=float),
+    )
+
+
+@njit(cache=True)
+def _distances(points, k, rate, T, error):
+    """(m, d) ``distance_to_limit`` of points (m, H, d), k, rate, T (m,) and error (m, d)."""
     m, size, d = points.shape
     out = np.full((m, d), np.inf)
-    for kk in np.unique(k[(k > 0) & (2 * k <= size)]):
-        sel = k == kk
-        for j in range(kk, size // 2 + 1, kk):
-            change = np.abs(points[sel, size - j :] - points[sel, size - 2 * j : size - j]).max(axis=1)
-            excess = change - 2 * error[sel]
-            contraction = np.where(rate[sel] < 0, -np.expm1(rate[sel] * j * T[sel]), 0.0)[:, None]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                bound = np.where(excess > 0, excess / contraction, 0.0)
-            out[sel] = np.fmin(out[sel], np.where(np.isnan(change), np.inf, bound))
+    for i in range(m):
+        if k[i] <= 0 or 2 * k[i] > size:
+            continue
+        for j in range(k[i], size // 2 + 1, k[i]):
+            contraction = -np.expm1(rate[i] * j * T[i]) if rate[i] < 0 else 0.0
+            for c in range(d):
+                change = 0.0
+                for t in range(size - j, size):
+                    step = abs(points[i, t, c] - points[i, t - j, c])
+                    if np.isnan(step):
+                        change = np.nan
+                        break
+                    change = max(change, step)
+                if np.isnan(change):
+                    continue  # no bound from these points
+                excess = change - 2 * error[i, c]
+                bound = (excess / contraction if contraction != 0 else np.inf) if excess > 0 else 0.0
+                if bound < out[i, c]:  # NaN (no period T): no bound
+                    out[i, c] = bound
     return out

@@ -107,7 +107,9 @@ class ReferenceEngine:
         self.markers = (
             np.zeros((0, d)) if markers is None else np.asarray(markers, dtype=float).reshape(-1, d)
         )
-        generator = np.stack([system.generators(w) for w in self.omega])  # (n, 2**J, d + 3, d + 3)
+        # each distinct frequency once (a basin map's runs share one): (u, 2**J, d + 3, d + 3)
+        distinct, which = np.unique(self.omega, return_inverse=True)
+        generator = np.stack([system.generators(w) for w in distinct])
         eigval, eigvec = np.linalg.eig(generator)
         with np.errstate(all="ignore"):
             cond = np.linalg.cond(eigvec)
@@ -121,8 +123,8 @@ class ReferenceEngine:
             # resonance: a free mode at the forcing's own eigenvalue i omega
             resonant = (
                 np.isfinite(modes).all()
-                and np.abs(np.abs(modes.imag) - self.omega[i]).min() < (1e-6 * self.omega[i])
-                and np.abs(modes.real).min() < 1e-6 * self.omega[i]
+                and np.abs(np.abs(modes.imag) - distinct[i]).min() < (1e-6 * distinct[i])
+                and np.abs(modes.real).min() < 1e-6 * distinct[i]
             )
             why = (
                 "the forcing is resonant with an undamped mode (add damping or change omega)"
@@ -130,14 +132,14 @@ class ReferenceEngine:
                 else "the system's values span too many orders of magnitude (rates "
                 f"{np.nanmin(rates):.2g} to {np.nanmax(rates):.2g} 1/s, forcing and all); rescale its units"
             )
-            raise VibroError(f"omega={self.omega[i]:g}: the exact solution is ill-conditioned: {why}")
+            raise VibroError(f"omega={distinct[i]:g}: the exact solution is ill-conditioned: {why}")
         # the markers' bits above the surfaces': region r has the dynamics of region r mod 2**J
         copies = 2 ** len(self.markers)
         # (the compiled loop's arrays: contiguous, complex where eig may return real)
-        self.generator = np.tile(generator, (1, copies, 1, 1)).astype(float)  # (n, R, d + 3, d + 3)
-        self.eigval = np.tile(eigval, (1, copies, 1)).astype(complex)  # (n, R, d + 3)
-        self.eigvec = np.tile(eigvec, (1, copies, 1, 1)).astype(complex)
-        self.eigvec_inv = np.linalg.inv(self.eigvec)
+        self.generator = np.tile(generator, (1, copies, 1, 1)).astype(float)[which]  # (n, R, d + 3, d + 3)
+        self.eigval = np.tile(eigval, (1, copies, 1)).astype(complex)[which]  # (n, R, d + 3)
+        eigvec = np.tile(eigvec, (1, copies, 1, 1)).astype(complex)
+        self.eigvec, self.eigvec_inv = eigvec[which], np.linalg.inv(eigvec)[which]
         self.step = resolution / np.abs(self.eigval).max(axis=-1)  # (n, R) s
         surfaces = np.array([sf.normal for sf in system.surfaces], dtype=float).reshape(-1, d)
         self.normals = np.concatenate([surfaces, self.markers])  # (J + m, d)

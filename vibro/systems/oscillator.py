@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -23,6 +24,8 @@ from vibro.systems.description import BASE, GROUND, Element, Parameters, SystemD
 OBSTACLE_FORCES = ("offset", "literal")
 # runaway limits, in units of the state scale: far beyond any bounded orbit
 RUNAWAY = 1e4
+# generators kept per system, by frequency (a continuation asks for each several times)
+GENERATORS_KEPT = 4096
 
 
 def speed_to_omega(speed: float | np.ndarray, wavelength: float) -> float | np.ndarray:
@@ -89,6 +92,7 @@ class ImpactOscillator:
     params: Parameters | None = None
     obstacle_force: str = "offset"
     _values: dict = field(init=False, repr=False, compare=False)
+    _generators: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.params is None:
@@ -144,7 +148,7 @@ class ImpactOscillator:
         """(N,) kg."""
         return np.array([self.value(m, "mass") for m in self.description.masses])
 
-    @property
+    @cached_property
     def stops(self) -> tuple[Stop, ...]:
         """The stops with a stiffness > 0 (a stop of stiffness 0 is off: no switching surface)."""
         out = []
@@ -165,7 +169,7 @@ class ImpactOscillator:
             )
         return tuple(out)
 
-    @property
+    @cached_property
     def asymmetric_dampers(self) -> tuple[tuple[Link, float, float], ...]:
         """(link, extension, compression damping N*s/m) of each damper that switches with d'."""
         out = []
@@ -186,7 +190,7 @@ class ImpactOscillator:
         base = self.description.base
         return None if base is None or base.get("wavelength") is None else self.value(base, "wavelength")
 
-    @property
+    @cached_property
     def surfaces(self) -> tuple[Surface, ...]:
         """The asymmetric dampers' switches (d' = 0), then each stop's contact (d = gap) and, for
         a damped stop, its release: the force stiffness (d - gap) + damping d' reaching 0 (a stop
@@ -206,7 +210,7 @@ class ImpactOscillator:
                 out.append(Surface(tuple(float(v) for v in normal), offset, f"{stop.name} release"))
         return tuple(out)
 
-    @property
+    @cached_property
     def stop_surfaces(self) -> tuple[int, ...]:
         """The index in ``surfaces`` of each stop's contact (d = gap); a damped stop's release follows it."""
         first, out = len(self.asymmetric_dampers), []
@@ -224,7 +228,18 @@ class ImpactOscillator:
 
     # -- reference -------------------------------------------------------------------
     def generators(self, omega: float) -> np.ndarray:
-        """(2**J, 2N+3, 2N+3) generators G of z' = G z, z = (s, sin wt, cos wt, 1), per region."""
+        """(2**J, 2N+3, 2N+3) generators G of z' = G z, z = (s, sin wt, cos wt, 1), per region;
+        read-only, kept for the latest GENERATORS_KEPT frequencies."""
+        omega = float(omega)
+        out = self._generators.get(omega)
+        if out is None:
+            if len(self._generators) >= GENERATORS_KEPT:
+                self._generators.clear()
+            out = self._generators[omega] = self._build_generators(omega)
+            out.flags.writeable = False
+        return out
+
+    def _build_generators(self, omega: float) -> np.ndarray:
         n, d = self.dof, self.dim
         dampers, stops = self.asymmetric_dampers, self.stops
         out = np.zeros((2 ** len(self.surfaces), d + 3, d + 3))
@@ -305,6 +320,10 @@ class ImpactOscillator:
         return gap
 
     def runaway_limits(self) -> tuple[float, float]:
+        return self._runaway_limits
+
+    @cached_property
+    def _runaway_limits(self) -> tuple[float, float]:
         from vibro.systems.scales import state_scale
 
         scale = state_scale(self)

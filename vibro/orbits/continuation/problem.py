@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -82,11 +83,16 @@ class Family:
     def engine(self, value: float) -> ReferenceEngine:
         """One simulation at parameter ``value``."""
         if self.param == "omega":
-            return ReferenceEngine(self._system(self.params), [value])
+            return ReferenceEngine(self.system, [value])
         return ReferenceEngine(self._system(self.params.replace(**{self.param: value})), [self.omega])
 
     def value_of(self, params: Parameters, omega: float) -> float:
         return omega if self.param == "omega" else params[self.param]
+
+    @cached_property
+    def system(self) -> ImpactOscillator:
+        """The system at ``params`` (along omega, the one system of every engine)."""
+        return self._system(self.params)
 
     def _system(self, params: Parameters) -> ImpactOscillator:
         return ImpactOscillator(self.description, params, self.obstacle_force)
