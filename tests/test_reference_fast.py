@@ -200,3 +200,28 @@ def test_a_switch_at_the_very_start_still_moves_on():
     engine = ReferenceEngine(vibro_impact(obstacle_force="literal"), [4.64, 1.3])
     seg = engine.advance(np.zeros((2, 4)), np.zeros(2, dtype=int), np.array([297, 85]))
     assert not seg.failed.any()
+
+
+def test_a_simulation_is_the_same_alone_and_in_any_batch_order():
+    # each simulation is integrated alone (the compiled loop): its states, tangent and crossings
+    # must not depend on the others in its batch, nor on their order, to the bit
+    omega = np.array([1.3, 3.0, 4.64, 6.0])  # grazing-free, impacting, chaotic, impacting
+    system = vibro_impact()
+    tangent = np.tile([1.0, 0.0, 0.0, 0.0], (4, 1))
+
+    def run(order):
+        engine = ReferenceEngine(system, omega[order], markers=np.array([[0.0, 0.0, 0.0, 1.0]]))
+        seg, cross = engine.advance_crossings(np.zeros((len(order), 4)), np.zeros(len(order), int), 200)
+        _, out = ReferenceEngine(system, omega[order]).advance_tangent(seg.last, 200, 40, tangent[order])
+        return seg.state, out, cross
+
+    batch = run(np.arange(4))
+    for order in (np.array([3, 2, 1, 0]), *[np.array([i]) for i in range(4)]):
+        state, out, cross = run(order)
+        np.testing.assert_array_equal(state, batch[0][order])
+        np.testing.assert_array_equal(out, batch[1][order])
+        for pos, i in enumerate(order):
+            mine, theirs = cross.row == pos, batch[2].row == i
+            np.testing.assert_array_equal(cross.t[mine], batch[2].t[theirs])
+            np.testing.assert_array_equal(cross.state[mine], batch[2].state[theirs])
+            np.testing.assert_array_equal(cross.surface[mine], batch[2].surface[theirs])
