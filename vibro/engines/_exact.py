@@ -315,7 +315,13 @@ def _classify(wave, modes, lam, g, slope, offset, h, undecided):
     """
     parts = wave.shape[0] - 1
     n_surf, k = modes.shape
-    reach = np.abs(wave)  # (K+1, k)
+    # |exp(lam s)| at the samples (K+1, k), as powers of |exp(lam h)| (one hypot per mode, not per sample)
+    reach = np.empty((parts + 1, k))
+    for m in range(k):
+        ratio, power = abs(wave[1, m]), 1.0
+        for p in range(parts + 1):
+            reach[p, m] = power
+            power *= ratio
     size = np.abs(modes)  # (J, k)
     rate = np.abs(lam)
     growth = np.exp(np.maximum(lam.real, 0.0) * h)
