@@ -203,7 +203,8 @@ def _saltate(gen_minus, gen_plus, normal, z):
 
 @_jit
 def _runaway(x, limits):
-    """Whether a state (d,) is non-finite or past the runaway limits (position m, velocity m/s)."""
+    """Whether a state (d,) is non-finite or past the runaway limits (position m, velocity m/s):
+    ``vibro.engines.base.failure_mask``'s rule, for one state."""
     for a in range(x.shape[0]):  # noqa: SIM110 (numba compiles no generator)
         if not np.isfinite(x[a]) or abs(x[a]) > limits[a % 2]:
             return True
@@ -308,10 +309,9 @@ def _classify(wave, modes, lam, g, slope, offset, h, undecided):
     wave: (K+1, k) exp(lam s) at the K+1 sample times; modes: (J, k) the surface functions'
     mode weights; g, slope: (K+1, J) the surface functions (m) and their rates (m/s) at the
     samples, set here from sample 1 on, as far as the sub-intervals are tried; offset: (J,) m;
-    h: sub-interval length, s. Bounds: |g''| and |g'''| over a
-    sub-interval by the modes' magnitudes at its start (grown by exp(Re lam h) where a mode
-    grows); then g <= the smallest of the chord and the two one-sided Taylor bounds, and g' >=
-    its own chord and Taylor bounds.
+    h: sub-interval length, s. Bounds: |g''| and |g'''| over a sub-interval by the modes'
+    magnitudes at its start (grown by exp(Re lam h) where a mode grows); then g <= the smallest
+    of the chord and the two one-sided Taylor bounds, and g' >= its own chord and Taylor bounds.
     """
     parts = wave.shape[0] - 1
     n_surf, k = modes.shape

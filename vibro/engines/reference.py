@@ -45,12 +45,8 @@ DEFAULT_RESOLUTION = 0.1
 # error bound of a section point in units of the state scale: rounding, amplified by the
 # eigenvector conditioning, and event location (points move < 1e-8 m when checks are 5x denser)
 SECTION_ERROR = 1e-9
-# a failed run's reason, by the compiled loop's code
-FAILURES = {
-    _exact.OK: "",
-    _exact.NON_FINITE_START: "non-finite initial state",
-    _exact.DIVERGED: "diverged: non-finite or runaway state",
-}
+# a failed run's reason, indexed by the compiled loop's code (OK, NON_FINITE_START, DIVERGED)
+FAILURES = np.array(["", "non-finite initial state", "diverged: non-finite or runaway state"])
 
 
 @dataclass(frozen=True)
@@ -251,7 +247,7 @@ class ReferenceEngine:
             self.bits,
             self.omega,
             z,
-            t0.astype(float),
+            t0,
             self.region_of(np.nan_to_num(state)),
             np.ascontiguousarray(targets, dtype=float),
             np.broadcast_to(active, (n,)).copy(),
@@ -265,6 +261,6 @@ class ReferenceEngine:
             state=out,
             force=self.system.impact_force(out),
             failed=failed,
-            reason=np.array([FAILURES[c] for c in code], dtype=str),
+            reason=FAILURES[code],
         )
         return seg, (z[:, :d, 1] if tangent is not None else None), (found if record else None)
