@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import vibro.engines.mujoco.engine as engine_module
 from vibro.dynamics.poincare import label_tolerance, stroboscopic
 from vibro.dynamics.simulate import RunConfig
 from vibro.engines.mujoco.engine import MujocoEngine, StepTally, sampled_stepping
@@ -99,3 +100,32 @@ def test_the_quarter_car_steps_rk4_through_its_damper_switches_within_the_label_
     assert tally.coarse_steps > 0 and (tally.fine_steps > 0) == bump  # no stop: never a step of dt
     error = np.abs(after - exact.with_omega(omegas).advance(states, q0, 4).last) / label_tolerance(refined)
     assert error.max() <= 1.0, error.max()
+
+
+@pytest.mark.parametrize(
+    ("system", "omega"), [("vibro-impact", 4.64), ("vibro-impact", 6.0), (ABSORBER, 25.0)]
+)
+def test_the_steps_near_the_surface_do_not_depend_on_the_rollout_length(system, omega, monkeypatch):
+    """Near the surface the engine keeps the units of a check after every unit, however many units
+    one rollout takes (``FINE_UNITS``) and undoes: one unit per rollout is the plain rule. Twins
+    and a run that diverges near the surface (its failure found in its own unit) included."""
+    oscillator = RunConfig(system=system, engine="reference", omega=omega).make_system()
+    _, coarse = system_stepping(oscillator)
+    exact = ReferenceEngine(oscillator, [omega])
+    on = stroboscopic(exact, np.zeros(oscillator.dim), transient=60.0, periods=3)
+    states = np.concatenate([on.points[0], on.points[0][:1] * [1, 1e7, 1, 1e7][: oscillator.dim]])
+    q0, omegas = np.full(len(states), on.q0[0]), np.full(len(states), omega)
+    results = {}
+    for units in (1, 3, engine_module.FINE_UNITS):
+        monkeypatch.setattr(engine_module, "FINE_UNITS", units)
+        tally = StepTally()
+        engine = MujocoEngine(oscillator, omegas, coarse_dt=coarse, tally=tally)
+        run = engine.advance(states, q0, 8, samples=8)
+        pair = engine.twins().advance(np.concatenate([states, states + 1e-9]), np.tile(q0, 2), 4)
+        results[units] = (run.state, run.force, run.failed, run.reason, pair.state, tally.fine_steps)
+    plain = results.pop(1)
+    assert plain[2][-1] and not plain[2][:-1].any(), plain[3]  # the last one diverges, alone
+    assert plain[5] > 0  # the runs step at dt near the surface
+    for units, result in results.items():
+        for got, want in zip(result[:5], plain[:5], strict=True):
+            np.testing.assert_array_equal(got, want, err_msg=f"FINE_UNITS = {units}")

@@ -13,20 +13,24 @@ coarse step K dt, every contact at dt. Every quarter period is a whole number of
 coarse steps, and time is cut into passes that end at the quarter periods and at every MAX_PASS
 coarse steps, both counted from t = 0. At each pass a simulation:
 
-- steps one unit (UNIT_STEPS fine steps) at dt if, moving on at its present
-  speed and acceleration, it would come within the slack of the impact surface
-  (``System.impact_gap``) in one coarse step;
+- steps units (UNIT_STEPS fine steps) at dt if, moving on at its present speed and
+  acceleration, it would come within the slack of the impact surface (``System.impact_gap``)
+  in one coarse step: one unit, then on while that holds at a unit's end. FINE_UNITS units
+  go into one rollout and those past the first end where it fails are undone, so the steps
+  kept are those of a check after every unit;
 - else, off the coarse grid (after a contact), takes one shorter RK4 step back
   onto it;
 - else steps to the pass's end at K dt, and keeps the leading coarse
   steps that stayed clear of the surface: each step's start clear at the step's
   closing speed, and the gap's cubic Hermite interpolant over the step (gap and
   rate at both ends) above the slack. The rest is undone from the recorded state
-  rows; a simulation that kept no step steps one unit at dt.
+  rows; a simulation that kept no step steps at dt, as one near the surface.
 
-A simulation's steps so depend on nothing but its own trajectory: not on the
-other simulations of the batch, nor on how its time is split into ``advance``
-calls. Twins (``twins``) take the shorter of their two choices, so they step alike.
+The acceleration of a check is the one MuJoCo computed at the start of the latest kept step
+(at the start of an ``advance``, mj_forward's with the forcing at that time), never one of an
+undone step. A simulation's steps so depend on nothing but its own trajectory: not on the
+other simulations of the batch, nor on how its time is split into ``advance`` calls or
+rollouts. Twins (``twins``) take the shorter of their two choices, so they step alike.
 """
 
 from __future__ import annotations
@@ -60,7 +64,11 @@ MAX_PASS = 1024  # coarse steps of one pass at most: bounds the recorded rows (a
 # validated stepping (the long-period windows at omega = 4.70 and 5.16 keep their labels only at it)
 GRAIN_STEPS = 10
 UNIT_STEPS = 40  # fine steps between impact checks while near the surface
+FINE_UNITS = 8  # units of one rollout near the surface (those past the impact window are undone)
 HERMITE_SAMPLES = 9  # points per coarse step at which its gap to the surface is checked
+_S = np.linspace(0.0, 1.0, HERMITE_SAMPLES)
+# the cubic Hermite basis at the samples: the gap's path over a step from its ends' gaps and rates
+H00, H10, H01, H11 = 2 * _S**3 - 3 * _S**2 + 1, _S**3 - 2 * _S**2 + _S, -2 * _S**3 + 3 * _S**2, _S**3 - _S**2
 GAP_SLACK = 3e-4  # the clearance the impact-gap checks demand, in units of the state scale
 RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 STATE_ROW = mujoco.mjtState.mjSTATE_INTEGRATION  # the batch's state row of a simulation
@@ -105,15 +113,36 @@ class StepTally:
 
 @dataclass
 class _Run:
-    """Book-keeping of one ``advance``: (n,) step counts, (n, samples, ...) outputs."""
+    """Book-keeping of one ``advance``: (n,) step counts (fine steps from t = 0: step0, steps of the
+    advance, done so far, sample stride), (n, samples, ...) outputs, and (n, nv) the accelerations
+    MuJoCo computed at the start of each simulation's latest kept step (``_near``)."""
 
     step0: np.ndarray
+    steps: np.ndarray
     stride: np.ndarray
     out: np.ndarray
     force: np.ndarray
     failed: np.ndarray
     reason: np.ndarray
     done: np.ndarray
+    accel: np.ndarray
+
+
+@dataclass
+class _Steps:
+    """One rollout of m simulations, nstep steps: (m, nstep, d) states after each step, (m, nstep)
+    stop forces over each, (m, nstep, nv) accelerations at each one's start, (m, nstep, nstate)
+    batch state rows after each (or None), and per simulation (m,) whether MuJoCo raised in it
+    (errored), whether its warning counters rose (warned), and the first step whose state ran away
+    (``failure_mask``; nstep if none)."""
+
+    state: np.ndarray
+    force: np.ndarray
+    accel: np.ndarray
+    rows: np.ndarray | None
+    errored: np.ndarray
+    warned: np.ndarray
+    runaway: np.ndarray
 
 
 class MujocoEngine:
@@ -200,7 +229,10 @@ class MujocoEngine:
         )
         self.dt = T / self.steps_per_period
         self.batch = Batch(self.model, nsim=len(self.omega), nthread=nthread)
-        self.batch.expand("opt.timestep")[:] = self.dt
+        self.batch.bind("qacc")  # bound before any call, so that every call refreshes it
+        self._timestep = self.batch.expand("opt.timestep")
+        self._timestep[:] = self.dt
+        self._integrator = self.batch.expand("opt.integrator")
         self.partner: np.ndarray | None = None  # (n,) twin of each simulation (``twins``)
 
     @property
@@ -241,32 +273,37 @@ class MujocoEngine:
         state = np.asarray(state, dtype=float).reshape(n, self.dim)
         q0 = np.broadcast_to(np.asarray(q0, dtype=np.int64), (n,))
         quarter_steps = self.steps_per_period // 4
-        steps = np.asarray(nq, dtype=np.int64) * quarter_steps
+        steps = np.broadcast_to(np.asarray(nq, dtype=np.int64) * quarter_steps, (n,))
         if np.any(steps % samples):
             raise VibroError(f"samples={samples}: must divide the {int(steps.min())} steps of the advance")
-        stride = np.broadcast_to(steps // samples, (n,))
+        stride = steps // samples
         if np.any(stride % self.coarse_factor):
             raise VibroError(f"samples={samples}: with a coarse timestep, samples must be whole coarse steps")
 
         batch = self.batch
+        rows = np.arange(n)
+        step0 = q0 * quarter_steps
         batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
-        batch.time[:] = q0 * quarter_steps * self.dt
+        batch.time[:] = step0 * self.dt
         batch.qpos[:] = state[:, 0::2]
         batch.qvel[:] = state[:, 1::2]
+        # the forcing at t: the acceleration of the first impact check is the state's own
+        batch.ctrl[:] = self._controls(rows, step0[:, None].astype(float))[:, 0]
         batch.forward()
-
+        finite = np.isfinite(state).all(axis=1)
         run = _Run(
-            step0=q0 * quarter_steps,
+            step0=step0,
+            steps=steps,
             stride=stride,
             out=np.full((n, samples, self.dim), np.nan),
             force=np.full((n, samples), np.nan),
-            failed=~np.isfinite(state).all(axis=1),
-            reason=np.where(np.isfinite(state).all(axis=1), "", "non-finite initial state").astype(object),
+            failed=~finite,
+            reason=np.where(finite, "", "non-finite initial state").astype(object),
             done=np.zeros(n, dtype=np.int64),
+            accel=batch.qacc.copy(),
         )
         idle = np.zeros(n, dtype=bool) if active is None else ~np.asarray(active, dtype=bool)
         run.out[idle] = state[idle, None]
-        rows = np.arange(n)
         while True:
             act = rows[(run.done < steps) & ~run.failed & ~idle]
             if act.size == 0:
@@ -276,15 +313,15 @@ class MujocoEngine:
                 continue
             length = np.minimum(CHUNK, steps[act] - run.done[act])
             for nstep in np.unique(length):
-                self._step(run, act[length == nstep], int(nstep), 1)
+                self._step(run, act[length == nstep], int(nstep))
         run.out[run.failed] = np.nan
         run.force[run.failed] = np.nan
-        t = (run.step0[:, None] + stride[:, None] * np.arange(1, samples + 1)) * self.dt[:, None]
+        t = (step0[:, None] + stride[:, None] * np.arange(1, samples + 1)) * self.dt[:, None]
         return Segment(t=t, state=run.out, force=run.force, failed=run.failed, reason=run.reason.astype(str))
 
     def _refined_pass(self, run: _Run, ids: np.ndarray) -> None:
         """One pass of impact-refined stepping (module docstring) over ids."""
-        near = self._near(ids)
+        near = self._near(ids, self._states(ids), run.accel[ids])
         free = ids[~near]
         lag = -(run.step0[free] + run.done[free]) % self.coarse_factor  # fine steps to a coarse step
         stalled = [self._coarse(run, free[lag > 0], 1, lag[lag > 0])]
@@ -301,20 +338,25 @@ class MujocoEngine:
             stalled.append(
                 self._coarse(run, aligned[group], int(limit.max()), self.coarse_factor, limit=limit)
             )
-        # near the surface, or unable to take one coarse step: one unit at dt
-        self._step(run, np.sort(np.concatenate([ids[near], *stalled])), self.unit, 1)
+        # near the surface, or unable to take one coarse step: units at dt
+        self._fine(run, np.sort(np.concatenate([ids[near], *stalled])))
 
-    def _near(self, ids: np.ndarray) -> np.ndarray:
-        """(m,) whether each of ids, moving on at its present speed, comes within the slack of the
-        impact surface in one coarse step."""
+    def _states(self, ids: np.ndarray) -> np.ndarray:
+        """(m, d) the batch's states of ids."""
         state = np.empty((ids.size, self.dim))
         state[:, 0::2], state[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
+        return state
+
+    def _near(self, ids: np.ndarray, state: np.ndarray, accel: np.ndarray) -> np.ndarray:
+        """(m, ...) whether each of ids, from states (m, ..., d) at accelerations (m, ..., nv) that
+        MuJoCo computed at the start of the step into them, comes within the slack of the impact
+        surface in one coarse step at its present speed and acceleration."""
         gap, rate = self._gap(state)
-        # the gap's curvature from the latest acceleration MuJoCo computed (at the last step's start)
-        accel = state.copy()
-        accel[:, 1::2] = self.batch.qacc[ids]
-        curve = self._gap(accel)[1]
-        h = self.coarse_factor * self.dt[ids]
+        # the gap's curvature from the acceleration
+        moved = state.copy()
+        moved[..., 1::2] = accel
+        curve = self._gap(moved)[1]
+        h = (self.coarse_factor * self.dt[ids]).reshape((-1,) + (1,) * (gap.ndim - 1))
         closing = np.minimum(rate, 0.0) * h - 0.5 * np.abs(curve) * h**2
         near = gap + closing < GAP_SLACK * self.scale[0]
         return self._with_twins(ids, near, np.logical_or)
@@ -334,16 +376,13 @@ class MujocoEngine:
         stay clear of the impact surface by the slack: the gap's cubic Hermite interpolant between
         each step's ends (gap and rate at both) is sampled HERMITE_SAMPLES times."""
         gap, rate = self._gap(np.concatenate([start[:, None], traj], axis=1))
-        s = np.linspace(0.0, 1.0, HERMITE_SAMPLES)
-        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
         hr = h[:, None, None]
         with np.errstate(invalid="ignore"):  # no surface: inf gaps
             path = (
-                gap[:, :-1, None] * h00
-                + hr * rate[:, :-1, None] * h10
-                + gap[:, 1:, None] * h01
-                + hr * rate[:, 1:, None] * h11
+                gap[:, :-1, None] * H00
+                + hr * rate[:, :-1, None] * H10
+                + gap[:, 1:, None] * H01
+                + hr * rate[:, 1:, None] * H11
             )
         slack = GAP_SLACK * self.scale[0]
         clear = np.where(np.isnan(path), True, path > slack).all(axis=2)
@@ -361,60 +400,93 @@ class MujocoEngine:
         if ids.size == 0:
             return ids
         saved = self.batch.state[ids].copy()
-        start = np.empty((ids.size, self.dim))
-        start[:, 0::2], start[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
-        traj, force, rows = self._step(run, ids, nstep, every, commit=False, rows=True)
-        keep = self._clear_steps(start, traj, np.broadcast_to(every, ids.shape) * self.dt[ids])
+        start = self._states(ids)
+        every = np.broadcast_to(every, ids.shape)
+        steps = self._rollout(run, ids, nstep, every, rows=True)
+        keep = self._clear_steps(start, steps.state, every * self.dt[ids])
         if limit is not None:
             keep = np.minimum(keep, limit)
-        keep[run.failed[ids]] = 0  # a coarse failure is redone at dt, where it is reported
+        # a coarse failure is redone at dt, where it is reported
+        keep[steps.errored | steps.warned | (steps.runaway < nstep)] = 0
         keep = self._with_twins(ids, keep, np.minimum)
-        cut = keep < nstep
+        self._undo(ids, keep, steps.rows, saved)
+        run.failed[ids] = False
+        run.reason[ids] = ""
+        self._commit(run, ids, steps, every, keep)
+        return ids[keep == 0]
+
+    def _fine(self, run: _Run, ids: np.ndarray) -> None:
+        """Step ids at dt in units of ``self.unit`` steps: one unit, then more while the end of the
+        latest is near the surface (``_near``), FINE_UNITS units to a rollout at most and the
+        units past the first end that is not near undone: the units kept are those of a check
+        after every unit, whatever the rollout's length. A simulation that failed in the units it
+        would keep (MuJoCo raised or warned, or a state ran away), and its twin, is rolled back and
+        steps one unit instead, so that its failure is found in the unit it happened in."""
+        if ids.size == 0:
+            return
+        units = FINE_UNITS
+        saved = self.batch.state[ids].copy()
+        steps = self._rollout(run, ids, units * self.unit, 1, rows=True)
+        ends = np.arange(1, units + 1) * self.unit - 1  # each unit's last step
+        far = ~self._near(ids, steps.state[:, ends], steps.accel[:, ends])  # (m, units)
+        kept = np.where(far.any(axis=1), far.argmax(axis=1) + 1, units)
+        kept = np.minimum(kept, (run.steps[ids] - run.done[ids]) // self.unit)
+        failed = steps.errored | steps.warned | (steps.runaway // self.unit < kept)
+        bad = self._with_twins(ids, failed, np.logical_or)
+        kept[bad] = 0
+        keep = kept * self.unit
+        self._undo(ids, keep, steps.rows, saved)
+        run.failed[ids] = False
+        run.reason[ids] = ""
+        self._commit(run, ids, steps, 1, keep)
+        self._step(run, ids[bad], self.unit)
+
+    def _undo(self, ids: np.ndarray, keep: np.ndarray, rows: np.ndarray, saved: np.ndarray) -> None:
+        """Put each of ids back to its state after its first keep (m,) steps of a rollout that
+        recorded the state rows (m, nstep, nstate), from saved (m, nstate) before it."""
+        cut = keep < rows.shape[1]
         self.batch.state[ids[cut]] = np.where(
             keep[cut, None] > 0, rows[cut, np.maximum(keep[cut] - 1, 0)], saved[cut]
         )
-        run.failed[ids] = False
-        run.reason[ids] = ""
-        self._commit(run, ids, traj, force, every, count=keep)
-        return ids[keep == 0]
 
     def _with_twins(self, ids: np.ndarray, values: np.ndarray, combine) -> np.ndarray:
-        """values (m,) of ids, each combined (np.logical_or, np.minimum) with its twin's where the
-        twin is among ids, so that twins choose alike."""
+        """values (m, ...) of ids, each combined (np.logical_or, np.minimum) with its twin's where
+        the twin is among ids, so that twins choose alike."""
         if self.partner is None:
             return values
         pos = np.full(len(self.omega), -1)
         pos[ids] = np.arange(ids.size)
         twin = pos[self.partner[ids]]
-        return np.where(twin >= 0, combine(values, values[np.maximum(twin, 0)]), values)
+        mask = (twin >= 0).reshape((-1,) + (1,) * (values.ndim - 1))
+        return np.where(mask, combine(values, values[np.maximum(twin, 0)]), values)
 
-    def _step(
-        self, run: _Run, ids: np.ndarray, nstep: int, every, *, commit: bool = True, rows: bool = False
-    ):
-        """Roll ids out nstep steps of every (int or (m,)) dt each; record samples and failures.
-        Steps longer than dt use the coarse integrator.
-
-        Returns (m, nstep, d) states, (m, nstep) impact forces and, with rows, the (m, nstep, nstate)
-        batch state rows after each step.
-        """
+    def _step(self, run: _Run, ids: np.ndarray, nstep: int) -> None:
+        """Step ids nstep steps of dt, keeping them all; record samples and failures."""
         if ids.size == 0:
-            return (
-                np.empty((0, nstep, self.dim)),
-                np.empty((0, nstep)),
-                np.empty((0, nstep, self.batch.nstate)),
-            )
+            return
+        steps = self._rollout(run, ids, nstep, 1)
+        self._commit(run, ids[~steps.errored], _rows(steps, ~steps.errored), 1)
+
+    def _controls(self, ids: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """(m, s, nu) the forcing of ids at fine-step indices j (m, s) from t = 0 (fractional)."""
+        wt = self.omega[ids, None] * j * self.dt[ids, None]
+        return np.sin(wt[:, :, None] + self.phase) * self.forcing[ids, None]
+
+    def _rollout(self, run: _Run, ids: np.ndarray, nstep: int, every, *, rows: bool = False) -> _Steps:
+        """Roll ids out nstep steps of every (int or (m,)) dt each, from where each one is, and
+        mark the ones that failed (MuJoCo raised or warned, or a state ran away) in run. Steps
+        longer than dt use the coarse integrator."""
         length = np.broadcast_to(every, ids.shape)[:, None]  # (m, 1) fine steps per step
         coarse = length > 1
         j = (run.step0[ids] + run.done[ids])[:, None] + length * np.arange(nstep)
         # RK4 holds ctrl over its stages: the midpoint value makes the forcing second order
         j = j + np.where(coarse, 0.5 * length if COARSE_INTEGRATOR == RK4 else 0.0, self.ctrl_phase)
-        wt = self.omega[ids, None] * j * self.dt[ids, None]
-        ctrl = np.sin(wt[:, :, None] + self.phase) * self.forcing[ids, None]  # (m, nstep, nu)
-        start = np.empty((ids.size, self.dim))
-        start[:, 0::2], start[:, 1::2] = self.batch.qpos[ids], self.batch.qvel[ids]
+        ctrl = self._controls(ids, j)
+        start = self._states(ids)
         rec = {
             "qpos": np.empty((ids.size, nstep, self.model.nq)),
             "qvel": np.empty((ids.size, nstep, self.model.nv)),
+            "qacc": np.empty((ids.size, nstep, self.model.nv)),
             "qfrc_constraint": np.empty((ids.size, nstep, self.model.nv)),
         }
         if rows:
@@ -422,9 +494,8 @@ class MujocoEngine:
         # a simulation that MuJoCo raises in keeps its state; the others ran their steps, and count
         errored = np.zeros(ids.size, dtype=bool)
         warnings = self.batch.warning[ids, :, 1].copy()
-        timestep, integrator = self.batch.expand("opt.timestep"), self.batch.expand("opt.integrator")
-        timestep[ids] = length[:, 0] * self.dt[ids]
-        integrator[ids] = np.where(coarse[:, 0], COARSE_INTEGRATOR, self.model.opt.integrator)
+        self._timestep[ids] = length[:, 0] * self.dt[ids]
+        self._integrator[ids] = np.where(coarse[:, 0], COARSE_INTEGRATOR, self.model.opt.integrator)
         start_time = time.perf_counter()
         try:
             self.batch.rollout(nstep, control=ctrl, record=tuple(rec), ids=ids, out=rec)
@@ -434,8 +505,8 @@ class MujocoEngine:
                 run.failed[i] = True
                 run.reason[i] = "MuJoCo error: " + " ".join((self.batch.error(int(i)) or str(exc)).split())
         finally:
-            timestep[ids] = self.dt[ids]
-            integrator[ids] = self.model.opt.integrator
+            self._timestep[ids] = self.dt[ids]
+            self._integrator[ids] = self.model.opt.integrator
             if self.tally is not None:
                 self.tally.calls += 1
                 if coarse.any():
@@ -449,32 +520,48 @@ class MujocoEngine:
         step_start = np.concatenate([start[:, None], traj[:, :-1]], axis=1)
         force = stop_force(self.system, self.options, step_start, rec["qfrc_constraint"])
         warned = (self.batch.warning[ids, :, 1] > warnings).any(axis=1)
-        runaway = failure_mask(traj, position_limit=self.limits[0], velocity_limit=self.limits[1])
-        for i in ids[(warned | runaway) & ~errored]:
+        bad = failure_mask(
+            traj.reshape(-1, 1, self.dim), position_limit=self.limits[0], velocity_limit=self.limits[1]
+        ).reshape(ids.size, nstep)
+        runaway = np.where(bad.any(axis=1), bad.argmax(axis=1), nstep)
+        for i in ids[(warned | (runaway < nstep)) & ~errored]:
             run.failed[i] = True
             run.reason[i] = self._warning_text(i) or "diverged: non-finite or runaway state"
         traj[errored] = np.nan
-        if commit:
-            self._commit(run, ids[~errored], traj[~errored], force[~errored], every)
-        return traj, force, rec.get(STATE_ROW)
+        return _Steps(traj, force, rec["qacc"], rec.get(STATE_ROW), errored, warned, runaway)
 
-    def _commit(self, run: _Run, ids, traj: np.ndarray, force: np.ndarray, every: int, *, count=None) -> None:
-        """Keep the samples of accepted steps of every * dt (the first count (m,) of each, default
-        all), and count them."""
+    def _commit(self, run: _Run, ids: np.ndarray, steps: _Steps, every, count=None) -> None:
+        """Keep the samples of ids' first count (m,) steps (default all) of every (int or (m,)) dt
+        in steps, and count them."""
         if ids.size == 0:
             return
         done = run.done[ids]
-        nstep = traj.shape[1]
+        nstep = steps.state.shape[1]
         count = np.full(ids.size, nstep) if count is None else count
         k = done[:, None] + np.broadcast_to(every, ids.shape)[:, None] * np.arange(1, nstep + 1)
         take = (k % run.stride[ids, None] == 0) & (np.arange(nstep) < count[:, None])
         sim, col = np.nonzero(take)
         slot = k[sim, col] // run.stride[ids][sim] - 1
-        run.out[ids[sim], slot] = traj[sim, col]
-        run.force[ids[sim], slot] = force[sim, col]
+        run.out[ids[sim], slot] = steps.state[sim, col]
+        run.force[ids[sim], slot] = steps.force[sim, col]
         run.done[ids] = done + every * count
+        moved = count > 0
+        run.accel[ids[moved]] = steps.accel[moved, count[moved] - 1]
 
     def _warning_text(self, sim: int) -> str:
         counts = self.batch.warning[sim, :, 1]
         names = [mujoco.mjtWarning(w).name for w in np.flatnonzero(counts)]
         return f"MuJoCo warning: {', '.join(names)}" if names else ""
+
+
+def _rows(steps: _Steps, which: np.ndarray) -> _Steps:
+    """The simulations ``which`` (m,) of steps."""
+    return _Steps(
+        steps.state[which],
+        steps.force[which],
+        steps.accel[which],
+        None if steps.rows is None else steps.rows[which],
+        steps.errored[which],
+        steps.warned[which],
+        steps.runaway[which],
+    )
