@@ -11,7 +11,8 @@ no Python code runs per step.
 Impact-refined stepping (``coarse_dt``): free flight is stepped with RK4 at a
 coarse step K dt, every contact at dt. Every quarter period is a whole number of GRAIN_STEPS
 coarse steps, and time is cut into passes that end at the quarter periods and at every MAX_PASS
-coarse steps, both counted from t = 0. At each pass a simulation:
+coarse steps, both counted from t = 0 (a system without stops, which never steps at dt, needs
+no quarter periods: its passes end at the advance's end). At each pass a simulation:
 
 - steps units (UNIT_STEPS fine steps) at dt if, moving on at its present speed and
   acceleration, it would come within the slack of the impact surface (``System.impact_gap``)
@@ -327,9 +328,15 @@ class MujocoEngine:
         stalled = [self._coarse(run, free[lag > 0], 1, lag[lag > 0])]
         aligned = free[lag == 0]
         at = run.step0[aligned] + run.done[aligned]
-        quarter = self.steps_per_period[aligned] // 4
-        # to the pass's end: the next quarter period or multiple of the window, counted from t = 0
-        length = np.minimum(self.window - at % self.window, quarter - at % quarter) // self.coarse_factor
+        # to the pass's end: the next multiple of the window, counted from t = 0, and the next
+        # quarter period (where an advance may end) if the system has stops; else the advance's end
+        end = self.window - at % self.window
+        if self.system.stops:
+            quarter = self.steps_per_period[aligned] // 4
+            end = np.minimum(end, quarter - at % quarter)
+        else:
+            end = np.minimum(end, run.steps[aligned] - run.done[aligned])
+        length = end // self.coarse_factor
         # one rollout per octave of lengths, each simulation cut at its own pass's end
         octave = np.ceil(np.log2(length)).astype(np.int64)
         for o in np.unique(octave):
