@@ -107,8 +107,9 @@ def test_the_quarter_car_steps_rk4_through_its_damper_switches_within_the_label_
 )
 def test_the_steps_near_the_surface_do_not_depend_on_the_rollout_length(system, omega, monkeypatch):
     """Near the surface the engine keeps the units of a check after every unit, however many units
-    one rollout takes (``FINE_UNITS``) and undoes: one unit per rollout is the plain rule. Twins
-    and a run that diverges near the surface (its failure found in its own unit) included."""
+    one rollout takes and undoes (at most ``FINE_UNITS``, and ``FINE_BUDGET`` over the rollout's
+    simulations): one unit per rollout is the plain rule. Twins and a run that diverges near the
+    surface (its failure found in its own unit) included."""
     oscillator = RunConfig(system=system, engine="reference", omega=omega).make_system()
     _, coarse = system_stepping(oscillator)
     exact = ReferenceEngine(oscillator, [omega])
@@ -116,16 +117,17 @@ def test_the_steps_near_the_surface_do_not_depend_on_the_rollout_length(system, 
     states = np.concatenate([on.points[0], on.points[0][:1] * [1, 1e7, 1, 1e7][: oscillator.dim]])
     q0, omegas = np.full(len(states), on.q0[0]), np.full(len(states), omega)
     results = {}
-    for units in (1, 3, engine_module.FINE_UNITS):
-        monkeypatch.setattr(engine_module, "FINE_UNITS", units)
+    for units in ((1, 64), (3, 64), (engine_module.FINE_UNITS, 64), (engine_module.FINE_UNITS, 8)):
+        monkeypatch.setattr(engine_module, "FINE_UNITS", units[0])
+        monkeypatch.setattr(engine_module, "FINE_BUDGET", units[1])
         tally = StepTally()
         engine = MujocoEngine(oscillator, omegas, coarse_dt=coarse, tally=tally)
         run = engine.advance(states, q0, 8, samples=8)
         pair = engine.twins().advance(np.concatenate([states, states + 1e-9]), np.tile(q0, 2), 4)
         results[units] = (run.state, run.force, run.failed, run.reason, pair.state, tally.fine_steps)
-    plain = results.pop(1)
+    plain = results.pop((1, 64))
     assert plain[2][-1] and not plain[2][:-1].any(), plain[3]  # the last one diverges, alone
     assert plain[5] > 0  # the runs step at dt near the surface
     for units, result in results.items():
         for got, want in zip(result[:5], plain[:5], strict=True):
-            np.testing.assert_array_equal(got, want, err_msg=f"FINE_UNITS = {units}")
+            np.testing.assert_array_equal(got, want, err_msg=f"FINE_UNITS, FINE_BUDGET = {units}")

@@ -16,9 +16,10 @@ no quarter periods: its passes end at the advance's end). At each pass a simulat
 
 - steps units (UNIT_STEPS fine steps) at dt if, moving on at its present speed and
   acceleration, it would come within the slack of the impact surface (``System.impact_gap``)
-  in one coarse step: one unit, then on while that holds at a unit's end. FINE_UNITS units
-  go into one rollout and those past the first end where it fails are undone, so the steps
-  kept are those of a check after every unit;
+  in one coarse step: one unit, then on while that holds at a unit's end. The units go into
+  rollouts as long as the simulation's last impact window (at most FINE_UNITS units), and those
+  past the first end where it fails are undone, so the steps kept are those of a check after
+  every unit;
 - else, off the coarse grid (after a contact), takes one shorter RK4 step back
   onto it;
 - else steps to the pass's end at K dt, and keeps the leading coarse
@@ -65,7 +66,10 @@ MAX_PASS = 1024  # coarse steps of one pass at most: bounds the recorded rows (a
 # validated stepping (the long-period windows at omega = 4.70 and 5.16 keep their labels only at it)
 GRAIN_STEPS = 10
 UNIT_STEPS = 40  # fine steps between impact checks while near the surface
-FINE_UNITS = 8  # units of one rollout near the surface (those past the impact window are undone)
+# units one fine rollout takes over all its simulations, about: a pass of a small batch costs
+# more in Python than a few units of fine steps, in a large one a pass serves many simulations
+FINE_BUDGET = 64
+FINE_UNITS = 16  # units of one rollout near the surface at most (those past the impact window are undone)
 HERMITE_SAMPLES = 9  # points per coarse step at which its gap to the surface is checked
 _S = np.linspace(0.0, 1.0, HERMITE_SAMPLES)
 # the cubic Hermite basis at the samples: the gap's path over a step from its ends' gaps and rates
@@ -235,6 +239,9 @@ class MujocoEngine:
         self._timestep[:] = self.dt
         self._integrator = self.batch.expand("opt.integrator")
         self.partner: np.ndarray | None = None  # (n,) twin of each simulation (``twins``)
+        # (n,) units of each one's next rollout near the surface, and of its impact window so far
+        self._fine_units = np.ones(len(self.omega), dtype=np.int64)
+        self._impact_units = np.zeros(len(self.omega), dtype=np.int64)
 
     @property
     def nthread(self) -> int:
@@ -346,7 +353,7 @@ class MujocoEngine:
                 self._coarse(run, aligned[group], int(limit.max()), self.coarse_factor, limit=limit)
             )
         # near the surface, or unable to take one coarse step: units at dt
-        self._fine(run, np.sort(np.concatenate([ids[near], *stalled])))
+        self._fine(run, np.sort(np.concatenate([ids[near], *stalled])), ids.size)
 
     def _states(self, ids: np.ndarray) -> np.ndarray:
         """(m, d) the batch's states of ids."""
@@ -422,22 +429,35 @@ class MujocoEngine:
         self._commit(run, ids, steps, every, keep)
         return ids[keep == 0]
 
-    def _fine(self, run: _Run, ids: np.ndarray) -> None:
+    def _fine(self, run: _Run, ids: np.ndarray, active: int) -> None:
         """Step ids at dt in units of ``self.unit`` steps: one unit, then more while the end of the
-        latest is near the surface (``_near``), FINE_UNITS units to a rollout at most and the
-        units past the first end that is not near undone: the units kept are those of a check
-        after every unit, whatever the rollout's length. A simulation that failed in the units it
-        would keep (MuJoCo raised or warned, or a state ran away), and its twin, is rolled back and
-        steps one unit instead, so that its failure is found in the unit it happened in."""
+        latest is near the surface (``_near``). The units go into rollouts of a length that follows
+        each simulation's impact windows (``_fine_rollout``), at most FINE_BUDGET / active units
+        (active: the simulations of the pass), and the units past the first end that is not near
+        are undone: the units kept are those of a check after every unit, whatever the rollouts'
+        lengths."""
         if ids.size == 0:
             return
-        units = FINE_UNITS
+        units = self._with_twins(ids, self._fine_units[ids], np.minimum)
+        units = np.minimum(units, max(1, FINE_BUDGET // active))
+        for length in np.unique(units):
+            self._fine_rollout(run, ids[units == length], int(length))
+
+    def _fine_rollout(self, run: _Run, ids: np.ndarray, units: int) -> None:
+        """One rollout of ``units`` units of ids near the surface (``_fine``). A simulation that
+        failed in the units it would keep (MuJoCo raised or warned, or a state ran away), and its
+        twin, is rolled back and steps one unit instead, so that its failure is found in the unit
+        it happened in.
+
+        The next rollout of a simulation (its speed only) is twice as long while its impact window
+        goes on, else as long as the window that ended (to FINE_UNITS units), so that a window like
+        the last one takes one rollout."""
         saved = self.batch.state[ids].copy()
         steps = self._rollout(run, ids, units * self.unit, 1, rows=True)
         ends = np.arange(1, units + 1) * self.unit - 1  # each unit's last step
         far = ~self._near(ids, steps.state[:, ends], steps.accel[:, ends])  # (m, units)
-        kept = np.where(far.any(axis=1), far.argmax(axis=1) + 1, units)
-        kept = np.minimum(kept, (run.steps[ids] - run.done[ids]) // self.unit)
+        near_for = np.where(far.any(axis=1), far.argmax(axis=1) + 1, units)
+        kept = np.minimum(near_for, (run.steps[ids] - run.done[ids]) // self.unit)
         failed = steps.errored | steps.warned | (steps.runaway // self.unit < kept)
         bad = self._with_twins(ids, failed, np.logical_or)
         kept[bad] = 0
@@ -446,6 +466,11 @@ class MujocoEngine:
         run.failed[ids] = False
         run.reason[ids] = ""
         self._commit(run, ids, steps, 1, keep)
+        going = ~far.any(axis=1) & ~bad
+        impact = self._impact_units[ids] + kept
+        self._impact_units[ids] = np.where(going | bad, impact, 0)
+        fit = np.minimum(FINE_UNITS, 2 ** np.ceil(np.log2(np.maximum(impact, 1))).astype(np.int64))
+        self._fine_units[ids] = np.where(bad, units, np.where(going, min(2 * units, FINE_UNITS), fit))
         self._step(run, ids[bad], self.unit)
 
     def _undo(self, ids: np.ndarray, keep: np.ndarray, rows: np.ndarray, saved: np.ndarray) -> None:
