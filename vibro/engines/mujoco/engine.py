@@ -149,6 +149,10 @@ class _Steps:
     warned: np.ndarray
     runaway: np.ndarray
 
+    def failed_within(self, count: int | np.ndarray) -> np.ndarray:
+        """(m,) whether MuJoCo raised or warned, or a state ran away in the first count (m,) steps."""
+        return self.errored | self.warned | (self.runaway < count)
+
 
 class MujocoEngine:
     """n MuJoCo simulations of a system's model, one omega each.
@@ -421,7 +425,7 @@ class MujocoEngine:
         if limit is not None:
             keep = np.minimum(keep, limit)
         # a coarse failure is redone at dt, where it is reported
-        keep[steps.errored | steps.warned | (steps.runaway < nstep)] = 0
+        keep[steps.failed_within(nstep)] = 0
         keep = self._with_twins(ids, keep, np.minimum)
         self._undo(ids, keep, steps.rows, saved)
         run.failed[ids] = False
@@ -458,8 +462,7 @@ class MujocoEngine:
         far = ~self._near(ids, steps.state[:, ends], steps.accel[:, ends])  # (m, units)
         near_for = np.where(far.any(axis=1), far.argmax(axis=1) + 1, units)
         kept = np.minimum(near_for, (run.steps[ids] - run.done[ids]) // self.unit)
-        failed = steps.errored | steps.warned | (steps.runaway // self.unit < kept)
-        bad = self._with_twins(ids, failed, np.logical_or)
+        bad = self._with_twins(ids, steps.failed_within(kept * self.unit), np.logical_or)
         kept[bad] = 0
         keep = kept * self.unit
         self._undo(ids, keep, steps.rows, saved)
@@ -497,7 +500,7 @@ class MujocoEngine:
         if ids.size == 0:
             return
         steps = self._rollout(run, ids, nstep, 1)
-        self._commit(run, ids[~steps.errored], _rows(steps, ~steps.errored), 1)
+        self._commit(run, ids, steps, 1, np.where(steps.errored, 0, nstep))  # a raise keeps its state
 
     def _controls(self, ids: np.ndarray, j: np.ndarray) -> np.ndarray:
         """(m, s, nu) the forcing of ids at fine-step indices j (m, s) from t = 0 (fractional)."""
@@ -584,16 +587,3 @@ class MujocoEngine:
         counts = self.batch.warning[sim, :, 1]
         names = [mujoco.mjtWarning(w).name for w in np.flatnonzero(counts)]
         return f"MuJoCo warning: {', '.join(names)}" if names else ""
-
-
-def _rows(steps: _Steps, which: np.ndarray) -> _Steps:
-    """The simulations ``which`` (m,) of steps."""
-    return _Steps(
-        steps.state[which],
-        steps.force[which],
-        steps.accel[which],
-        None if steps.rows is None else steps.rows[which],
-        steps.errored[which],
-        steps.warned[which],
-        steps.runaway[which],
-    )
